@@ -38,7 +38,70 @@ def _run_translate(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = [_add_translate]
+# --------------------------------------------------------------------------- plan
+def _add_plan(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plan", help="exact maximal satisfaction probability and optimal policy "
+                                    "of an LTL task on a grid-world map")
+    p.add_argument("--map", required=True, dest="map_file",
+                   help="ASCII map file (one character per cell, first line = top row), or "
+                        "'chapter4' for the built-in chapter-4 world")
+    p.add_argument("--spec", default=None,
+                   help="LTL task in Spot syntax (default: the chapter-4 task)")
+    p.add_argument("--semantics", choices=["finite", "infinite"], default="finite",
+                   help="finite (default for maps: the task read over the episode) or "
+                        "infinite words")
+    p.add_argument("--slip", type=float, default=0.1, help="slip probability (default 0.1)")
+    p.add_argument("--out", default=None,
+                   help="directory for plan.png and plan.json (default: nothing written)")
+    p.add_argument("--backend", choices=["spot", "builtin", "auto"], default="auto")
+    p.set_defaults(run=_run_plan)
+
+
+def _run_plan(args: argparse.Namespace) -> int:
+    from ltlrl.envs import CHAPTER4_TASK
+    from ltlrl.experiments.planning import load_map, plan
+
+    result = plan(load_map(args.map_file), args.spec or CHAPTER4_TASK, semantics=args.semantics,
+                  slip=args.slip, out=args.out, backend=args.backend)
+    print(result.summary())
+    for path in result.files:
+        print(f"wrote {path}")
+    return 0
+
+
+# --------------------------------------------------------------------------- run
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    from ltlrl.experiments.sweep import parse_executor_spec
+
+    p = sub.add_parser("run", help="run an experiment file (TOML: world, task, learner "
+                                   "variants, runs, iterations, seed)")
+    p.add_argument("experiment", help="experiment TOML file, e.g. examples/chapter4.toml")
+    p.add_argument("--executor", type=parse_executor_spec, default=None,
+                   help="where the runs execute: local (default, one process per CPU), "
+                        "local:N, threads[:N], serial, or dask://HOST:PORT")
+    p.add_argument("--out", default=None,
+                   help="output folder (default: results/<experiment name>)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check the file, build the product, write the resolved "
+                        "configuration, and stop")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(run=_run_run)
+
+
+def _run_run(args: argparse.Namespace) -> int:
+    from ltlrl.experiments.runner import run_experiment
+    from ltlrl.experiments.sweep import DaskConnectionError
+
+    try:
+        output = run_experiment(args.experiment, out=args.out, executor=args.executor,
+                                progress=not args.quiet, dry_run=args.dry_run)
+    except DaskConnectionError as exc:
+        raise CLIError(str(exc)) from None
+    print(output.summary())
+    return 0
+
+
+COMMANDS = [_add_translate, _add_plan, _add_run]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,1 +1,21 @@
-"""ltlrl.ltl"""
+"""ltlrl.ltl: LTL formulas (Spot syntax) and their deterministic automata.
+
+Public API::
+
+    parse(text) -> Formula
+    translate(spec, *, semantics="infinite" | "finite", backend="auto" | "spot" | "builtin")
+        -> Automaton
+    Automaton (deterministic, complete, state-based acceptance "buchi" | "parity" | "finite")
+    LTLSyntaxError, UnsupportedFormulaError, BackendNotAvailableError
+
+See docs/ltl.md for the two readings (infinite words vs finite traces).
+"""
+
+from .automaton import Automaton
+from .errors import BackendNotAvailableError, LTLSyntaxError, UnsupportedFormulaError
+from .formula import Formula
+from .parser import parse
+from .translate import translate
+
+__all__ = ["parse", "Formula", "translate", "Automaton", "LTLSyntaxError",
+           "UnsupportedFormulaError", "BackendNotAvailableError"]

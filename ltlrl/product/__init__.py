@@ -1,1 +1,9 @@
-"""ltlrl.product"""
+"""ltlrl.product: labelled MDPs, product MDPs, exact maximal satisfaction, product envs."""
+
+from ltlrl.product.mdp import LabelledMDP
+from ltlrl.product.compose import ProductMDP, compose
+from ltlrl.product.satisfaction import Satisfaction, evaluate_policy, max_satisfaction
+from ltlrl.product.env import ProductEnv
+
+__all__ = ["LabelledMDP", "ProductMDP", "compose", "Satisfaction", "max_satisfaction",
+           "evaluate_policy", "ProductEnv"]

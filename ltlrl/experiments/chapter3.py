@@ -1,0 +1,508 @@
+"""``ltlrl reproduce chapter3``: the experiments of thesis Sec. 3.7.
+
+1. Grid world (15 x 15, four state-independent experts, :mod:`ltlrl.envs.experts`):
+   Fig. 3.1 (responsibilities ``P(c_j | tau^i)`` against the demonstration index), and
+   ``runs`` runs each of parametric BCIRL (``K = 4``, Algorithm 3) and non-parametric BCIRL
+   (``alpha = 3``, Algorithm 4), every run on freshly generated data, reporting how often each
+   recovers the four behaviours (thesis: parametric about 25%, non-parametric always) and the
+   learned policies with their spread over runs (thesis: ``[0.5, 0, 0, 0.5]`` with variance
+   ``[0.05, 0, 0, 0.05]``).
+2. Grid-world driving task (:mod:`ltlrl.envs.driving`, Fig. 3.2): 25 aggressive and 25
+   evasive demonstrations, non-parametric BCIRL against one MaxEnt IRL over all of them,
+   clusters found and their sizes, the demonstration likelihood of both, and the learned
+   behaviours rolled out on new traffic.
+3. Highway simulator (:mod:`ltlrl.envs.highway`, in place of Gazebo, Figs. 3.3-3.5): 25
+   potential-field demonstrations of each style, discretised into 4.6 m x 4 m cells, then
+   clustered (thesis: five clusters of 21, 19, 5, 4 and 1 demonstrations; likelihood 0.28
+   for BCIRL against 0.09 for MaxEnt IRL).
+
+A run "recovers the four behaviours" when it ends with exactly four occupied clusters, the
+adjusted Rand index of its assignment against the true experts is at least 0.9, and the
+four clusters' average policies are closest to four *different* experts.
+
+"Demonstration likelihood" is the per-step geometric mean of the demonstrated actions'
+probabilities, ``exp(sum_i log p(tau^i) / sum_i T_i)``, with ``p(tau^i) = sum_j Psi_j
+prod_t pi_j(a_t | s_t)`` for BCIRL (the mixture) and ``prod_t pi(a_t | s_t)`` for MaxEnt IRL
+(the transition probabilities are the same for every model and left out). The thesis does
+not define its figures of 0.28 and 0.09 precisely, so only the comparison carries over.
+
+Everything is written to ``out``: ``chapter3.json`` and PNG figures.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ltlrl import irl
+from ltlrl.envs import driving, experts, highway
+
+__all__ = ["gridworld_job", "gridworld_study", "driving_study", "highway_study",
+           "demonstration_likelihood", "reproduce_chapter3", "summary_lines"]
+
+GAMMA = 0.9
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def demonstration_likelihood(mdp: Any, policies: np.ndarray, weights: np.ndarray,
+                             demos: list) -> float:
+    """Per-step geometric-mean likelihood of the demonstrated actions under a mixture of
+    policies ``(K, S, A)`` with weights ``(K,)`` (one policy: ``K = 1``)."""
+    pols = np.asarray(policies, dtype=float)
+    if pols.ndim == 2:
+        pols = pols[None]
+    w = np.asarray(weights, dtype=float).reshape(-1)
+    L = irl.trajectory_log_likelihood(mdp, pols, demos, include_dynamics=False)
+    L = np.asarray(L).reshape(len(demos), pols.shape[0])
+    with np.errstate(divide="ignore"):
+        mix = np.logaddexp.reduce(L + np.log(w)[None, :], axis=1)
+    steps = sum(len(d) for d in demos)
+    return float(np.exp(mix.sum() / steps))
+
+
+def _visited_policy(policy: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """The policy averaged over the states the demonstrations visit (``(A,)``)."""
+    return policy[states.ravel()].mean(axis=0)
+
+
+# ----------------------------------------------------------------------------- grid world
+def gridworld_job(config: dict) -> dict:
+    """One run on fresh data (a :func:`~ltlrl.experiments.sweep` job; pure in ``config``).
+
+    ``config``: ``algorithm`` (``"parametric"`` or ``"nonparametric"``), ``seed``, and
+    optional ``alpha``, ``max_iter``, ``n_per_expert``, ``length``.
+    """
+    seed = int(config["seed"])
+    algorithm = config["algorithm"]
+    rng = np.random.default_rng(seed)
+    mdp = experts.grid_mdp()
+    phi = experts.action_features(mdp.n_states)
+    data = experts.generate_demonstrations(seed=rng,
+                                           n_per_expert=int(config.get("n_per_expert", 25)),
+                                           length=int(config.get("length", 30)))
+    demos = [irl.Trajectory(s, a) for s, a in data.pairs()]
+    t0 = time.perf_counter()
+    kw = {}
+    if "max_iter" in config:
+        kw["max_iter"] = int(config["max_iter"])
+    if algorithm == "parametric":
+        res = irl.bcirl(mdp, phi, demos, gamma=GAMMA, n_clusters=4, seed=rng, progress=False,
+                        **kw)
+    elif algorithm == "nonparametric":
+        res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA,
+                                      alpha=float(config.get("alpha", 3.0)), seed=rng,
+                                      progress=False, **kw)
+    else:
+        raise ValueError(f"Expected algorithm 'parametric' or 'nonparametric', got {algorithm!r}")
+    seconds = time.perf_counter() - t0
+    labels = np.asarray(res.labels)
+    occupied = np.unique(labels)
+    ari = float(irl.adjusted_rand_index(data.expert, labels))
+    # each occupied cluster: its policy averaged over its demonstrations' states
+    cluster_policy = {}
+    match = {}
+    for j in occupied:
+        pol = _visited_policy(res.policies[j], data.states[labels == j, :-1])
+        cluster_policy[int(j)] = pol
+        match[int(j)] = int(np.argmin(np.abs(experts.EXPERT_POLICIES - pol[None]).sum(axis=1)))
+    distinct = len(set(match.values())) == len(match)
+    recovered = bool(occupied.size == 4 and ari >= 0.9 and distinct)
+    learned = {str(match[j]): cluster_policy[j].tolist() for j in cluster_policy} \
+        if recovered else {}
+    return {
+        "algorithm": algorithm,
+        "seed": seed,
+        "n_clusters": int(occupied.size),
+        "sizes": sorted((int(np.sum(labels == j)) for j in occupied), reverse=True),
+        "ari": ari,
+        "recovered": recovered,
+        "learned_policies": learned,
+        "log_likelihood": float(res.log_likelihood),
+        "iterations": len(res.history.get("log_likelihood", [])),
+        "seconds": seconds,
+        "responsibilities": np.asarray(res.responsibilities).round(4).tolist(),
+        "cluster_expert": {str(j): m for j, m in match.items()},
+        "true_expert": data.expert.tolist(),
+    }
+
+
+def _policy_summary(results: list[dict]) -> dict:
+    out = {}
+    for k in range(len(experts.EXPERT_POLICIES)):
+        pols = np.array([r["learned_policies"][str(k)] for r in results
+                         if r["recovered"] and str(k) in r["learned_policies"]])
+        if pols.size:
+            out[f"pi_{k + 1}"] = {"expert": experts.EXPERT_POLICIES[k].tolist(),
+                                  "mean": pols.mean(axis=0).round(4).tolist(),
+                                  "variance": pols.var(axis=0).round(5).tolist(),
+                                  "std": pols.std(axis=0).round(4).tolist(),
+                                  "runs": int(pols.shape[0])}
+    return out
+
+
+def _summary(results: list[dict]) -> dict:
+    ok = [r for r in results if isinstance(r, dict)]
+    if not ok:
+        return {"runs": 0}
+    n_clusters = np.array([r["n_clusters"] for r in ok])
+    return {
+        "runs": len(ok),
+        "recovered": int(sum(r["recovered"] for r in ok)),
+        "recovery_rate": float(np.mean([r["recovered"] for r in ok])),
+        "n_clusters_histogram": {str(k): int(np.sum(n_clusters == k))
+                                 for k in np.unique(n_clusters)},
+        "ari_mean": float(np.mean([r["ari"] for r in ok])),
+        "ari_min": float(np.min([r["ari"] for r in ok])),
+        "seconds_mean": float(np.mean([r["seconds"] for r in ok])),
+        "failure_partitions": sorted({tuple(r["sizes"]) for r in ok if not r["recovered"]}),
+        "learned_policies": _policy_summary(ok),
+    }
+
+
+def _plot_responsibilities(resp: np.ndarray, path: Path, *, title: str,
+                           order: list[int] | None = None,
+                           column_titles: list[str] | None = None) -> Path:
+    plt = _plt()
+    resp = np.asarray(resp)
+    K = resp.shape[1]
+    order = list(range(K)) if order is None else order
+    fig, axes = plt.subplots(1, K, figsize=(3.0 * K, 2.6), sharey=True, squeeze=False)
+    idx = np.arange(1, resp.shape[0] + 1)
+    for c, j in enumerate(order):
+        ax = axes[0, c]
+        ax.plot(idx, resp[:, j], ".", ms=4)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_xlabel("demonstration i")
+        ax.set_title(column_titles[c] if column_titles else f"cluster {c + 1}")
+    axes[0, 0].set_ylabel(r"$P(c_j \mid \tau^i)$")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _plot_recovery(summ: dict, path: Path, runs: dict[str, list[dict]]) -> Path:
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    width = 0.38
+    for k, (name, res) in enumerate(runs.items()):
+        nc = np.array([r["n_clusters"] for r in res])
+        vals = np.arange(1, max(6, nc.max() + 1) + 1)
+        axes[0].bar(vals + (k - 0.5) * width, [np.sum(nc == v) for v in vals], width,
+                    label=f"{name} ({summ[name]['recovery_rate']:.0%} recovered)")
+        ari = np.array([r["ari"] for r in res])
+        axes[1].hist(ari, bins=np.linspace(0, 1, 21), alpha=0.6, label=name)
+    axes[0].set_xlabel("clusters found")
+    axes[0].set_ylabel("runs")
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("adjusted Rand index vs. true experts")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _plot_policies(pol_summary: dict, path: Path) -> Path:
+    plt = _plt()
+    names = ["right", "up", "left", "down"]
+    fig, axes = plt.subplots(1, 4, figsize=(12, 2.8), sharey=True)
+    for k in range(4):
+        ax = axes[k]
+        key = f"pi_{k + 1}"
+        ax.bar(np.arange(4) - 0.2, experts.EXPERT_POLICIES[k], 0.4, label="expert", color="0.7")
+        if key in pol_summary:
+            m = np.array(pol_summary[key]["mean"])
+            s = np.array(pol_summary[key]["std"])
+            ax.bar(np.arange(4) + 0.2, m, 0.4, yerr=s, capsize=3, label="learned")
+        ax.set_xticks(range(4), names)
+        ax.set_title(rf"$\pi_{k + 1}$")
+    axes[0].set_ylabel("probability")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any = None,
+                    progress: bool = True, alpha: float = 3.0,
+                    max_iter: int | None = None) -> dict:
+    """``runs`` runs of each algorithm on fresh data, Fig. 3.1, recovery rates, policies."""
+    from ltlrl.experiments.sweep import job_seeds, sweep
+
+    seeds = job_seeds(seed, runs)
+    configs = []
+    for algorithm in ("parametric", "nonparametric"):
+        for s in seeds:
+            c = {"algorithm": algorithm, "seed": s, "alpha": alpha}
+            if max_iter is not None:
+                c["max_iter"] = max_iter
+            configs.append(c)
+    results = sweep(gridworld_job, configs, executor=executor, progress=progress,
+                    desc="chapter 3 grid world")
+    by = {"parametric": [], "nonparametric": []}
+    failed = []
+    for c, r in zip(configs, results):
+        if isinstance(r, dict):
+            by[c["algorithm"]].append(r)
+        else:
+            failed.append({"config": c, "error": str(getattr(r, "message", r))})
+    summ = {name: _summary(res) for name, res in by.items()}
+    files = []
+    # Fig. 3.1 from the first non-parametric run, columns ordered by the expert they match
+    if by["nonparametric"]:
+        first = by["nonparametric"][0]
+        resp = np.array(first["responsibilities"])
+        cols = sorted(range(resp.shape[1]),
+                      key=lambda j: first["cluster_expert"].get(str(j), 99))
+        titles = [f"cluster {c + 1}" + (f" ($\\approx\\pi_{first['cluster_expert'][str(j)] + 1}$)"
+                                        if str(j) in first["cluster_expert"] else "")
+                  for c, j in enumerate(cols)]
+        files.append(_plot_responsibilities(
+            resp, out / "fig3_1_responsibilities.png", order=cols, column_titles=titles,
+            title="Non-parametric BCIRL, 15 x 15 grid: responsibilities vs. demonstration index"))
+    if by["parametric"]:
+        first = by["parametric"][0]
+        files.append(_plot_responsibilities(
+            np.array(first["responsibilities"]), out / "gridworld_parametric_responsibilities.png",
+            title="Parametric BCIRL (K = 4), same kind of data, first run"))
+    if by["parametric"] and by["nonparametric"]:
+        files.append(_plot_recovery(summ, out / "gridworld_recovery.png", by))
+    files.append(_plot_policies(summ["nonparametric"].get("learned_policies", {}),
+                                out / "gridworld_policies.png"))
+    per_run = {name: [{k: v for k, v in r.items()
+                       if k not in ("responsibilities", "true_expert")} for r in res]
+               for name, res in by.items()}
+    return {"summary": summ, "runs": per_run, "failed_jobs": failed,
+            "figures": [str(f.name) for f in files],
+            "setup": {"grid": "15 x 15", "slip": experts.SLIP, "gamma": GAMMA,
+                      "demonstrations": "4 experts x 25, length 30, fresh data per run",
+                      "alpha": alpha, "runs": runs, "seed": seed}}
+
+
+# ----------------------------------------------------------------------------- driving
+def _cluster_report(mdp, features, demos, style, style_names, *, alpha, seed, progress):
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    res = irl.nonparametric_bcirl(mdp, features, demos, gamma=GAMMA, alpha=alpha, seed=rng,
+                                  progress=progress)
+    t_np = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    single = irl.maxent_irl(mdp, features, demos, gamma=GAMMA, seed=rng, progress=progress)
+    t_me = time.perf_counter() - t0
+    labels = np.asarray(res.labels)
+    occupied = [int(j) for j in np.unique(labels)]
+    occupied.sort(key=lambda j: -np.sum(labels == j))
+    clusters = []
+    for j in occupied:
+        members = labels == j
+        counts = {name: int(np.sum(members & (style == k))) for k, name in enumerate(style_names)}
+        clusters.append({"cluster": j, "size": int(members.sum()), "styles": counts,
+                         "majority": max(counts, key=counts.get),
+                         "weight": float(res.weights[j])})
+    lik_bc = demonstration_likelihood(mdp, res.policies, res.weights, demos)
+    lik_me = demonstration_likelihood(mdp, single.policy, np.ones(1), demos)
+    report = {
+        "n_clusters": len(occupied),
+        "sizes": [c["size"] for c in clusters],
+        "clusters": clusters,
+        "ari": float(irl.adjusted_rand_index(style, labels)),
+        "likelihood_bcirl": lik_bc,
+        "likelihood_maxent": lik_me,
+        "log_likelihood_bcirl": float(res.log_likelihood),
+        "log_likelihood_maxent": float(single.log_likelihood),
+        "seconds_bcirl": t_np,
+        "seconds_maxent": t_me,
+    }
+    return report, res, single
+
+
+def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: bool = True,
+                  n_per_style: int = 25, length: int = 30, test_rollouts: int = 50) -> dict:
+    """The grid-world driving task: clustering, likelihoods, behaviours on new traffic."""
+    rng = np.random.default_rng(seed)
+    task = driving.driving_task()
+    rolls, style = driving.generate_driving_demonstrations(task, n_per_style=n_per_style,
+                                                           length=length, seed=rng)
+    demos = [irl.Trajectory(r.states, r.actions) for r in rolls]
+    names = ("aggressive", "evasive")
+    report, res, single = _cluster_report(task.mdp, task.features, demos, style, names,
+                                          alpha=alpha, seed=rng, progress=progress)
+    # roll out on new traffic: the experts, the clusters' policies and the single MaxEnt
+    traffic = [int(x) for x in rng.integers(0, 2**31, size=test_rollouts)]
+    experts_pol = {"aggressive": driving.aggressive_policy(task),
+                   "evasive": driving.evasive_policy(task)}
+    behaviour = {}
+    for name, pol in experts_pol.items():
+        behaviour[f"expert {name}"] = driving.behaviour_statistics(
+            task, [driving.simulate(task, pol, steps=length, seed=s) for s in traffic])
+    learned = {}
+    for c in report["clusters"]:
+        if c["size"] < 3:
+            continue
+        key = f"cluster {c['cluster']} ({c['majority']}, {c['size']} demos)"
+        pol = res.policies[c["cluster"]]
+        learned.setdefault(c["majority"], pol)
+        behaviour[key] = driving.behaviour_statistics(
+            task, [driving.simulate(task, pol, steps=length, seed=s) for s in traffic])
+    behaviour["maxent (all demonstrations)"] = driving.behaviour_statistics(
+        task, [driving.simulate(task, single.policy, steps=length, seed=s) for s in traffic])
+    report["behaviour_on_new_traffic"] = behaviour
+    # Fig. 3.2: demonstration and learned behaviour of each style on new traffic
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9))
+    show = traffic[0]
+    panels = [(rolls[0], "(a) aggressive driver, a demonstration"),
+              (driving.simulate(task, learned.get("aggressive", single.policy), steps=length,
+                                seed=show), "(b) aggressive driver, learned behaviour, new traffic"),
+              (rolls[n_per_style], "(c) evasive driver, a demonstration"),
+              (driving.simulate(task, learned.get("evasive", single.policy), steps=length,
+                                seed=show), "(d) evasive driver, learned behaviour, new traffic")]
+    for ax, (r, title) in zip(axes, panels):
+        driving.plot_rollout(task, r, ax, title=title)
+    fig.tight_layout()
+    fig.savefig(out / "fig3_2_driving.png", dpi=100)
+    plt.close(fig)
+    _plot_responsibilities(np.asarray(res.responsibilities), out / "driving_responsibilities.png",
+                           title="Grid driving: responsibilities (1-25 aggressive, 26-50 evasive)")
+    report["figures"] = ["fig3_2_driving.png", "driving_responsibilities.png"]
+    report["setup"] = {"lanes": task.n_lanes, "states": task.mdp.n_states,
+                       "features": int(task.features.shape[-1]), "gamma": GAMMA,
+                       "demonstrations": f"{n_per_style} aggressive + {n_per_style} evasive, "
+                                         f"length {length}", "alpha": alpha, "seed": seed}
+    return report
+
+
+def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: bool = True,
+                  n_per_style: int = 25) -> dict:
+    """The continuous highway simulator: potential-field demonstrations, discretised, then
+    clustered."""
+    rng = np.random.default_rng(seed)
+    task = highway.highway_task()
+    rolls, discs, style = highway.generate_highway_demonstrations(task, n_per_style=n_per_style,
+                                                                  seed=rng)
+    demos = [irl.Trajectory(d.states, d.actions) for d in discs]
+    names = ("aggressive", "evasive")
+    report, res, _ = _cluster_report(task.mdp, task.features, demos, style, names,
+                                     alpha=alpha, seed=rng, progress=progress)
+    steps = sum(len(d.actions) for d in discs)
+    report["discretisation_corrections"] = float(sum(d.corrections for d in discs) / steps)
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9))
+    for ax, (k, title) in zip(axes, [(0, "aggressive (potential field), demonstration 1"),
+                                     (1, "aggressive, demonstration 2"),
+                                     (n_per_style, "evasive (potential field), demonstration 1"),
+                                     (n_per_style + 1, "evasive, demonstration 2")]):
+        highway.plot_highway(rolls[k], ax, title=title)
+    fig.tight_layout()
+    fig.savefig(out / "fig3_4_3_5_highway.png", dpi=100)
+    plt.close(fig)
+    _plot_responsibilities(np.asarray(res.responsibilities), out / "highway_responsibilities.png",
+                           title="Highway: responsibilities (1-25 aggressive, 26-50 evasive)")
+    report["figures"] = ["fig3_4_3_5_highway.png", "highway_responsibilities.png"]
+    report["setup"] = {"cells": "4.6 m x 4 m", "states": task.mdp.n_states, "gamma": GAMMA,
+                       "demonstrations": f"{n_per_style} aggressive + {n_per_style} evasive",
+                       "alpha": alpha, "seed": seed}
+    return report
+
+
+# ----------------------------------------------------------------------------- entry point
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    return x
+
+
+def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100, seed: int = 0,
+                       executor: Any = None, progress: bool = True, alpha: float = 3.0,
+                       parts: tuple[str, ...] = ("gridworld", "driving", "highway"),
+                       max_iter: int | None = None) -> dict:
+    """Run the chapter-3 experiments and write ``out/chapter3.json`` and the figures.
+
+    Args:
+        out: output folder (created).
+        runs: runs of each algorithm on the grid world (thesis: 100).
+        seed: master seed (every run derives its own, so results do not depend on where the
+            runs execute).
+        executor: where the grid-world runs go (see :func:`ltlrl.experiments.sweep`).
+        progress: progress bars.
+        alpha: the CRP concentration (thesis: 3).
+        parts: any of ``"gridworld"``, ``"driving"``, ``"highway"``.
+        max_iter: cap on EM iterations / sweeps per grid-world run (default: the algorithms').
+
+    Returns:
+        The dictionary written to ``chapter3.json``.
+    """
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise ValueError(f"Expected a positive number of runs, got {runs!r}")
+    unknown = set(parts) - {"gridworld", "driving", "highway"}
+    if unknown:
+        raise ValueError(f"Expected parts among gridworld, driving, highway, got {sorted(unknown)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    result: dict[str, Any] = {"thesis": {
+        "gridworld": "parametric BCIRL recovers the four behaviours in about 25% of 100 runs, "
+                     "non-parametric BCIRL always; learned policy [0.5, 0, 0, 0.5] with "
+                     "variance [0.05, 0, 0, 0.05]; MaxEnt IRL learns [0.25]*4",
+        "highway": "five clusters of 21, 19, 5, 4, 1 demonstrations; likelihood 0.28 "
+                   "(BCIRL) against 0.09 (MaxEnt IRL)"}}
+    if "gridworld" in parts:
+        result["gridworld"] = gridworld_study(out, runs=int(runs), seed=seed, executor=executor,
+                                              progress=progress, alpha=alpha, max_iter=max_iter)
+    if "driving" in parts:
+        result["driving"] = driving_study(out, seed=seed, alpha=alpha, progress=progress)
+    if "highway" in parts:
+        result["highway"] = highway_study(out, seed=seed, alpha=alpha, progress=progress)
+    result["seconds"] = time.perf_counter() - t0
+    try:
+        from importlib.metadata import version
+
+        result["ltlrl_version"] = version("ltlrl")
+    except Exception:  # pragma: no cover - not installed
+        result["ltlrl_version"] = None
+    result = _jsonable(result)
+    (out / "chapter3.json").write_text(json.dumps(result, indent=1), encoding="utf-8")
+    return result
+
+
+def summary_lines(result: dict) -> list[str]:
+    """A few human-readable lines about a :func:`reproduce_chapter3` result."""
+    lines = []
+    g = result.get("gridworld")
+    if g:
+        for name in ("parametric", "nonparametric"):
+            s = g["summary"][name]
+            if s.get("runs"):
+                lines.append(f"grid world, {name} BCIRL: recovered the four behaviours in "
+                             f"{s['recovered']}/{s['runs']} runs ({s['recovery_rate']:.0%}), "
+                             f"mean ARI {s['ari_mean']:.3f}, clusters {s['n_clusters_histogram']}")
+    for part in ("driving", "highway"):
+        d = result.get(part)
+        if d:
+            lines.append(f"{part}: {d['n_clusters']} clusters of sizes {d['sizes']} (ARI "
+                         f"{d['ari']:.3f}); likelihood BCIRL {d['likelihood_bcirl']:.3f} vs "
+                         f"MaxEnt {d['likelihood_maxent']:.3f}")
+    return lines

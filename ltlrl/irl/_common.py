@@ -1,0 +1,285 @@
+"""Shared input checks and packed data for the IRL algorithms (not public).
+
+Every algorithm of :mod:`ltlrl.irl` takes an MDP-like object (``n_states``, ``n_actions``,
+``transitions`` CSR ``(S*A, S)`` with row ``s*A + a``, ``initial``: a ``LabelledMDP`` or a
+``ProductMDP``), features ``(S, A, d)`` or ``(S, d)`` (dense numpy, or scipy.sparse
+``(S*A, d)`` / ``(S, d)`` for large one-hot features) and a list of :class:`Trajectory`.
+This module validates them once and packs the demonstrations into flat arrays and sparse
+count matrices so that the algorithms are sparse matrix products.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from ltlrl.irl.trajectories import Trajectory, as_trajectories
+
+SeedLike = int | np.random.Generator | np.random.SeedSequence | None
+
+#: Probabilities below this are treated as 0 when taking logs of policies.
+LOG_FLOOR = 1e-300
+
+
+def as_generator(seed: SeedLike) -> np.random.Generator:
+    """``np.random.default_rng(seed)`` with a clear error for anything else."""
+    if isinstance(seed, (bool, np.bool_)):
+        raise ValueError(f"Expected an int, a numpy Generator or None as seed, got {seed!r}")
+    if seed is None or isinstance(seed, (int, np.integer, np.random.Generator,
+                                         np.random.SeedSequence)):
+        return np.random.default_rng(seed)
+    raise ValueError(f"Expected an int, a numpy Generator or None as seed, got "
+                     f"{type(seed).__name__}")
+
+
+def check_gamma(gamma: Any, *, allow_one: bool = True) -> float:
+    if isinstance(gamma, (bool, np.bool_)) or not isinstance(gamma, (int, float, np.integer,
+                                                                      np.floating)):
+        raise ValueError(f"Expected a discount factor gamma in (0, 1], got {gamma!r}")
+    g = float(gamma)
+    if not (0.0 < g <= 1.0) or (not allow_one and g == 1.0):
+        rng = "(0, 1]" if allow_one else "(0, 1)"
+        raise ValueError(f"Expected a discount factor gamma in {rng}, got {g}")
+    return g
+
+
+def check_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                      np.floating)):
+        raise ValueError(f"Expected a {'non-negative' if allow_zero else 'positive'} number for "
+                         f"{name}, got {value!r}")
+    v = float(value)
+    ok = (v >= 0 if allow_zero else v > 0) and np.isfinite(v)
+    if not ok:
+        raise ValueError(f"Expected a {'non-negative' if allow_zero else 'positive'} number for "
+                         f"{name}, got {v}")
+    return v
+
+
+def check_count(value: Any, name: str, *, minimum: int = 1) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"Expected an integer {name} >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"Expected an integer {name} >= {minimum}, got {value}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class Model:
+    """Arrays of an MDP-like object: ``S``, ``A``, CSR ``P`` ``(S*A, S)``."""
+
+    n_states: int
+    n_actions: int
+    P: sp.csr_matrix
+
+
+def check_mdp(mdp: Any) -> Model:
+    """Check the attributes of an MDP-like object (the full validation is the MDP's own)."""
+    for attr in ("n_states", "n_actions", "transitions"):
+        if not hasattr(mdp, attr):
+            raise ValueError(f"Expected an MDP-like object with n_states, n_actions, transitions "
+                             f"and initial (a LabelledMDP or ProductMDP), got "
+                             f"{type(mdp).__name__} without {attr!r}")
+    S, A = mdp.n_states, mdp.n_actions
+    for name, v in (("n_states", S), ("n_actions", A)):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"Expected a positive integer mdp.{name}, got {v!r}")
+    S, A = int(S), int(A)
+    T = mdp.transitions
+    if not sp.issparse(T) or T.shape != (S * A, S):
+        raise ValueError(f"Expected mdp.transitions as a scipy.sparse matrix of shape "
+                         f"(S*A, S) = ({S * A}, {S}), got "
+                         f"{getattr(T, 'shape', type(T).__name__)}")
+    P = T if (sp.isspmatrix_csr(T) and T.dtype == np.float64) else sp.csr_matrix(T, dtype=np.float64)
+    return Model(S, A, P)
+
+
+class Features:
+    """Reward features ``phi(s, a)`` (thesis Sec. 3.4: ``r_theta(s, a) = theta^T phi(s, a)``).
+
+    Stored as a ``(S*A, d)`` matrix (``kind="state_action"``) or, for features ``(S, d)``
+    broadcast over actions, as a ``(S, d)`` matrix (``kind="state"``), dense or sparse.
+    """
+
+    def __init__(self, features: Any, model: Model) -> None:
+        S, A = model.n_states, model.n_actions
+        self.n_states, self.n_actions = S, A
+        if sp.issparse(features):
+            M = sp.csr_matrix(features, dtype=np.float64)
+            if M.shape[0] == S * A:
+                kind = "state_action"
+            elif M.shape[0] == S:
+                kind = "state"
+            else:
+                raise ValueError(f"Expected sparse features of shape (S*A, d) = ({S * A}, d) or "
+                                 f"(S, d) = ({S}, d), got {M.shape}")
+            if M.data.size and not np.all(np.isfinite(M.data)):
+                raise ValueError("Expected finite features, got NaN or inf entries")
+        else:
+            try:
+                F = np.asarray(features, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"Expected features as a numeric array of shape ({S}, {A}, d) or "
+                                 f"({S}, d), got {type(features).__name__}") from None
+            if F.ndim == 3 and F.shape[:2] == (S, A):
+                kind, M = "state_action", F.reshape(S * A, F.shape[2])
+            elif F.ndim == 2 and F.shape[0] == S:
+                kind, M = "state", F
+            else:
+                raise ValueError(f"Expected features of shape ({S}, {A}, d) or ({S}, d), got "
+                                 f"shape {F.shape}")
+            if not np.all(np.isfinite(M)):
+                row = int(np.flatnonzero(~np.all(np.isfinite(M), axis=1))[0])
+                where = (f"state {row // A}, action {row % A}" if kind == "state_action"
+                         else f"state {row}")
+                raise ValueError(f"Expected finite features, got NaN or inf at {where}")
+        if M.shape[1] < 1:
+            raise ValueError("Expected at least one feature (d >= 1), got d = 0")
+        self.kind = kind
+        self.matrix = M
+        self.dim = int(M.shape[1])
+
+    def reward(self, theta: np.ndarray) -> np.ndarray:
+        """``r(s, a) = theta^T phi(s, a)`` as ``(S, A)``."""
+        r = np.asarray(self.matrix @ theta).ravel()
+        if self.kind == "state":
+            return np.repeat(r[:, None], self.n_actions, axis=1)
+        return r.reshape(self.n_states, self.n_actions)
+
+    def expectation(self, D: np.ndarray) -> np.ndarray:
+        """``sum_{s,a} D(s, a) phi(s, a)`` (Eq. 3.37) for ``D`` ``(S, A)`` or ``(K, S, A)``."""
+        D = np.asarray(D)
+        lead = D.shape[:-2]
+        flat = D.reshape(-1, self.n_states, self.n_actions)
+        if self.kind == "state":
+            X = flat.sum(axis=2)                      # (K, S)
+        else:
+            X = flat.reshape(flat.shape[0], -1)       # (K, S*A)
+        out = np.asarray((self.matrix.T @ X.T)).T     # (K, d)
+        return out.reshape(*lead, self.dim)
+
+    def per_pair(self) -> np.ndarray:
+        """Dense ``(S*A, d)`` features (small models only)."""
+        M = self.matrix.toarray() if sp.issparse(self.matrix) else self.matrix
+        if self.kind == "state":
+            M = np.repeat(M, self.n_actions, axis=0)
+        return M
+
+
+@dataclass(frozen=True)
+class Demos:
+    """Demonstrations packed into flat arrays (one entry per action step).
+
+    Attributes:
+        trajectories: the list of :class:`Trajectory`.
+        n: number of demonstrations.
+        lengths: ``(n,)`` number of actions of each demonstration.
+        starts: ``(n,)`` first state of each demonstration.
+        demo, step, state, action, next_state: ``(N,)`` over all steps.
+        counts: CSR ``(n, S*A)``, undiscounted state-action counts per demonstration.
+        log_dynamics: ``(n,)``, ``sum_t log P(s_{t+1} | s_t, a_t)``.
+    """
+
+    trajectories: list[Trajectory]
+    n: int
+    lengths: np.ndarray
+    starts: np.ndarray
+    demo: np.ndarray
+    step: np.ndarray
+    state: np.ndarray
+    action: np.ndarray
+    next_state: np.ndarray
+    counts: sp.csr_matrix
+    log_dynamics: np.ndarray
+
+
+def pack_demos(demos: Any, model: Model) -> Demos:
+    """Validate demonstrations against the MDP and pack them.
+
+    Raises ValueError naming the demonstration index and step of a state or action out of
+    range, or of a transition with probability 0 under the MDP.
+    """
+    trajs = as_trajectories(demos)
+    S, A, P = model.n_states, model.n_actions, model.P
+    n = len(trajs)
+    lengths = np.array([len(t) for t in trajs], dtype=np.int64)
+    for i, t in enumerate(trajs):
+        st, ac = t.states, t.actions
+        bad = np.flatnonzero((st < 0) | (st >= S))
+        if bad.size:
+            raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected a state in "
+                             f"[0, {S}), got {int(st[bad[0]])}")
+        bad = np.flatnonzero((ac < 0) | (ac >= A))
+        if bad.size:
+            raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected an action in "
+                             f"[0, {A}), got {int(ac[bad[0]])}")
+    starts = np.array([int(t.states[0]) for t in trajs], dtype=np.int64)
+    N = int(lengths.sum())
+    demo = np.repeat(np.arange(n, dtype=np.int64), lengths)
+    if N:
+        step = np.concatenate([np.arange(L, dtype=np.int64) for L in lengths])
+        state = np.concatenate([t.states[:-1] for t in trajs]).astype(np.int64)
+        action = np.concatenate([t.actions for t in trajs]).astype(np.int64)
+        next_state = np.concatenate([t.states[1:] for t in trajs]).astype(np.int64)
+    else:
+        step = state = action = next_state = np.zeros(0, dtype=np.int64)
+    rows = state * A + action
+    probs = np.asarray(P[rows, next_state]).ravel() if N else np.zeros(0)
+    bad = np.flatnonzero(probs <= 0)
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"demonstration {int(demo[k])}, step {int(step[k])}: expected a possible "
+                         f"move, got state {int(state[k])} --action {int(action[k])}--> state "
+                         f"{int(next_state[k])}, which has probability 0 in the MDP")
+    log_dyn = np.bincount(demo, weights=np.log(probs), minlength=n) if N else np.zeros(n)
+    counts = sp.csr_matrix((np.ones(N), (demo, rows)), shape=(n, S * A))
+    counts.sum_duplicates()
+    return Demos(trajs, n, lengths, starts, demo, step, state, action, next_state, counts,
+                 log_dyn)
+
+
+def discounted_counts(d: Demos, gamma: float, n_sa: int, A: int) -> sp.csr_matrix:
+    """CSR ``(n, S*A)``: ``sum_t gamma^t 1(s_t = s, a_t = a)`` per demonstration (Eq. 3.38)."""
+    w = gamma ** d.step.astype(np.float64)
+    m = sp.csr_matrix((w, (d.demo, d.state * A + d.action)), shape=(d.n, n_sa))
+    m.sum_duplicates()
+    return m
+
+
+def check_responsibilities(responsibilities: Any, n: int) -> tuple[np.ndarray, bool]:
+    """Responsibilities ``(n,)`` or ``(n, K)`` as ``(n, K)`` plus whether the input was 1-d."""
+    if responsibilities is None:
+        return np.ones((n, 1)), True
+    try:
+        b = np.asarray(responsibilities, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected responsibilities as a numeric array of shape ({n},) or "
+                         f"({n}, K), got {type(responsibilities).__name__}") from None
+    single = b.ndim == 1
+    if single:
+        b = b[:, None]
+    if b.ndim != 2 or b.shape[0] != n:
+        raise ValueError(f"Expected responsibilities of shape ({n},) or ({n}, K) (one row per "
+                         f"demonstration), got shape {np.shape(responsibilities)}")
+    if not np.all(np.isfinite(b)) or np.any(b < 0):
+        i = int(np.flatnonzero(~np.all(np.isfinite(b) & (b >= 0), axis=1))[0])
+        raise ValueError(f"demonstration {i}: expected non-negative finite responsibilities, "
+                         f"got {b[i].tolist()}")
+    return b, single
+
+
+def log_policy(policy: np.ndarray) -> np.ndarray:
+    """``log pi`` with zeros mapped to ``log(1e-300)`` (finite)."""
+    return np.log(np.maximum(policy, LOG_FLOOR))
+
+
+def soft_vi():
+    """``ltlrl.learners.soft_value_iteration`` (imported lazily)."""
+    try:
+        from ltlrl.learners import soft_value_iteration
+    except ImportError:  # pragma: no cover - until the learners package exports it
+        from ltlrl.learners.dp import soft_value_iteration
+    return soft_value_iteration

@@ -1,0 +1,231 @@
+"""Input checks shared by the tabular learners (not public).
+
+Every algorithm of :mod:`ltlrl.learners` accepts any *MDP-like* object with ``n_states``,
+``n_actions``, ``transitions`` (scipy.sparse CSR of shape ``(S*A, S)``, row ``s*A + a``) and
+``initial`` (a :class:`~ltlrl.product.LabelledMDP`, a ``ProductMDP`` or a plain namespace).
+Rewards are arrays of shape ``(S, A)`` or ``(S,)`` (broadcast over actions); terminal states are
+a boolean mask ``(S,)``. Bad input raises :class:`ValueError` worded "Expected X, got Y".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+#: Tolerance on the row sums of ``P`` accepted by :func:`check_mdp`.
+ROW_SUM_TOLERANCE = 1e-8
+
+SeedLike = int | np.random.Generator | np.random.SeedSequence | None
+
+
+def as_generator(seed: SeedLike) -> np.random.Generator:
+    """``np.random.default_rng(seed)``, with a clear error for anything else."""
+    if isinstance(seed, (bool, np.bool_)):
+        raise ValueError(f"Expected an int, a numpy Generator or a SeedSequence as seed, got {seed!r}")
+    if seed is None or isinstance(seed, (int, np.integer, np.random.Generator,
+                                         np.random.SeedSequence)):
+        return np.random.default_rng(seed)
+    raise ValueError("Expected an int, a numpy Generator or a SeedSequence as seed, "
+                     f"got {type(seed).__name__}")
+
+
+@dataclass(frozen=True)
+class Model:
+    """The arrays of an MDP-like object, checked once.
+
+    Attributes:
+        n_states: ``S``.
+        n_actions: ``A``.
+        P: CSR ``(S*A, S)`` float64 with sorted indices and no explicit zeros.
+        initial: ``(S,)`` initial distribution.
+    """
+
+    n_states: int
+    n_actions: int
+    P: sp.csr_matrix
+    initial: np.ndarray
+
+
+def _int_attr(mdp: Any, name: str) -> int:
+    if not hasattr(mdp, name):
+        raise ValueError(f"Expected an MDP-like object with attribute {name!r} "
+                         f"(n_states, n_actions, transitions, initial), got {type(mdp).__name__}")
+    value = getattr(mdp, name)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"Expected a positive integer mdp.{name}, got {value!r}")
+    return int(value)
+
+
+def initial_distribution(initial: Any, n_states: int) -> np.ndarray:
+    """An initial state (int) or distribution (array ``(S,)``) as a distribution ``(S,)``."""
+    if isinstance(initial, (int, np.integer)) and not isinstance(initial, (bool, np.bool_)):
+        if not 0 <= int(initial) < n_states:
+            raise ValueError(f"Expected an initial state in [0, {n_states}), got {int(initial)}")
+        d = np.zeros(n_states)
+        d[int(initial)] = 1.0
+        return d
+    d = np.asarray(initial, dtype=np.float64)
+    if d.shape != (n_states,):
+        raise ValueError(f"Expected an initial state (int) or a distribution of shape ({n_states},), "
+                         f"got {initial!r}")
+    if not np.all(np.isfinite(d)) or np.any(d < 0) or abs(d.sum() - 1.0) > ROW_SUM_TOLERANCE:
+        raise ValueError(f"Expected a non-negative initial distribution summing to 1, got sum "
+                         f"{d.sum():.12g}")
+    return d
+
+
+_MODEL_CACHE_ATTR = "_ltlrl_learners_model"
+
+
+def check_mdp(mdp: Any) -> Model:
+    """Validate an MDP-like object and return its arrays (:class:`Model`).
+
+    Raises ValueError naming the state and action of a row that is not a distribution.
+    """
+    if isinstance(mdp, Model):
+        return mdp
+    S = _int_attr(mdp, "n_states")
+    A = _int_attr(mdp, "n_actions")
+    if not hasattr(mdp, "transitions"):
+        raise ValueError(f"Expected an MDP-like object with attribute 'transitions', "
+                         f"got {type(mdp).__name__}")
+    T = mdp.transitions
+    if not sp.issparse(T):
+        raise ValueError("Expected mdp.transitions to be a scipy.sparse matrix of shape "
+                         f"({S * A}, {S}), got {type(T).__name__}")
+    if T.shape != (S * A, S):
+        raise ValueError(f"Expected mdp.transitions of shape (S*A, S) = ({S * A}, {S}), "
+                         f"got {T.shape}")
+    P = T if (sp.isspmatrix_csr(T) and T.dtype == np.float64) else sp.csr_matrix(T, dtype=np.float64)
+    if not P.has_canonical_format or (P.data.size and np.any(P.data == 0)):
+        P = P.copy()
+        P.sum_duplicates()
+        P.eliminate_zeros()
+        P.sort_indices()
+    data = P.data
+    if data.size and (not np.all(np.isfinite(data)) or np.any(data < 0)):
+        k = int(np.flatnonzero(~np.isfinite(data) | (data < 0))[0])
+        row = int(np.searchsorted(P.indptr, k, side="right") - 1)
+        s, a = divmod(row, A)
+        raise ValueError(f"Expected finite non-negative probabilities, got "
+                         f"P({int(P.indices[k])} | s={s}, a={a}) = {data[k]}")
+    sums = np.asarray(P.sum(axis=1)).ravel()
+    bad = np.flatnonzero(np.abs(sums - 1.0) > ROW_SUM_TOLERANCE)
+    if bad.size:
+        s, a = divmod(int(bad[0]), A)
+        raise ValueError(f"Expected the transition probabilities of state {s}, action {a} to sum "
+                         f"to 1, got {sums[bad[0]]:.12g}")
+    if not hasattr(mdp, "initial"):
+        raise ValueError(f"Expected an MDP-like object with attribute 'initial', "
+                         f"got {type(mdp).__name__}")
+    return Model(S, A, P, initial_distribution(mdp.initial, S))
+
+
+def reward_array(reward: Any, model: Model, name: str = "reward") -> np.ndarray:
+    """A reward ``(S,)`` or ``(S, A)`` as a float ``(S, A)`` array (a new array)."""
+    S, A = model.n_states, model.n_actions
+    try:
+        r = np.array(reward, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected {name} as a numeric array of shape ({S}, {A}) or ({S},), "
+                         f"got {type(reward).__name__}") from None
+    if r.shape == (S,):
+        r = np.repeat(r[:, None], A, axis=1)
+    elif r.shape != (S, A):
+        raise ValueError(f"Expected {name} of shape ({S}, {A}) or ({S},), got shape {r.shape}")
+    if np.any(np.isnan(r)) or np.any(r == np.inf):
+        s, a = map(int, np.argwhere(np.isnan(r) | (r == np.inf))[0])
+        raise ValueError(f"Expected finite {name} (or -inf to forbid an action), got "
+                         f"{r[s, a]} at state {s}, action {a}")
+    return r
+
+
+def terminal_mask(terminal: Any, model: Model) -> np.ndarray:
+    """``None`` or a boolean mask / index list as a boolean ``(S,)`` array."""
+    S = model.n_states
+    if terminal is None:
+        return np.zeros(S, dtype=bool)
+    t = np.asarray(terminal)
+    if t.dtype == bool:
+        if t.shape != (S,):
+            raise ValueError(f"Expected a boolean terminal mask of shape ({S},), got shape {t.shape}")
+        return t.copy()
+    if t.ndim == 1 and (t.size == 0 or np.issubdtype(t.dtype, np.integer)):
+        if t.size and (t.min() < 0 or t.max() >= S):
+            raise ValueError(f"Expected terminal state indices in [0, {S}), got {t.min()}..{t.max()}")
+        m = np.zeros(S, dtype=bool)
+        m[t] = True
+        return m
+    raise ValueError(f"Expected terminal as a boolean mask of shape ({S},) or a list of state "
+                     f"indices, got {terminal!r}")
+
+
+def check_gamma(gamma: Any, *, allow_one: bool = True) -> float:
+    if isinstance(gamma, (bool, np.bool_)) or not isinstance(gamma, (int, float, np.floating,
+                                                                      np.integer)):
+        raise ValueError(f"Expected a discount factor gamma in (0, 1], got {gamma!r}")
+    g = float(gamma)
+    upper_ok = g <= 1.0 if allow_one else g < 1.0
+    if not (0.0 <= g and upper_ok):
+        rng = "[0, 1]" if allow_one else "[0, 1)"
+        raise ValueError(f"Expected a discount factor gamma in {rng}, got {g}")
+    return g
+
+
+def check_positive(value: Any, name: str) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.floating,
+                                                                      np.integer)):
+        raise ValueError(f"Expected a positive number for {name}, got {value!r}")
+    v = float(value)
+    if not (v > 0 and np.isfinite(v)):
+        raise ValueError(f"Expected a positive number for {name}, got {v}")
+    return v
+
+
+def check_count(value: Any, name: str, *, minimum: int = 1) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"Expected an integer {name} >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"Expected an integer {name} >= {minimum}, got {value}")
+    return int(value)
+
+
+def policy_matrix(policy: Any, model: Model) -> np.ndarray:
+    """A policy as a row-stochastic ``(S, A)`` array.
+
+    Accepts ``(S,)`` integer actions (deterministic) or ``(S, A)`` probabilities.
+    """
+    S, A = model.n_states, model.n_actions
+    p = np.asarray(policy)
+    if p.shape == (S,) and (np.issubdtype(p.dtype, np.integer)):
+        if p.size and (p.min() < 0 or p.max() >= A):
+            s = int(np.flatnonzero((p < 0) | (p >= A))[0])
+            raise ValueError(f"Expected actions in [0, {A}), got {int(p[s])} at state {s}")
+        out = np.zeros((S, A))
+        out[np.arange(S), p] = 1.0
+        return out
+    if p.shape != (S, A):
+        raise ValueError(f"Expected a policy of shape ({S},) (integer actions) or ({S}, {A}) "
+                         f"(probabilities), got shape {p.shape} with dtype {p.dtype}")
+    p = p.astype(np.float64)
+    if not np.all(np.isfinite(p)) or np.any(p < 0):
+        s = int(np.flatnonzero(~np.all(np.isfinite(p) & (p >= 0), axis=1))[0])
+        raise ValueError(f"Expected non-negative finite policy probabilities, got {p[s].tolist()} "
+                         f"at state {s}")
+    sums = p.sum(axis=1)
+    bad = np.flatnonzero(np.abs(sums - 1.0) > 1e-6)
+    if bad.size:
+        raise ValueError(f"Expected policy probabilities to sum to 1 in every state, got "
+                         f"{sums[bad[0]]:.9g} at state {int(bad[0])}")
+    return p / sums[:, None]
+
+
+def policy_operator(pi: np.ndarray, model: Model) -> sp.csr_matrix:
+    """The sparse ``(S, S*A)`` matrix ``Pi`` with ``Pi[s, s*A + a] = pi(a|s)``."""
+    S, A = model.n_states, model.n_actions
+    rows = np.repeat(np.arange(S), A)
+    cols = np.arange(S * A)
+    return sp.csr_matrix((pi.ravel(), (rows, cols)), shape=(S, S * A))

@@ -1,0 +1,158 @@
+"""Tabular actor-critic with an optional critic initialisation (thesis Sec. 4.4, Algorithm).
+
+Policy (Eq. 4.34): a softmax with one parameter ``theta[z, a]`` per product state ``z = (s, q)``
+and action, initialised to zero (uniform policy). Each iteration:
+
+2. roll the system out ``m`` times for ``T + 1`` time steps (``T`` transitions; all ``m``
+   rollouts are sampled together, vectorised, from the CSR rows);
+3. policy update ``theta += alpha / m * sum_i sum_t grad log pi(a_t | z_t) * delta_t`` with the
+   TD error ``delta_t = r_t + gamma * V(z_{t+1}) - V(z_t)`` (Eq. 2.51);
+4. critic update ``V(z_t) += beta * delta_t``. The ``m`` rollouts are processed as one batch: a
+   state visited ``k`` times in the batch moves by ``beta`` times the *mean* of its ``k`` TD
+   errors (stable for any number of visits; the sequential per-sample form of the thesis would
+   move it by up to ``k * beta * delta``).
+
+``critic_init`` is step 1's value initialisation (Eq. 4.33 via :func:`ltlrl.shaping.critic_init`,
+or any ``(S,)`` array); without it the critic starts at zero. Terminal states have value 0
+(there is no reward after entering them), whatever the initial array says there. An optional
+``potential`` adds potential-based shaping ``gamma * phi(z') - phi(z)`` (Eq. 4.1, ``phi = 0`` on
+terminal states) to the learner's reward; statistics always report the task reward.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ltlrl.learners._common import (SeedLike, as_generator, check_count, check_gamma,
+                                    check_positive)
+from ltlrl.learners._task import episode_stats, make_task
+from ltlrl.learners.history import TrainingHistory
+from ltlrl.learners.sampling import _run, start_states
+
+__all__ = ["ActorCritic", "softmax"]
+
+
+def softmax(theta: np.ndarray) -> np.ndarray:
+    """Row-wise softmax of ``theta`` ``(S, A)`` (Eq. 4.34), computed stably."""
+    x = theta - theta.max(axis=1, keepdims=True)
+    e = np.exp(x)
+    return e / e.sum(axis=1, keepdims=True)
+
+
+def _state_array(x: Any, S: int, name: str) -> np.ndarray:
+    try:
+        arr = np.array(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected {name} as a float array of shape ({S},), "
+                         f"got {type(x).__name__}") from None
+    if arr.shape != (S,):
+        raise ValueError(f"Expected {name} of shape ({S},) (one value per product state), "
+                         f"got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        s = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise ValueError(f"Expected finite {name}, got {arr[s]} at state {s}")
+    return arr
+
+
+class ActorCritic:
+    """Tabular actor-critic of thesis Sec. 4.4 on a product MDP (or any MDP-like object).
+
+    Args:
+        product: MDP-like object (``ProductMDP`` for a :class:`TaskReward`).
+        reward: a :class:`~ltlrl.learners.TaskReward` (default ``TaskReward()``) or a reward
+            array ``(S, A)`` / ``(S,)`` (then pass ``terminal`` and optionally ``success``).
+        gamma: discount factor.
+        alpha: policy learning rate (step 3).
+        beta: critic learning rate (step 4).
+        rollouts: ``m``, episodes per iteration.
+        horizon: ``T``, maximal steps per episode (``T + 1`` time steps).
+        critic_init: ``(S,)`` initial critic values, or ``None`` for zeros.
+        potential: optional ``(S,)`` potential for reward shaping (Eq. 4.1).
+        terminal, success: masks ``(S,)`` for array rewards.
+        seed: int or numpy Generator.
+
+    Attributes:
+        theta: ``(S, A)`` policy parameters; ``value``: ``(S,)`` critic; ``policy``: ``(S, A)``.
+    """
+
+    def __init__(self, product: Any, reward: Any = None, *, gamma: float = 0.95,
+                 alpha: float = 10.0, beta: float = 0.5, rollouts: int = 10, horizon: int = 100,
+                 critic_init: Any = None, potential: Any = None, terminal: Any = None,
+                 success: Any = None, seed: SeedLike = None) -> None:
+        self.task = make_task(product, reward, terminal=terminal, success=success)
+        S, A = self.task.model.n_states, self.task.model.n_actions
+        self.gamma = check_gamma(gamma)
+        self.alpha = check_positive(alpha, "alpha")
+        self.beta = check_positive(beta, "beta")
+        if self.beta > 1.0:
+            raise ValueError(f"Expected a critic learning rate beta in (0, 1], got {self.beta}")
+        self.rollouts = check_count(rollouts, "rollouts")
+        self.horizon = check_count(horizon, "horizon")
+        self.rng = as_generator(seed)
+        self.theta = np.zeros((S, A))
+        v0 = np.zeros(S) if critic_init is None else _state_array(critic_init, S, "critic_init")
+        self.value = v0.copy()
+        self.value[self.task.terminal] = 0.0
+        phi = np.zeros(S) if potential is None else _state_array(potential, S, "potential")
+        self.potential = phi.copy()
+        self.potential[self.task.terminal] = 0.0
+        self.steps = 0
+        self._records: list[dict[str, float]] = []
+
+    @property
+    def policy(self) -> np.ndarray:
+        """The current softmax policy ``(S, A)`` (Eq. 4.34)."""
+        return softmax(self.theta)
+
+    def iterate(self) -> dict[str, float]:
+        """One iteration (steps 2-4); returns the iteration's episode statistics."""
+        task, g = self.task, self.gamma
+        S, A = task.model.n_states, task.model.n_actions
+        pi = self.policy
+        starts = start_states(task.model, None, self.rollouts, self.rng)
+        ro = _run(task.sampler, np.cumsum(pi, axis=1), starts, self.horizon, task.terminal,
+                  self.rng)
+        act = ro.active
+        z = ro.states[:, :-1][act]
+        a = ro.actions[act]
+        z1 = ro.states[:, 1:][act]
+        r = task.step_rewards(z, a, z1)
+        live1 = ~task.terminal[z1]
+        shaped = r + g * self.potential[z1] * live1 - self.potential[z]
+        delta = shaped + g * self.value[z1] * live1 - self.value[z]
+        # step 3: grad log pi(a|z) = onehot(a) - pi(.|z)
+        sum_delta = np.bincount(z, weights=delta, minlength=S)
+        grad = np.bincount(z * A + a, weights=delta, minlength=S * A).reshape(S, A)
+        grad -= pi * sum_delta[:, None]
+        self.theta += (self.alpha / self.rollouts) * grad
+        # step 4: batched TD(0) critic update (mean TD error per visited state)
+        visits = np.bincount(z, minlength=S)
+        seen = visits > 0
+        self.value[seen] += self.beta * sum_delta[seen] / visits[seen]
+        self.steps += ro.steps
+        rec = episode_stats(task, ro, r, g)
+        self._records.append(rec)
+        return rec
+
+    def train(self, iterations: int, *, progress: bool = True) -> TrainingHistory:
+        """Run ``iterations`` iterations (continuing from the current parameters).
+
+        Returns the :class:`TrainingHistory` of all iterations run so far (per iteration: mean
+        return, success rate, ...; the final policy ``(S, A)`` and critic ``(S,)``).
+        """
+        iterations = check_count(iterations, "iterations", minimum=0)
+        bar = tqdm(range(iterations), desc="actor-critic", disable=not progress, leave=False)
+        for _ in bar:
+            rec = self.iterate()
+            if progress:
+                bar.set_postfix(ret=f"{rec['mean_return']:.2f}", succ=f"{rec['success_rate']:.2f}",
+                                refresh=False)
+        return self.history()
+
+    def history(self) -> TrainingHistory:
+        return TrainingHistory.from_records(
+            self._records, episodes_per_iteration=self.rollouts, policy=self.policy,
+            value=self.value.copy(), steps=self.steps, extra={"theta": self.theta.copy()})

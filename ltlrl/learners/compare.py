@@ -1,0 +1,450 @@
+"""Compare learner variants on one product MDP over many seeds (thesis Sec. 4.5, Fig. 4.3).
+
+A :class:`Variant` names a learner (``"actor_critic"``, ``"q_learning"`` or ``"reinforce"``), its
+critic initialisation / shaping potential and hyperparameters. :func:`compare` trains every
+variant ``runs`` times through any :mod:`concurrent.futures` executor (default: a local process
+pool sized to the machine) and returns a :class:`ComparisonResult` that saves JSON and plots
+learning curves (mean and spread over runs, as thesis Fig. 4.3).
+
+Seeds: ``np.random.SeedSequence(seed).spawn(runs)`` gives one independent seed per run; run ``j``
+of every variant uses the ``j``-th seed (a paired design: variants are compared on common
+random numbers, runs are independent of each other).
+
+``final_success_probability`` of a run is exact: the probability that the run's final policy
+(the stochastic softmax policy for the actor-critic and REINFORCE, the greedy policy for
+Q-learning) reaches an accepting product state before any rejecting or violating one, by a
+sparse linear solve on the product (:func:`~ltlrl.learners.reachability_probability`). For a
+co-safe task read with finite semantics (LTLf) this is the probability that the episode's trace
+satisfies the task; ``pmax`` is the maximum of the same quantity over all policies.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from tqdm.auto import tqdm
+
+from ltlrl.learners._common import check_count, check_mdp
+from ltlrl.learners.actor_critic import ActorCritic
+from ltlrl.learners.dp import max_reachability_probability, reachability_probability
+from ltlrl.learners.policy_gradient import reinforce
+from ltlrl.learners.q_learning import QLearning
+from ltlrl.learners.reward import TaskReward
+
+__all__ = ["Variant", "VariantResult", "ComparisonResult", "compare", "LEARNERS"]
+
+LEARNERS = ("actor_critic", "q_learning", "reinforce")
+
+_HYPER = {
+    "actor_critic": {"gamma", "alpha", "beta", "rollouts", "horizon"},
+    "q_learning": {"gamma", "alpha", "epsilon", "rollouts", "horizon"},
+    "reinforce": {"gamma", "alpha", "beta", "rollouts", "horizon", "baseline"},
+}
+
+#: A critic initialisation / potential: an ``(S,)`` array, a method name of
+#: :func:`ltlrl.shaping.critic_init` (``"thesis"``, ``"product"``), ``"zero"``, or a callable
+#: ``f(product, gamma) -> (S,) array``.
+StateValues = np.ndarray | str | Callable[[Any, float], np.ndarray] | None
+
+
+@dataclass(frozen=True, eq=False)
+class Variant:
+    """One learner configuration of a comparison.
+
+    Attributes:
+        name: label in results and plots.
+        learner: ``"actor_critic"`` (thesis Sec. 4.4), ``"q_learning"`` or ``"reinforce"``.
+        critic_init: the initial critic (actor-critic; for Q-learning it initialises every
+            action's Q-value): ``None``/``"zero"``, an ``(S,)`` array, a
+            :func:`ltlrl.shaping.critic_init` method name, or ``f(product, gamma)``.
+        potential: optional shaping potential (Eq. 4.1), same forms as ``critic_init``.
+        reward: the :class:`TaskReward` (``None``: the one given to :func:`compare`).
+        hyperparameters: learner keyword arguments: ``gamma``, ``alpha``, ``beta``,
+            ``rollouts`` (episodes per iteration), ``horizon``, ``epsilon`` (Q-learning),
+            ``baseline`` (REINFORCE).
+    """
+
+    name: str
+    learner: str = "actor_critic"
+    critic_init: StateValues = None
+    potential: StateValues = None
+    reward: TaskReward | None = None
+    hyperparameters: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"Expected a non-empty string as variant name, got {self.name!r}")
+        if self.learner not in LEARNERS:
+            raise ValueError(f"Expected learner in {LEARNERS} for variant {self.name!r}, "
+                             f"got {self.learner!r}")
+        unknown = sorted(set(self.hyperparameters) - _HYPER[self.learner])
+        if unknown:
+            raise ValueError(f"Expected hyperparameters of {self.learner} among "
+                             f"{sorted(_HYPER[self.learner])} for variant {self.name!r}, "
+                             f"got {unknown}")
+        if self.reward is not None and not isinstance(self.reward, TaskReward):
+            raise ValueError(f"Expected a TaskReward or None as reward of variant {self.name!r}, "
+                             f"got {type(self.reward).__name__}")
+        if self.learner == "reinforce" and self.critic_init is not None:
+            raise ValueError(f"Expected no critic_init for the reinforce variant {self.name!r} "
+                             "(REINFORCE has no critic)")
+
+    @property
+    def gamma(self) -> float:
+        return float(self.hyperparameters.get("gamma", 0.95))
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-friendly description (arrays and callables by kind)."""
+        def kind(x: Any) -> Any:
+            if x is None or isinstance(x, str):
+                return x
+            if callable(x):
+                return getattr(x, "__name__", "callable")
+            return "array"
+        return {"learner": self.learner, "critic_init": kind(self.critic_init),
+                "potential": kind(self.potential),
+                "reward": None if self.reward is None else self.reward.to_dict(),
+                "hyperparameters": {k: (v if isinstance(v, (int, float, str)) else str(v))
+                                    for k, v in self.hyperparameters.items()}}
+
+
+@dataclass(frozen=True)
+class _ProductArrays:
+    """The picklable part of a product MDP that the workers need."""
+
+    n_states: int
+    n_actions: int
+    transitions: sp.csr_matrix
+    initial: Any
+    accepting: np.ndarray
+    rejecting: np.ndarray
+    violating: np.ndarray
+    violation: str | None
+
+
+def _product_arrays(product: Any) -> _ProductArrays:
+    model = check_mdp(product)
+    S = model.n_states
+    masks = []
+    for name in ("accepting", "rejecting", "violating"):
+        if not hasattr(product, name):
+            raise ValueError(f"Expected a ProductMDP with masks accepting/rejecting/violating, "
+                             f"got {type(product).__name__} without {name!r}")
+        m = np.asarray(getattr(product, name), dtype=bool)
+        if m.shape != (S,):
+            raise ValueError(f"Expected product.{name} of shape ({S},), got {m.shape}")
+        masks.append(m.copy())
+    return _ProductArrays(S, model.n_actions, model.P, product.initial, *masks,
+                          getattr(product, "violation", None))
+
+
+def _resolve(values: StateValues, product: Any, gamma: float, what: str,
+             variant: str) -> np.ndarray | None:
+    S = int(product.n_states)
+    if values is None:
+        return None
+    if isinstance(values, str):
+        if values == "zero":
+            return None
+        from ltlrl.shaping import critic_init  # lower stage; imported lazily
+        arr = critic_init(product, gamma=gamma, method=values)
+    elif callable(values):
+        arr = values(product, gamma)
+    else:
+        arr = values
+    arr = np.array(arr, dtype=np.float64)
+    if arr.shape != (S,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"Expected {what} of variant {variant!r} to give a finite array of shape "
+                         f"({S},) (one value per product state), got shape {arr.shape}")
+    return arr
+
+
+def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
+             critic: np.ndarray | None, potential: np.ndarray | None,
+             hyper: dict[str, Any], iterations: int,
+             seed: np.random.SeedSequence) -> dict[str, Any]:
+    """Train one run and score its final policy (executed in a worker)."""
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    if learner == "actor_critic":
+        agent = ActorCritic(model, reward, critic_init=critic, potential=potential, seed=rng,
+                            **hyper)
+        hist = agent.train(iterations, progress=False)
+    elif learner == "q_learning":
+        q_init = None if critic is None else np.repeat(critic[:, None], model.n_actions, axis=1)
+        agent = QLearning(model, reward, q_init=q_init, potential=potential, seed=rng, **hyper)
+        hist = agent.train(iterations, progress=False)
+    else:
+        hist = reinforce(model, reward, iterations=iterations, seed=rng, progress=False,
+                         **{"gamma": 0.95, **hyper})
+    fail = model.rejecting | model.violating
+    init = int(model.initial)
+    p = reachability_probability(model, hist.policy, model.accepting, avoid=fail)[init]
+    greedy = np.zeros_like(hist.policy)
+    greedy[np.arange(model.n_states), hist.policy.argmax(axis=1)] = 1.0
+    pg = reachability_probability(model, greedy, model.accepting, avoid=fail)[init]
+    return {"mean_return": hist.mean_return, "success_rate": hist.success_rate,
+            "violation_rate": hist.violation_rate, "first_success": hist.first_success,
+            "final_success_probability": float(p), "final_greedy_success_probability": float(pg),
+            "final_value": hist.value, "steps": hist.steps,
+            "seconds": time.perf_counter() - t0}
+
+
+@dataclass(frozen=True)
+class VariantResult:
+    """Results of one variant over all runs.
+
+    Attributes:
+        mean_return: ``(runs, iterations)`` mean task return per iteration.
+        success_rate: ``(runs, iterations)`` fraction of successful episodes per iteration.
+        violation_rate: ``(runs, iterations)``.
+        first_success: per run, the first iteration (0-based) with a successful episode, or
+            ``None``.
+        final_success_probability: ``(runs,)`` exact success probability of the final policy.
+        final_greedy_success_probability: ``(runs,)`` same for its greedy (argmax) version.
+        final_value: ``(runs, S)`` final critic / ``max_a Q`` (or ``None``).
+        steps: ``(runs,)`` environment steps; seconds: ``(runs,)`` wall time per run.
+        description: the variant's :meth:`Variant.describe`.
+    """
+
+    mean_return: np.ndarray
+    success_rate: np.ndarray
+    violation_rate: np.ndarray
+    first_success: list[int | None]
+    final_success_probability: np.ndarray
+    final_greedy_success_probability: np.ndarray
+    final_value: np.ndarray | None
+    steps: np.ndarray
+    seconds: np.ndarray
+    description: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        def rows(a: np.ndarray) -> list:
+            return [[None if not np.isfinite(x) else float(x) for x in r] for r in a]
+        return {"mean_return": rows(self.mean_return), "success_rate": rows(self.success_rate),
+                "first_success": list(self.first_success),
+                "final_success_probability": [float(x) for x in self.final_success_probability],
+                "final_greedy_success_probability":
+                    [float(x) for x in self.final_greedy_success_probability],
+                "violation_rate": rows(self.violation_rate),
+                "steps": [int(x) for x in self.steps],
+                "seconds": [float(x) for x in self.seconds],
+                "description": self.description}
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """All variants of a comparison; :meth:`save_json` writes the issue-4 schema.
+
+    Attributes: ``spec``, ``map`` (strings or ``None``), ``pmax``, ``runs``, ``iterations``,
+    ``seed``, ``variants`` (name -> :class:`VariantResult`), ``semantics``, ``reward``.
+    """
+
+    spec: str | None
+    map: str | None
+    pmax: float
+    runs: int
+    iterations: int
+    seed: int | None
+    variants: dict[str, VariantResult]
+    semantics: str | None = None
+    reward: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"spec": self.spec, "map": self.map, "semantics": self.semantics,
+                "pmax": float(self.pmax), "runs": self.runs, "iterations": self.iterations,
+                "seed": self.seed, "reward": self.reward,
+                "variants": {k: v.to_dict() for k, v in self.variants.items()}}
+
+    def save_json(self, path: str | os.PathLike) -> Path:
+        """Write :meth:`to_dict` as JSON (creating the folder); returns the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=1))
+        return path
+
+    @classmethod
+    def load_json(cls, path: str | os.PathLike) -> ComparisonResult:
+        """Read a file written by :meth:`save_json` (plain JSON, no pickle)."""
+        try:
+            d = json.loads(Path(path).read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"Expected a JSON comparison result in {path}, got invalid JSON at "
+                             f"line {exc.lineno}, column {exc.colno}") from None
+        for key in ("pmax", "runs", "iterations", "variants"):
+            if key not in d:
+                raise ValueError(f"Expected key {key!r} in the comparison result {path}")
+
+        def arr(x: Any) -> np.ndarray:
+            return np.array([[np.nan if v is None else v for v in r] for r in x], dtype=float)
+        variants = {}
+        for name, v in d["variants"].items():
+            runs = len(v["final_success_probability"])
+            variants[name] = VariantResult(
+                mean_return=arr(v["mean_return"]), success_rate=arr(v["success_rate"]),
+                violation_rate=arr(v.get("violation_rate", [[np.nan]] * runs)),
+                first_success=list(v["first_success"]),
+                final_success_probability=np.array(v["final_success_probability"], dtype=float),
+                final_greedy_success_probability=np.array(
+                    v.get("final_greedy_success_probability", [np.nan] * runs), dtype=float),
+                final_value=None, steps=np.array(v.get("steps", [0] * runs)),
+                seconds=np.array(v.get("seconds", [np.nan] * runs), dtype=float),
+                description=v.get("description", {}))
+        return cls(spec=d.get("spec"), map=d.get("map"), pmax=float(d["pmax"]),
+                   runs=int(d["runs"]), iterations=int(d["iterations"]), seed=d.get("seed"),
+                   variants=variants, semantics=d.get("semantics"), reward=d.get("reward"))
+
+    def summary(self) -> str:
+        """A small text table: per variant the final success probability (mean, min), the
+        number of runs reaching 90% of ``pmax``, the median first success."""
+        lines = [f"pmax = {self.pmax:.4f}  ({self.runs} runs x {self.iterations} iterations)",
+                 f"{'variant':<16} {'P(final) mean':>13} {'min':>7} {'>=0.9 pmax':>10} "
+                 f"{'first success (median)':>23}"]
+        for name, v in self.variants.items():
+            p = v.final_success_probability
+            hits = int(np.sum(p >= 0.9 * self.pmax))
+            fs = [x for x in v.first_success if x is not None]
+            med = f"{np.median(fs):.0f} ({len(fs)}/{len(v.first_success)} runs)" if fs else "never"
+            lines.append(f"{name:<16} {p.mean():>13.4f} {p.min():>7.4f} "
+                         f"{hits:>5}/{len(p):<4} {med:>23}")
+        return "\n".join(lines)
+
+    def plot(self, path: str | os.PathLike, *, title: str | None = None) -> Path:
+        """Learning curves as thesis Fig. 4.3: mean return and success rate per iteration,
+        mean over runs with the 10-90% band of the runs; ``pmax`` dashed. Saved as PNG."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+        for i, (name, v) in enumerate(self.variants.items()):
+            colour = f"C{i}"
+            for ax, data in ((axes[0], v.mean_return), (axes[1], v.success_rate)):
+                x = np.arange(data.shape[1])
+                mean = np.nanmean(data, axis=0)
+                lo, hi = np.nanpercentile(data, [10, 90], axis=0)
+                ax.plot(x, mean, color=colour, label=name, lw=1.5)
+                ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
+        axes[1].axhline(self.pmax, color="k", ls="--", lw=1, label="$P_{max}$")
+        axes[0].set_ylabel("mean return per episode")
+        axes[1].set_ylabel("success rate")
+        axes[1].set_ylim(-0.02, 1.02)
+        for ax in axes:
+            ax.set_xlabel("iteration")
+            ax.grid(alpha=0.3)
+        axes[1].legend(loc="best", fontsize=8)
+        fig.suptitle(title or (f"{self.spec}" if self.spec else "learning curves")
+                     + f"  ({self.runs} runs; mean and 10-90% band)", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return path
+
+
+def _default_executor(n_tasks: int) -> ProcessPoolExecutor:
+    workers = max(1, min(n_tasks, os.cpu_count() or 1))
+    return ProcessPoolExecutor(max_workers=workers)
+
+
+def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations: int,
+            seed: int | None, executor: Executor | None = None, reward: TaskReward | None = None,
+            pmax: float | None = None, spec: str | None = None, map: str | None = None,
+            semantics: str | None = None, progress: bool = True) -> ComparisonResult:
+    """Train every variant ``runs`` times for ``iterations`` iterations and score the runs.
+
+    Args:
+        product: a ``ProductMDP`` (any MDP-like object with ``accepting``, ``rejecting`` and
+            ``violating`` masks).
+        variants: :class:`Variant` objects with distinct names.
+        runs: runs per variant; iterations: learner iterations per run (each iteration runs the
+            variant's ``rollouts`` episodes, 10 by default).
+        seed: root seed (``np.random.SeedSequence(seed).spawn(runs)``; run ``j`` of every
+            variant uses seed ``j``).
+        executor: any ``concurrent.futures.Executor`` (e.g. a dask ``client.get_executor()``);
+            default: a local ``ProcessPoolExecutor`` with one worker per core.
+        reward: default :class:`TaskReward` of variants without their own (default
+            ``TaskReward()``: +10 on acceptance, violations terminate).
+        pmax: the maximal success probability if known (e.g. from
+            ``ltlrl.product.max_satisfaction``); by default computed on ``product``.
+        spec, map, semantics: recorded in the result.
+        progress: show a progress bar over finished runs.
+
+    Returns:
+        :class:`ComparisonResult`.
+    """
+    runs = check_count(runs, "runs")
+    iterations = check_count(iterations, "iterations")
+    variants = list(variants)
+    if not variants:
+        raise ValueError("Expected at least one Variant, got none")
+    names = [v.name for v in variants]
+    for v in variants:
+        if not isinstance(v, Variant):
+            raise ValueError(f"Expected Variant objects, got {type(v).__name__}")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"Expected distinct variant names, got duplicates {dup}")
+    reward = TaskReward() if reward is None else reward
+    if not isinstance(reward, TaskReward):
+        raise ValueError(f"Expected a TaskReward, got {type(reward).__name__}")
+    model = _product_arrays(product)
+    fail = model.rejecting | model.violating
+    if pmax is None:
+        pmax = float(max_reachability_probability(model, model.accepting,
+                                                  avoid=fail)[0][int(model.initial)])
+    jobs = []
+    for v in variants:
+        r = v.reward or reward
+        r.arrays(product)  # validates the reward/product combination before any work
+        critic = _resolve(v.critic_init, product, v.gamma, "critic_init", v.name)
+        pot = _resolve(v.potential, product, v.gamma, "potential", v.name)
+        jobs.append((v, r, critic, pot))
+    seeds = np.random.SeedSequence(seed).spawn(runs)
+    own = executor is None
+    pool = _default_executor(len(jobs) * runs) if own else executor
+    out: dict[tuple[int, int], dict[str, Any]] = {}
+    try:
+        futures = {}
+        for i, (v, r, critic, pot) in enumerate(jobs):
+            for j in range(runs):
+                fut = pool.submit(_run_one, model, v.learner, r, critic, pot,
+                                  dict(v.hyperparameters), iterations, seeds[j])
+                futures[fut] = (i, j)
+        bar = tqdm(total=len(futures), desc="compare", disable=not progress)
+        for fut in as_completed(futures):
+            out[futures[fut]] = fut.result()
+            bar.update(1)
+        bar.close()
+    finally:
+        if own:
+            pool.shutdown()
+    results = {}
+    for i, (v, r, _, _) in enumerate(jobs):
+        rs = [out[(i, j)] for j in range(runs)]
+        vals = [x["final_value"] for x in rs]
+        results[v.name] = VariantResult(
+            mean_return=np.stack([x["mean_return"] for x in rs]),
+            success_rate=np.stack([x["success_rate"] for x in rs]),
+            violation_rate=np.stack([x["violation_rate"] for x in rs]),
+            first_success=[x["first_success"] for x in rs],
+            final_success_probability=np.array([x["final_success_probability"] for x in rs]),
+            final_greedy_success_probability=np.array(
+                [x["final_greedy_success_probability"] for x in rs]),
+            final_value=None if any(x is None for x in vals) else np.stack(vals),
+            steps=np.array([x["steps"] for x in rs]),
+            seconds=np.array([x["seconds"] for x in rs]),
+            description={**v.describe(), "reward": r.to_dict()})
+    return ComparisonResult(spec=spec, map=map, pmax=float(pmax), runs=runs,
+                            iterations=iterations, seed=seed, variants=results,
+                            semantics=semantics, reward=reward.to_dict())

@@ -1,0 +1,418 @@
+"""Dynamic programming on sparse MDPs (thesis Sec. 2.2, Eqs. 2.17-2.22; soft VI Sec. 3.4).
+
+All functions take an MDP-like object (``n_states`` S, ``n_actions`` A, ``transitions`` CSR
+``(S*A, S)`` with row ``s*A + a``, ``initial``), a reward of shape ``(S, A)`` or ``(S,)`` and an
+optional boolean ``terminal`` mask ``(S,)``: after entering a terminal state there is no more
+reward and no more value (``V(s) = Q(s, .) = 0`` for terminal ``s``). Expectations over next
+states are sparse products ``P @ v`` reshaped to ``(S, A)``; nothing builds a dense
+``(S, A, S)`` tensor.
+
+- :func:`soft_value_iteration` -- Eqs. 3.1-3.3 with a temperature, in log-sum-exp form.
+- :func:`value_iteration` -- Eq. 2.20 (Bellman optimality, Eq. 2.18/2.19).
+- :func:`policy_evaluation` -- Eq. 2.17 solved exactly as one sparse linear system.
+- :func:`policy_iteration` -- Eqs. 2.21/2.22 with exact evaluation.
+- :func:`reachability_probability` / :func:`max_reachability_probability` -- the probability
+  of reaching a target set before an avoid set (under a policy / maximised over policies); used
+  for the exact success probability of a learned policy on a product MDP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import breadth_first_order
+
+from ltlrl.learners._common import (Model, check_count, check_gamma, check_mdp, check_positive,
+                                    policy_matrix, policy_operator, reward_array, terminal_mask)
+
+__all__ = ["SoftValueResult", "ValueResult", "PolicyValue", "ConvergenceError",
+           "soft_value_iteration", "value_iteration", "policy_evaluation", "policy_iteration",
+           "reachability_probability", "max_reachability_probability", "q_from_v"]
+
+
+class ConvergenceError(RuntimeError):
+    """An iterative method did not reach its tolerance within ``max_iter`` iterations."""
+
+
+@dataclass(frozen=True)
+class SoftValueResult:
+    """Result of :func:`soft_value_iteration`.
+
+    Attributes:
+        q: ``(S, A)`` soft Q-values, Eq. 3.3.
+        v: ``(S,)`` soft values, Eq. 3.1/3.2 (0 on terminal states).
+        policy: ``(S, A)`` maximum-entropy policy ``exp((Q - V) / temperature)``; rows sum to 1
+            (uniform on terminal states).
+        iterations: number of sweeps done.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    policy: np.ndarray
+    iterations: int
+
+
+@dataclass(frozen=True)
+class ValueResult:
+    """Result of :func:`value_iteration` / :func:`policy_iteration`.
+
+    Attributes:
+        q: ``(S, A)`` optimal Q-values (Eq. 4.2 with ``V*``).
+        v: ``(S,)`` optimal values ``V*`` (Eq. 2.18).
+        policy: ``(S,)`` int, a greedy optimal action per state (Eq. 2.19; lowest index on ties).
+        iterations: sweeps (value iteration) or improvement steps (policy iteration).
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    policy: np.ndarray
+    iterations: int
+
+
+@dataclass(frozen=True)
+class PolicyValue:
+    """Result of :func:`policy_evaluation`: ``v`` ``(S,)`` (Eq. 2.17) and ``q`` ``(S, A)``
+    (Eq. 4.2) of the evaluated policy."""
+
+    v: np.ndarray
+    q: np.ndarray
+
+
+def _backup(model: Model, r: np.ndarray, gamma: float, v: np.ndarray,
+            terminal: np.ndarray) -> np.ndarray:
+    """``Q(s, a) = r(s, a) + gamma * sum_s' P(s'|s, a) v(s')``, 0 on terminal states."""
+    q = r + gamma * (model.P @ v).reshape(model.n_states, model.n_actions)
+    q[terminal] = 0.0
+    return q
+
+
+def q_from_v(mdp: Any, reward: Any, v: np.ndarray, *, gamma: float,
+             terminal: Any = None) -> np.ndarray:
+    """``Q(s, a) = r(s, a) + gamma * sum_s' P(s'|s, a) v(s')`` (Eq. 4.2), shape ``(S, A)``."""
+    model = check_mdp(mdp)
+    v = np.asarray(v, dtype=np.float64)
+    if v.shape != (model.n_states,):
+        raise ValueError(f"Expected values of shape ({model.n_states},), got {v.shape}")
+    return _backup(model, reward_array(reward, model), check_gamma(gamma), v,
+                   terminal_mask(terminal, model))
+
+
+def _logsumexp_rows(x: np.ndarray) -> np.ndarray:
+    m = x.max(axis=1)
+    safe = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        return safe + np.log(np.exp(x - safe[:, None]).sum(axis=1))
+
+
+def _check_some_action(r: np.ndarray, terminal: np.ndarray) -> None:
+    dead = np.all(r == -np.inf, axis=1) & ~terminal
+    if np.any(dead):
+        s = int(np.flatnonzero(dead)[0])
+        raise ValueError(f"Expected at least one action with a finite reward in every "
+                         f"non-terminal state, got reward -inf for every action at state {s}")
+
+
+def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: float = 1.0,
+                         terminal: Any = None, tol: float = 1e-10,
+                         max_iter: int = 100_000) -> SoftValueResult:
+    """Soft (maximum-entropy) value iteration, thesis Eqs. 3.1-3.3, with a temperature.
+
+    Iterates ``V(s) <- tau * log sum_a exp(Q(s, a) / tau)`` with
+    ``Q(s, a) = r(s, a) + gamma * sum_s' P(s'|s, a) V(s')`` (computed as the sparse product
+    ``transitions @ V`` reshaped to ``(S, A)``), in log-sum-exp form (the row maximum is
+    subtracted before exponentiating, so large rewards do not overflow). ``temperature=1`` is
+    Eq. 3.1 exactly; as ``temperature -> 0`` the result tends to :func:`value_iteration`.
+    A reward of ``-inf`` forbids an action. Stops when ``max |V_{n+1} - V_n| < tol``.
+
+    Args:
+        mdp: MDP-like object (``n_states``, ``n_actions``, ``transitions``, ``initial``).
+        reward: ``(S, A)`` or ``(S,)`` (broadcast over actions).
+        gamma: discount in ``[0, 1]`` (with ``gamma = 1`` convergence needs terminal states
+            and rewards that make the soft values finite).
+        temperature: ``tau > 0``.
+        terminal: optional boolean mask ``(S,)``; ``V = Q = 0`` there.
+        tol: stopping tolerance on the sup-norm change of ``V``.
+        max_iter: maximal number of sweeps; :class:`ConvergenceError` if exceeded.
+
+    Returns:
+        :class:`SoftValueResult` with ``q (S, A)``, ``v (S,)``, ``policy (S, A)``
+        (``pi(a|s) = exp((Q(s, a) - V(s)) / tau)``, rows sum to 1).
+    """
+    model = check_mdp(mdp)
+    r = reward_array(reward, model)
+    term = terminal_mask(terminal, model)
+    g = check_gamma(gamma)
+    tau = check_positive(temperature, "temperature")
+    tol = check_positive(tol, "tol")
+    max_iter = check_count(max_iter, "max_iter")
+    _check_some_action(r, term)
+    S, A = model.n_states, model.n_actions
+    v = np.zeros(S)
+    delta = np.inf
+    for it in range(1, max_iter + 1):
+        q = _backup(model, r, g, v, term)
+        v_new = tau * _logsumexp_rows(q / tau)
+        v_new[term] = 0.0
+        if not np.all(np.isfinite(v_new)):
+            s = int(np.flatnonzero(~np.isfinite(v_new))[0])
+            raise ConvergenceError(f"Expected finite soft values, got {v_new[s]} at state {s} "
+                                   f"after {it} sweeps (gamma={g}: the values diverge)")
+        delta = float(np.max(np.abs(v_new - v)))
+        v = v_new
+        if delta < tol:
+            break
+    else:
+        raise ConvergenceError(f"Expected soft value iteration to converge to tol={tol:g} within "
+                               f"max_iter={max_iter} sweeps, got a last change of {delta:.3g} "
+                               f"(gamma={g}, temperature={tau})")
+    q = _backup(model, r, g, v, term)
+    logits = q / tau
+    logits[term] = 0.0
+    lse = _logsumexp_rows(logits)
+    policy = np.exp(logits - lse[:, None])
+    policy /= policy.sum(axis=1, keepdims=True)
+    return SoftValueResult(q=q, v=v, policy=policy, iterations=it)
+
+
+def value_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = None,
+                    tol: float = 1e-10, max_iter: int = 100_000) -> ValueResult:
+    """Value iteration, Eq. 2.20: ``V <- max_a [r(s, a) + gamma * sum_s' P(s'|s, a) V(s')]``.
+
+    Starts from ``V = 0`` and stops when ``max |V_{n+1} - V_n| < tol`` (the values are then
+    within ``tol * gamma / (1 - gamma)`` of ``V*``). Shapes and arguments as in
+    :func:`soft_value_iteration`; the policy is greedy w.r.t. the final Q (Eq. 2.19).
+    """
+    model = check_mdp(mdp)
+    r = reward_array(reward, model)
+    term = terminal_mask(terminal, model)
+    g = check_gamma(gamma)
+    tol = check_positive(tol, "tol")
+    max_iter = check_count(max_iter, "max_iter")
+    _check_some_action(r, term)
+    v = np.zeros(model.n_states)
+    delta = np.inf
+    for it in range(1, max_iter + 1):
+        v_new = _backup(model, r, g, v, term).max(axis=1)
+        if not np.all(np.isfinite(v_new)):
+            s = int(np.flatnonzero(~np.isfinite(v_new))[0])
+            raise ConvergenceError(f"Expected finite values, got {v_new[s]} at state {s}")
+        delta = float(np.max(np.abs(v_new - v)))
+        v = v_new
+        if delta < tol:
+            break
+    else:
+        raise ConvergenceError(f"Expected value iteration to converge to tol={tol:g} within "
+                               f"max_iter={max_iter} sweeps, got a last change of {delta:.3g} "
+                               f"(gamma={g})")
+    q = _backup(model, r, g, v, term)
+    return ValueResult(q=q, v=v, policy=q.argmax(axis=1), iterations=it)
+
+
+def _can_reach(M: sp.csr_matrix, target: np.ndarray) -> np.ndarray:
+    """Boolean mask of the states with a path (edges ``M[s, s'] > 0``) to a ``target`` state."""
+    S = M.shape[0]
+    if not target.any():
+        return np.zeros(S, dtype=bool)
+    # reversed graph plus a super source S -> every target state
+    Mt = sp.csr_matrix(M.T)
+    tgt = np.flatnonzero(target)
+    extra = sp.csr_matrix((np.ones(tgt.size), (np.full(tgt.size, S), tgt)), shape=(S + 1, S + 1))
+    G = sp.bmat([[Mt, None], [None, sp.csr_matrix((1, 1))]], format="csr") + extra
+    order = breadth_first_order(G, S, directed=True, return_predecessors=False)
+    mask = np.zeros(S + 1, dtype=bool)
+    mask[order] = True
+    return mask[:S]
+
+
+def _chain(model: Model, pi: np.ndarray) -> sp.csr_matrix:
+    """The Markov chain ``P_pi`` ``(S, S)`` of a stochastic policy ``(S, A)``."""
+    return (policy_operator(pi, model) @ model.P).tocsr()
+
+
+def policy_evaluation(mdp: Any, policy: Any, reward: Any, *, gamma: float,
+                      terminal: Any = None) -> PolicyValue:
+    """Exact policy evaluation: solve Eq. 2.17 as one sparse linear system.
+
+    ``(I - gamma * P_pi) V = r_pi`` with ``P_pi[s, s'] = sum_a pi(a|s) P(s'|s, a)`` and
+    ``r_pi(s) = sum_a pi(a|s) r(s, a)``; rows of terminal states are ``V(s) = 0``. Solved with a
+    sparse LU factorisation (SuperLU).
+
+    Args:
+        policy: ``(S,)`` integer actions or ``(S, A)`` probabilities.
+        reward, gamma, terminal: as in :func:`soft_value_iteration`. With ``gamma = 1`` every
+            state must reach a terminal state with positive probability under the policy
+            (otherwise the value is undefined and a ValueError names such a state).
+
+    Returns:
+        :class:`PolicyValue` with ``v (S,)`` and ``q (S, A)``.
+    """
+    model = check_mdp(mdp)
+    pi = policy_matrix(policy, model)
+    r = reward_array(reward, model)
+    term = terminal_mask(terminal, model)
+    g = check_gamma(gamma)
+    S = model.n_states
+    with np.errstate(invalid="ignore"):
+        r_pi = np.where(pi > 0, pi * r, 0.0).sum(axis=1)
+    if np.any(np.isinf(r_pi) & ~term):
+        s = int(np.flatnonzero(np.isinf(r_pi) & ~term)[0])
+        raise ValueError(f"Expected the policy to give probability 0 to actions with reward -inf, "
+                         f"got a forbidden action with positive probability at state {s}")
+    r_pi[term] = 0.0
+    P_pi = _chain(model, pi)
+    keep = sp.diags((~term).astype(np.float64))
+    P_pi = (keep @ P_pi).tocsr()
+    if g >= 1.0:
+        ok = _can_reach(P_pi, term)
+        if not ok.all():
+            s = int(np.flatnonzero(~ok)[0])
+            raise ValueError(f"Expected every state to reach a terminal state under the policy "
+                             f"when gamma = 1, got state {s} that never does (use gamma < 1 or "
+                             f"add terminal states)")
+    M = (sp.identity(S, format="csc") - g * P_pi).tocsc()
+    v = spla.spsolve(M, r_pi) if S > 1 else np.array([r_pi[0] / M[0, 0]])
+    v = np.asarray(v, dtype=np.float64).reshape(S)
+    if not np.all(np.isfinite(v)):
+        raise ValueError("Expected a non-singular policy-evaluation system, got a singular one "
+                         f"(gamma={g})")
+    v[term] = 0.0
+    return PolicyValue(v=v, q=_backup(model, r, g, v, term))
+
+
+def policy_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = None,
+                     initial_policy: Any = None, max_iter: int = 10_000) -> ValueResult:
+    """Policy iteration: exact evaluation (Eq. 2.17/2.21) and greedy improvement (Eq. 2.22).
+
+    The policy only switches action where the improvement exceeds ``1e-12 * (1 + |Q|)``, so it
+    terminates (no cycling between equally good actions); it stops when no state changes.
+    With ``gamma = 1`` the initial policy must reach a terminal state from every state.
+
+    Returns:
+        :class:`ValueResult` with exact ``v``, ``q``, ``policy (S,)`` and the number of
+        improvement steps.
+    """
+    model = check_mdp(mdp)
+    r = reward_array(reward, model)
+    term = terminal_mask(terminal, model)
+    g = check_gamma(gamma)
+    max_iter = check_count(max_iter, "max_iter")
+    _check_some_action(r, term)
+    S = model.n_states
+    if initial_policy is None:
+        pol = r.argmax(axis=1)
+    else:
+        pol = policy_matrix(initial_policy, model).argmax(axis=1)
+    for it in range(1, max_iter + 1):
+        ev = policy_evaluation(model, pol, r, gamma=g, terminal=term)
+        q = ev.q
+        best = q.argmax(axis=1)
+        cur = q[np.arange(S), pol]
+        better = q[np.arange(S), best] > cur + 1e-12 * (1.0 + np.abs(cur))
+        if not better.any():
+            return ValueResult(q=q, v=ev.v, policy=pol, iterations=it)
+        pol = np.where(better, best, pol)
+    raise ConvergenceError(f"Expected policy iteration to converge within max_iter={max_iter} "
+                           f"improvement steps, got a policy still changing")
+
+
+def reachability_probability(mdp: Any, policy: Any, target: Any, *,
+                             avoid: Any = None) -> np.ndarray:
+    """Probability, per start state, of reaching ``target`` before ``avoid`` under ``policy``.
+
+    Exact: states that cannot reach ``target`` in the graph of ``P_pi`` (without passing through
+    ``avoid``) get 0; the others solve ``x = P_pi x`` with ``x = 1`` on ``target`` and ``x = 0``
+    on ``avoid`` (a non-singular sparse system once those states are removed). ``target`` wins
+    where both masks hold. This is the success probability of a policy on a product MDP with
+    ``target = accepting`` and ``avoid = rejecting | violating``.
+
+    Args:
+        policy: ``(S,)`` integer actions or ``(S, A)`` probabilities.
+        target, avoid: boolean masks ``(S,)`` (or index lists).
+
+    Returns:
+        ``(S,)`` float array of probabilities in ``[0, 1]``.
+    """
+    model = check_mdp(mdp)
+    pi = policy_matrix(policy, model)
+    tgt = terminal_mask(target, model)
+    avd = terminal_mask(avoid, model) & ~tgt
+    P_pi = _chain(model, pi)
+    stop = tgt | avd
+    keep = sp.diags((~stop).astype(np.float64))
+    P_free = (keep @ P_pi).tocsr()
+    P_free.eliminate_zeros()
+    live = _can_reach(P_free, tgt) & ~stop
+    x = np.zeros(model.n_states)
+    x[tgt] = 1.0
+    idx = np.flatnonzero(live)
+    if idx.size:
+        A_ = P_pi[idx][:, idx]
+        b = np.asarray(P_pi[idx][:, np.flatnonzero(tgt)].sum(axis=1)).ravel()
+        M = (sp.identity(idx.size, format="csc") - A_).tocsc()
+        sol = spla.spsolve(M, b) if idx.size > 1 else np.array([b[0] / M[0, 0]])
+        x[idx] = np.clip(np.asarray(sol).reshape(idx.size), 0.0, 1.0)
+    return x
+
+
+def max_reachability_probability(mdp: Any, target: Any, *, avoid: Any = None,
+                                 tol: float = 1e-12,
+                                 max_iter: int = 1_000_000) -> tuple[np.ndarray, np.ndarray]:
+    """Maximal probability of reaching ``target`` before ``avoid`` (over all policies).
+
+    States that cannot reach ``target`` under any action sequence get 0 (graph pre-computation);
+    on the rest value iteration ``x <- max_a sum_s' P(s'|s, a) x(s')`` from below until the
+    change is below ``tol``. Returns ``(probabilities (S,), policy (S,))``: among the
+    actions attaining the maximum, each state picks one that moves closer to ``target`` in
+    the graph of maximising actions, so the policy attains the maximum (no optimal-looking
+    self-loops).
+    """
+    model = check_mdp(mdp)
+    tgt = terminal_mask(target, model)
+    avd = terminal_mask(avoid, model) & ~tgt
+    S, A = model.n_states, model.n_actions
+    stop = tgt | avd
+    # graph over states: s -> s' if some action moves there
+    pattern = model.P.copy()
+    pattern.data = np.ones_like(pattern.data)
+    rows_state = np.repeat(np.arange(S), A)
+    G = sp.csr_matrix((pattern.data, pattern.indices, pattern.indptr), shape=(S * A, S))
+    agg = sp.csr_matrix((np.ones(S * A), (rows_state, np.arange(S * A))), shape=(S, S * A)) @ G
+    agg = (sp.diags((~stop).astype(np.float64)) @ agg).tocsr()
+    agg.eliminate_zeros()
+    live = _can_reach(agg, tgt) & ~stop
+    x = tgt.astype(np.float64)
+    delta = np.inf
+    for _ in range(max_iter):
+        qa = (model.P @ x).reshape(S, A)
+        x_new = np.where(live, qa.max(axis=1), x)
+        delta = float(np.max(np.abs(x_new - x)))
+        x = x_new
+        if delta < tol:
+            break
+    else:
+        raise ConvergenceError(f"Expected max-reachability value iteration to converge to "
+                               f"tol={tol:g} within {max_iter} sweeps, got change {delta:.3g}")
+    qa = (model.P @ x).reshape(S, A)
+    near = qa >= qa.max(axis=1, keepdims=True) - 1e-9
+    # hop distance to target using near-optimal actions only (attractor computation); an action
+    # of a live state that moves closer in this subgraph attains the maximum
+    Pb = model.P.copy()
+    Pb.data = np.ones_like(Pb.data)
+    dist = np.full(S, np.inf)
+    dist[tgt] = 0.0
+    pol = qa.argmax(axis=1)
+    frontier = tgt.copy()
+    d = 0
+    while frontier.any():
+        d += 1
+        hits = ((Pb @ frontier.astype(np.float64)).reshape(S, A) > 0) & near
+        new = hits.any(axis=1) & live & ~np.isfinite(dist)
+        dist[new] = d
+        pol[new] = hits[new].argmax(axis=1)
+        frontier = new
+    x[~live & ~tgt] = 0.0
+    return x, pol

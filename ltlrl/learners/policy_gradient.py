@@ -1,0 +1,122 @@
+"""REINFORCE with the baselines of thesis Eqs. 2.40-2.50 (tabular softmax policy, Eq. 4.34).
+
+``theta += alpha * g_hat`` with, over ``m`` rollouts ``tau_i`` of at most ``T`` steps
+(``grad log pi(a|z) = onehot(a) - pi(.|z)`` for the softmax of ``theta[z]``):
+
+- ``baseline="none"`` -- Eq. 2.40: ``g = 1/m sum_i (sum_t grad log pi(a_t|z_t)) R(tau_i)``;
+- ``"mean"`` -- Eqs. 2.42-2.43: ``R(tau_i) - b`` with ``b`` the mean return of the batch;
+- ``"optimal"`` -- the minimum-variance constant baseline of [15] (below Eq. 2.46),
+  per parameter ``b_k = sum_i g_ik^2 R_i / sum_i g_ik^2`` with ``g_i = grad log P(tau_i)``;
+- ``"reward_to_go"`` -- Eq. 2.48 with ``b = 0``: each action is weighted by the (discounted,
+  Eq. 2.50) return from its time step on;
+- ``"state"`` -- Eq. 2.48/2.50 with a state-dependent baseline ``b(z_t)``: a running Monte
+  Carlo estimate of ``V(z)`` (Eq. 2.25 with rate ``beta``).
+
+``R(tau)`` is the discounted return ``sum_t gamma^t r_t``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ltlrl.learners._common import (SeedLike, as_generator, check_count, check_gamma,
+                                    check_positive)
+from ltlrl.learners._task import episode_stats, make_task
+from ltlrl.learners.actor_critic import softmax
+from ltlrl.learners.history import TrainingHistory
+from ltlrl.learners.sampling import _run, start_states
+
+__all__ = ["reinforce", "BASELINES"]
+
+BASELINES = ("none", "mean", "optimal", "reward_to_go", "state")
+
+
+def reinforce(mdp: Any, reward: Any = None, *, gamma: float, iterations: int,
+              rollouts: int = 10, horizon: int = 100, alpha: float = 0.1,
+              baseline: str = "state", beta: float = 0.1, terminal: Any = None,
+              success: Any = None, seed: SeedLike = None,
+              progress: bool = True) -> TrainingHistory:
+    """Train a tabular softmax policy with REINFORCE (see the module docstring).
+
+    Args:
+        mdp: MDP-like object; reward: TaskReward (default) or array (with ``terminal``).
+        gamma: discount; iterations: policy updates; rollouts: ``m`` episodes per update;
+        horizon: ``T``; alpha: step size; baseline: one of :data:`BASELINES`;
+        beta: rate of the state baseline (``baseline="state"``).
+
+    Returns:
+        :class:`TrainingHistory`; ``extra["theta"]`` ``(S, A)``; ``value`` is the state
+        baseline for ``"state"`` (else ``None``).
+    """
+    if baseline not in BASELINES:
+        raise ValueError(f"Expected baseline in {BASELINES}, got {baseline!r}")
+    task = make_task(mdp, reward, terminal=terminal, success=success)
+    g = check_gamma(gamma)
+    iterations = check_count(iterations, "iterations", minimum=0)
+    m = check_count(rollouts, "rollouts")
+    T = check_count(horizon, "horizon")
+    alpha = check_positive(alpha, "alpha")
+    beta = check_positive(beta, "beta")
+    rng = as_generator(seed)
+    S, A = task.model.n_states, task.model.n_actions
+    theta = np.zeros((S, A))
+    b_state = np.zeros(S)
+    records = []
+    steps = 0
+    for _ in tqdm(range(iterations), desc="reinforce", disable=not progress, leave=False):
+        pi = softmax(theta)
+        ro = _run(task.sampler, np.cumsum(pi, axis=1), start_states(task.model, None, m, rng),
+                  T, task.terminal, rng)
+        act = ro.active
+        zz, aa, z1 = ro.states[:, :-1], np.maximum(ro.actions, 0), ro.states[:, 1:]
+        r_steps = task.step_rewards(zz[act], aa[act], z1[act])
+        R = np.zeros((m, T))
+        R[act] = r_steps
+        # returns-to-go G_t = sum_{k>=t} gamma^(k-t) r_k (Eq. 2.50)
+        G = np.zeros((m, T))
+        run = np.zeros(m)
+        for t in range(T - 1, -1, -1):
+            run = R[:, t] + g * run
+            G[:, t] = run
+        ret = G[:, 0]
+        if baseline in ("none", "mean"):
+            w = ret - (ret.mean() if baseline == "mean" else 0.0)
+            weights = np.broadcast_to(w[:, None], (m, T))[act]
+        elif baseline == "reward_to_go":
+            weights = G[act]
+        elif baseline == "state":
+            weights = G[act] - b_state[zz[act]]
+        else:
+            weights = None
+        z, a = zz[act], aa[act]
+        if weights is not None:
+            sw = np.bincount(z, weights=weights, minlength=S)
+            grad = np.bincount(z * A + a, weights=weights, minlength=S * A).reshape(S, A)
+            grad -= pi * sw[:, None]
+        else:
+            # per-episode score vectors g_i = sum_t (onehot(a_t) - pi(z_t)) at rows z_t
+            ep = np.broadcast_to(np.arange(m)[:, None], (m, T))[act]
+            gi = np.zeros((m, S * A))
+            np.add.at(gi, (ep, z * A + a), 1.0)
+            sub = np.zeros((m, S))
+            np.add.at(sub, (ep, z), 1.0)
+            gi -= (sub[:, :, None] * pi[None]).reshape(m, S * A)
+            g2 = gi ** 2
+            den = g2.sum(axis=0)
+            b = np.divide(g2.T @ ret, den, out=np.zeros(S * A), where=den > 0)
+            grad = (gi * (ret[:, None] - b[None, :])).sum(axis=0).reshape(S, A)
+        theta += (alpha / m) * grad
+        if baseline == "state":
+            cnt = np.bincount(z, minlength=S)
+            seen = cnt > 0
+            mean_g = np.bincount(z, weights=G[act], minlength=S)
+            b_state[seen] += beta * (mean_g[seen] / cnt[seen] - b_state[seen])
+        steps += ro.steps
+        records.append(episode_stats(task, ro, r_steps, g))
+    return TrainingHistory.from_records(
+        records, episodes_per_iteration=m, policy=softmax(theta),
+        value=b_state.copy() if baseline == "state" else None, steps=steps,
+        extra={"theta": theta.copy(), "baseline": baseline})

@@ -1,0 +1,560 @@
+"""The builtin backend: formula progression, canonical residuals, minimisation.
+
+No Spot needed. The construction (thesis, chapter 2; progression in the style of Bacchus
+and Kabanza, LTLf as De Giacomo and Vardi):
+
+1. **Negation normal form** (:func:`nnf`): negations on atoms only; ``->``, ``<->``, ``^``
+   expanded; ``F/G``, ``U/R``, ``W/M`` dual; over finite traces the weak next ``X`` and
+   the strong next ``X[!]`` are dual (``!X a == X[!] !a``), over infinite words both are
+   ``X``.
+2. **Components**: the top-level positive Boolean structure (``&``, ``|``, with ``X``
+   pushed through them) is split off; each remaining node is a *component*, progressed on
+   its own, and the automaton state is the tuple of component residuals.
+3. **Progression with canonical residuals**: a residual is a positive Boolean
+   combination of *obligations* "``γ`` holds from the next letter on" (strong: the next
+   letter must exist; weak: the trace may end), kept as the minimal DNF of the monotone
+   function of the obligations (a set of clauses, each a bitset of obligations, no clause
+   containing another), which is canonical. One letter ``σ`` unrolls each obligation by
+   the expansion laws ``F a = a | X[!] F a``, ``G a = a & X G a``, ``a U b = b | (a &
+   X[!](a U b))``, ``a R b = b & (a | X(a R b))``, ``a W b = b | (a & X(a W b))``,
+   ``a M b = b & (a | X[!](a M b))``, evaluating the propositional part on ``σ``.
+4. **Acceptance**.
+   Finite traces: a component accepts when its residual has a clause of weak obligations
+   only (the trace may end now); the state accepts when the Boolean structure of step 2
+   evaluates true. Every LTLf formula is handled (progression is complete there).
+   Infinite words: only components that are syntactically co-safe or syntactically safe
+   are accepted. A co-safe component is *satisfied* when its residual is ``true`` (a
+   satisfied co-safe formula reaches ``true`` after finitely many letters); a safety
+   component is *alive* while its residual is not ``false`` (a violated syntactic safety
+   formula reaches ``false`` after finitely many letters). Along a run these statuses
+   change at most once, so the Boolean structure over them is eventually constant and
+   equals the truth of the formula on the word: Büchi acceptance with the states where
+   it is true is exact, and the automaton is weak.
+5. **Minimisation** by partition refinement (Moore) with acceptance as the first
+   partition. For finite traces this is the minimal DFA. For infinite words the
+   acceptance of transient states is first normalised by the colouring of Dax, Eisinger
+   and Klaedtke (2007) (as in Spot's ``minimize_wdba``), so that the result is the minimal
+   weak deterministic Büchi automaton.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from .automaton import MAX_DENSE_ATOMS, Automaton
+from .boolean import guard_from_truth
+from .errors import UnsupportedFormulaError
+from .formula import FALSE, TRUE, Formula, Not
+
+__all__ = ["translate_builtin", "nnf", "FRAGMENT"]
+
+FRAGMENT = ("over infinite words: positive Boolean combinations (after negation normal "
+            "form, with X pushed through & and |) of syntactically co-safe formulas "
+            "(X, F, U, M) and syntactically safe formulas (X, G, R, W), e.g. "
+            "'F(a & F b) & G !c'; over finite traces (semantics='finite'): every LTLf "
+            "formula")
+
+
+# ---------------------------------------------------------------------- NNF
+def _mk(op: str, args: list[Formula]) -> Formula:
+    """n-ary & / | with constant folding, flattening and duplicate removal."""
+    unit, zero = (TRUE, FALSE) if op == "&" else (FALSE, TRUE)
+    flat: list[Formula] = []
+    seen: set[Formula] = set()
+    for a in args:
+        for b in (a.args if a.op == op else (a,)):
+            if b == zero:
+                return zero
+            if b == unit or b in seen:
+                continue
+            seen.add(b)
+            flat.append(b)
+    if not flat:
+        return unit
+    if len(flat) == 1:
+        return flat[0]
+    return Formula(op, flat)
+
+
+def nnf(f: Formula, finite: bool) -> Formula:
+    """Negation normal form of ``f`` (negation only on atoms). Over infinite words
+    ``X[!]`` becomes ``X``; over finite traces ``X`` (weak) and ``X[!]`` (strong) are kept
+    and dual."""
+    memo: dict[tuple[Formula, bool], Formula] = {}
+
+    def go(g: Formula, neg: bool) -> Formula:
+        key = (g, neg)
+        hit = memo.get(key)
+        if hit is not None:
+            return hit
+        op = g.op
+        a = g.args
+        if op == "ap":
+            out = Not(g) if neg else g
+        elif op == "true":
+            out = FALSE if neg else TRUE
+        elif op == "false":
+            out = TRUE if neg else FALSE
+        elif op == "!":
+            out = go(a[0], not neg)
+        elif op in ("&", "|"):
+            real = op if not neg else ("|" if op == "&" else "&")
+            out = _mk(real, [go(c, neg) for c in a])
+        elif op == "->":
+            # a -> b == !a | b
+            out = (_mk("&", [go(a[0], False), go(a[1], True)]) if neg
+                   else _mk("|", [go(a[0], True), go(a[1], False)]))
+        elif op in ("<->", "^"):
+            equiv = (op == "<->") != neg
+            if equiv:
+                out = _mk("|", [_mk("&", [go(a[0], False), go(a[1], False)]),
+                                _mk("&", [go(a[0], True), go(a[1], True)])])
+            else:
+                out = _mk("|", [_mk("&", [go(a[0], False), go(a[1], True)]),
+                                _mk("&", [go(a[0], True), go(a[1], False)])])
+        elif op in ("X", "X[!]"):
+            sub = go(a[0], neg)
+            if not finite:
+                real = "X"
+            else:
+                strong = (op == "X[!]") != neg
+                real = "X[!]" if strong else "X"
+            if not finite and sub.op in ("true", "false"):
+                out = sub
+            elif real == "X" and sub == TRUE:
+                out = TRUE  # weak next of true
+            elif real == "X[!]" and sub == FALSE:
+                out = FALSE
+            else:
+                out = Formula(real, (sub,))
+        elif op in ("F", "G"):
+            real = op if not neg else ("G" if op == "F" else "F")
+            sub = go(a[0], neg)
+            out = sub if sub.op in ("true", "false") else Formula(real, (sub,))
+        else:  # U R W M
+            dual = {"U": "R", "R": "U", "W": "M", "M": "W"}
+            real = dual[op] if neg else op
+            out = Formula(real, (go(a[0], neg), go(a[1], neg)))
+        memo[key] = out
+        return out
+
+    return go(f, False)
+
+
+# ---------------------------------------------------------------------- DNF residuals
+_DNF = frozenset  # frozenset[int]: clauses as obligation bitsets
+_TRUE_DNF: frozenset = frozenset((0,))
+_FALSE_DNF: frozenset = frozenset()
+
+
+def _minimise(clauses) -> frozenset:
+    out: list[int] = []
+    for c in sorted(set(clauses), key=lambda x: (x.bit_count(), x)):
+        if not any((o & c) == o for o in out):
+            out.append(c)
+    return frozenset(out)
+
+
+def _and(d1: frozenset, d2: frozenset) -> frozenset:
+    if not d1 or not d2:
+        return _FALSE_DNF
+    if d1 == _TRUE_DNF:
+        return d2
+    if d2 == _TRUE_DNF:
+        return d1
+    return _minimise(a | b for a in d1 for b in d2)
+
+
+def _or(d1: frozenset, d2: frozenset) -> frozenset:
+    if not d1:
+        return d2
+    if not d2:
+        return d1
+    if d1 == _TRUE_DNF or d2 == _TRUE_DNF:
+        return _TRUE_DNF
+    return _minimise(d1 | d2)
+
+
+class _Progression:
+    """Obligations, residuals and their one-letter transitions for one translation."""
+
+    def __init__(self, order: tuple[str, ...], finite: bool) -> None:
+        self.order = order
+        self.pos = {a: i for i, a in enumerate(order)}
+        self.finite = finite
+        self.obl_index: dict[tuple[Formula, bool], int] = {}
+        self.obls: list[tuple[Formula, bool]] = []  # (node, strong)
+        self.unroll_memo: dict[tuple[Formula, int], frozenset] = {}
+        self.atom_mask: dict[Formula, int] = {}
+        self.res_index: dict[frozenset, int] = {}
+        self.res: list[frozenset] = []
+        self.res_table: dict[int, tuple[tuple[int, ...], np.ndarray]] = {}
+        self.weak_bits = 0  # bitset of weak obligations
+
+    def obligation(self, node: Formula, strong: bool) -> int:
+        if not self.finite:
+            strong = True
+        key = (node, strong)
+        i = self.obl_index.get(key)
+        if i is None:
+            i = len(self.obls)
+            self.obl_index[key] = i
+            self.obls.append(key)
+            if not strong:
+                self.weak_bits |= 1 << i
+        return 1 << i
+
+    def residual_id(self, d: frozenset) -> int:
+        i = self.res_index.get(d)
+        if i is None:
+            i = len(self.res)
+            self.res_index[d] = i
+            self.res.append(d)
+        return i
+
+    def mask_of(self, node: Formula) -> int:
+        m = self.atom_mask.get(node)
+        if m is None:
+            m = 0
+            for a in node.atoms:
+                m |= 1 << self.pos[a]
+            self.atom_mask[node] = m
+        return m
+
+    def unroll(self, g: Formula, mask: int) -> frozenset:
+        """DNF of obligations equivalent to ``g`` once the current letter ``mask`` is read."""
+        key = (g, mask & self.mask_of(g))
+        hit = self.unroll_memo.get(key)
+        if hit is not None:
+            return hit
+        op = g.op
+        a = g.args
+        if op == "true":
+            out = _TRUE_DNF
+        elif op == "false":
+            out = _FALSE_DNF
+        elif op == "ap":
+            out = _TRUE_DNF if (mask >> self.pos[g.name]) & 1 else _FALSE_DNF
+        elif op == "!":  # NNF: literal
+            out = _FALSE_DNF if (mask >> self.pos[a[0].name]) & 1 else _TRUE_DNF
+        elif op == "&":
+            out = _TRUE_DNF
+            for c in a:
+                out = _and(out, self.unroll(c, mask))
+                if not out:
+                    break
+        elif op == "|":
+            out = _FALSE_DNF
+            for c in a:
+                out = _or(out, self.unroll(c, mask))
+                if out == _TRUE_DNF:
+                    break
+        elif op == "X":
+            out = frozenset((self.obligation(a[0], False),))
+        elif op == "X[!]":
+            out = frozenset((self.obligation(a[0], True),))
+        elif op == "F":
+            out = _or(self.unroll(a[0], mask), frozenset((self.obligation(g, True),)))
+        elif op == "G":
+            out = _and(self.unroll(a[0], mask), frozenset((self.obligation(g, False),)))
+        elif op == "U":
+            out = _or(self.unroll(a[1], mask),
+                      _and(self.unroll(a[0], mask), frozenset((self.obligation(g, True),))))
+        elif op == "W":
+            out = _or(self.unroll(a[1], mask),
+                      _and(self.unroll(a[0], mask), frozenset((self.obligation(g, False),))))
+        elif op == "R":
+            out = _and(self.unroll(a[1], mask),
+                       _or(self.unroll(a[0], mask), frozenset((self.obligation(g, False),))))
+        elif op == "M":
+            out = _and(self.unroll(a[1], mask),
+                       _or(self.unroll(a[0], mask), frozenset((self.obligation(g, True),))))
+        else:  # pragma: no cover - nnf() removes the other operators
+            raise ValueError(f"Expected a formula in negation normal form, got {g}")
+        self.unroll_memo[key] = out
+        return out
+
+    def step_residual(self, d: frozenset, mask: int) -> frozenset:
+        out = _FALSE_DNF
+        for clause in d:
+            acc = _TRUE_DNF
+            c = clause
+            while c and acc:
+                low = c & -c
+                node = self.obls[low.bit_length() - 1][0]
+                acc = _and(acc, self.unroll(node, mask))
+                c ^= low
+            out = _or(out, acc)
+            if out == _TRUE_DNF:
+                break
+        return out
+
+    def table(self, rid: int) -> tuple[tuple[int, ...], np.ndarray]:
+        """Successor residual ids of residual ``rid`` for every valuation of the atoms it
+        depends on: (atom positions, int array of length 2**len(positions))."""
+        hit = self.res_table.get(rid)
+        if hit is not None:
+            return hit
+        d = self.res[rid]
+        m = 0
+        for clause in d:
+            c = clause
+            while c:
+                low = c & -c
+                m |= self.mask_of(self.obls[low.bit_length() - 1][0])
+                c ^= low
+        positions = tuple(i for i in range(len(self.order)) if (m >> i) & 1)
+        out = np.empty(1 << len(positions), dtype=np.int64)
+        for sub in range(1 << len(positions)):
+            full = 0
+            for j, p in enumerate(positions):
+                if (sub >> j) & 1:
+                    full |= 1 << p
+            out[sub] = self.residual_id(self.step_residual(d, full))
+        self.res_table[rid] = (positions, out)
+        return positions, out
+
+    def accepts_now(self, rid: int) -> bool:
+        """Finite traces: the trace may end here (a clause of weak obligations only)."""
+        return any((c & ~self.weak_bits) == 0 for c in self.res[rid])
+
+    def formula_of(self, rid: int) -> Formula:
+        """The residual as a formula (to hold from the next letter on)."""
+        clauses = []
+        for clause in sorted(self.res[rid]):
+            lits = []
+            c = clause
+            while c:
+                low = c & -c
+                lits.append(self.obls[low.bit_length() - 1][0])
+                c ^= low
+            clauses.append(_mk("&", lits))
+        return _mk("|", clauses)
+
+
+# ---------------------------------------------------------------------- structure
+@dataclass(frozen=True)
+class _Node:
+    op: str  # "&", "|" or "comp"
+    args: tuple = ()
+    index: int = -1
+
+
+def _decompose(f: Formula, comps: dict[Formula, int]) -> _Node:
+    op = f.op
+    if op in ("&", "|"):
+        return _Node(op, tuple(_decompose(c, comps) for c in f.args))
+    if op in ("X", "X[!]") and f.args[0].op in ("&", "|"):
+        inner = f.args[0]
+        return _decompose(_mk(inner.op, [Formula(op, (c,)) for c in inner.args]), comps)
+    i = comps.setdefault(f, len(comps))
+    return _Node("comp", index=i)
+
+
+def _evaluate(node: _Node, status: np.ndarray) -> np.ndarray:
+    """Boolean structure over components; ``status`` is (n_states, n_components) bool."""
+    if node.op == "comp":
+        return status[:, node.index]
+    vals = [_evaluate(c, status) for c in node.args]
+    out = vals[0].copy()
+    for v in vals[1:]:
+        out = (out & v) if node.op == "&" else (out | v)
+    return out
+
+
+def _substitute(node: _Node, parts: list[Formula]) -> Formula:
+    if node.op == "comp":
+        return parts[node.index]
+    return _mk(node.op, [_substitute(c, parts) for c in node.args])
+
+
+# ---------------------------------------------------------------------- minimisation
+def _refine(table: np.ndarray, blocks: np.ndarray) -> np.ndarray:
+    """Moore partition refinement: coarsest partition refining ``blocks`` that is
+    compatible with ``table`` (n_states, n_letters)."""
+    _, blocks = np.unique(blocks, return_inverse=True)
+    count = blocks.max() + 1 if len(blocks) else 0
+    while True:
+        sig = np.concatenate([blocks[:, None], blocks[table]], axis=1)
+        _, new = np.unique(sig, axis=0, return_inverse=True)
+        new = new.reshape(-1)
+        new_count = new.max() + 1
+        if new_count == count:
+            return new
+        blocks, count = new, new_count
+
+
+def _dax_colouring(table: np.ndarray, accepting: np.ndarray) -> np.ndarray:
+    """Even/odd colouring of a weak DBA (Dax, Eisinger, Klaedtke 2007): returns the bool
+    array of "final" states whose DFA minimisation is the minimal weak DBA."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = table.shape[0]
+    rows = np.repeat(np.arange(n), table.shape[1])
+    adj = csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, table.reshape(-1))),
+                     shape=(n, n))
+    adj.sum_duplicates()
+    n_scc, label = connected_components(adj, directed=True, connection="strong")
+    coo = adj.tocoo()
+    cross = label[coo.row] != label[coo.col]
+    succ: list[set[int]] = [set() for _ in range(n_scc)]
+    for u, v in zip(label[coo.row][cross], label[coo.col][cross]):
+        succ[u].add(int(v))
+    size = np.bincount(label, minlength=n_scc)
+    self_loop = np.zeros(n_scc, dtype=bool)
+    diag = coo.row == coo.col
+    self_loop[label[coo.row[diag]]] = True
+    nontrivial = (size > 1) | self_loop
+    scc_acc = np.zeros(n_scc, dtype=bool)
+    scc_acc[label[accepting]] = True  # constant on non-trivial SCCs (weak automaton)
+    # Topological order of the condensation (successors first).
+    order: list[int] = []
+    state = np.zeros(n_scc, dtype=np.int8)
+    for root in range(n_scc):
+        if state[root]:
+            continue
+        stack = [(root, iter(succ[root]))]
+        state[root] = 1
+        while stack:
+            u, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                stack.pop()
+                order.append(u)
+            elif not state[nxt]:
+                state[nxt] = 1
+                stack.append((nxt, iter(succ[nxt])))
+    top = 2 * n_scc + 2
+    colour = np.zeros(n_scc, dtype=np.int64)
+    for c in order:  # successors are coloured before c
+        low = min((colour[d] for d in succ[c]), default=top)
+        if not nontrivial[c]:
+            colour[c] = low
+        elif scc_acc[c]:
+            colour[c] = low if low % 2 == 0 else low - 1
+        else:
+            colour[c] = low if low % 2 == 1 else low - 1
+    return colour[label] % 2 == 0
+
+
+# ---------------------------------------------------------------------- translation
+def _unsupported(f: Formula, sub: Formula) -> UnsupportedFormulaError:
+    return UnsupportedFormulaError(
+        f"Expected a formula of the builtin backend's fragment ({FRAGMENT}), got {f} over "
+        f"infinite words, whose part {sub} is neither syntactically co-safe nor "
+        f"syntactically safe. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
+        f"semantics='finite' if the task is episodic.")
+
+
+def translate_builtin(f: Formula, semantics: str = "infinite") -> Automaton:
+    """Translate ``f`` with the builtin backend (see the module docstring).
+
+    Raises :class:`UnsupportedFormulaError` outside the fragment :data:`FRAGMENT`.
+    """
+    if semantics not in ("infinite", "finite"):
+        raise ValueError(f"Expected semantics 'infinite' or 'finite', got {semantics!r}")
+    finite = semantics == "finite"
+    order = tuple(sorted(f.atoms))
+    if len(order) > MAX_DENSE_ATOMS:
+        raise UnsupportedFormulaError(
+            f"Expected at most {MAX_DENSE_ATOMS} atoms for the builtin backend, got "
+            f"{len(order)} in {f}. Use backend='spot' (pip install \"ltlrl[spot]\").")
+    g = nnf(f, finite)
+    comps: dict[Formula, int] = {}
+    structure = _decompose(g, comps)
+    components = list(comps)
+    cosafe = [c.is_cosafe() for c in components]
+    if not finite:
+        for c in components:
+            if not (c.is_cosafe() or c.is_safety()):
+                raise _unsupported(f, c)
+    prog = _Progression(order, finite)
+    n_masks = 1 << len(order)
+    all_masks = np.arange(n_masks, dtype=np.int64)
+    gather_cache: dict[tuple[int, ...], np.ndarray] = {}
+
+    def gather(positions: tuple[int, ...]) -> np.ndarray:
+        hit = gather_cache.get(positions)
+        if hit is None:
+            hit = np.zeros(n_masks, dtype=np.int64)
+            for j, p in enumerate(positions):
+                hit |= ((all_masks >> p) & 1) << j
+            gather_cache[positions] = hit
+        return hit
+
+    # Initial state: every component as a (strong) obligation of the first letter.
+    init = tuple(prog.residual_id(frozenset((prog.obligation(c, True),))) for c in components)
+    index = {init: 0}
+    states = [init]
+    rows: list[np.ndarray] = []
+    i = 0
+    while i < len(states):
+        st = states[i]
+        succ = np.empty((len(components), n_masks), dtype=np.int64)
+        for k, rid in enumerate(st):
+            positions, tab = prog.table(rid)
+            succ[k] = tab[gather(positions)]
+        if len(components) == 1:
+            uniq, inverse = np.unique(succ[0], return_inverse=True)
+            keys = [(int(u),) for u in uniq]
+        else:
+            uniq, inverse = np.unique(succ.T, axis=0, return_inverse=True)
+            keys = [tuple(int(x) for x in row) for row in uniq]
+        ids = np.empty(len(keys), dtype=np.int64)
+        for j, key in enumerate(keys):
+            s = index.get(key)
+            if s is None:
+                s = len(states)
+                index[key] = s
+                states.append(key)
+            ids[j] = s
+        rows.append(ids[inverse.reshape(-1)])
+        i += 1
+    table = np.stack(rows)
+    res = np.array(states, dtype=np.int64).reshape(len(states), len(components))
+    # Component statuses and acceptance.
+    if finite:
+        status = np.vectorize(prog.accepts_now, otypes=[bool])(res) if res.size else \
+            np.zeros(res.shape, dtype=bool)
+    else:
+        true_id = prog.res_index.get(_TRUE_DNF, -1)
+        false_id = prog.res_index.get(_FALSE_DNF, -1)
+        status = np.where(np.array(cosafe)[None, :], res == true_id, res != false_id)
+    accepting = _evaluate(structure, status) if components else np.ones(len(states), bool)
+    final = accepting if finite else _dax_colouring(table, accepting)
+    blocks = _refine(table, final.astype(np.int64))
+    # Number the blocks in BFS order from the initial block (deterministic numbering).
+    n_blocks = int(blocks.max()) + 1
+    rep = np.full(n_blocks, -1, dtype=np.int64)
+    for s in range(len(states)):  # smallest raw state of each block represents it
+        if rep[blocks[s]] < 0:
+            rep[blocks[s]] = s
+    quotient = blocks[table[rep]]  # (n_blocks, n_masks) in block ids
+    number = {int(blocks[0]): 0}
+    queue = [int(blocks[0])]
+    while queue:
+        b = queue.pop(0)
+        for t in dict.fromkeys(quotient[b].tolist()):
+            if t not in number:
+                number[t] = len(number)
+                queue.append(t)
+    renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
+    graph = nx.MultiDiGraph()
+    for b in sorted(range(n_blocks), key=lambda x: renum[x]):
+        s = int(rep[b])
+        q = int(renum[b])
+        parts = [prog.formula_of(int(r)) for r in res[s]]
+        residual = g if s == 0 else (_substitute(structure, parts) if components else TRUE)
+        graph.add_node(q, accepting=bool(final[s]), residual=residual)
+    for b in sorted(range(n_blocks), key=lambda x: renum[x]):
+        q = int(renum[b])
+        targets = renum[quotient[b]]
+        for t in dict.fromkeys(targets.tolist()):
+            graph.add_edge(q, int(t), guard=guard_from_truth(order, targets == t))
+    acceptance = "finite" if finite else "buchi"
+    return Automaton(graph, initial=0, atoms=f.atoms, acceptance=acceptance, formula=f,
+                     backend="builtin")

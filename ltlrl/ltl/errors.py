@@ -1,0 +1,44 @@
+"""Errors raised by :mod:`ltlrl.ltl`.
+
+All of them say what was expected, what was found and where, so that the CLI can print them
+as one message without a traceback.
+"""
+
+from __future__ import annotations
+
+__all__ = ["LTLSyntaxError", "UnsupportedFormulaError", "BackendNotAvailableError"]
+
+
+class LTLSyntaxError(ValueError):
+    """A malformed LTL formula.
+
+    Attributes
+    ----------
+    text:
+        The text that was parsed.
+    position:
+        0-based character offset into ``text`` where the problem was detected.
+    reason:
+        The problem, worded "Expected X, got Y".
+
+    ``str(error)`` shows the reason, the text and a caret under ``position``.
+    """
+
+    def __init__(self, reason: str, text: str, position: int) -> None:
+        self.reason = reason
+        self.text = text
+        self.position = int(position)
+        # Show the text on one line (tabs/newlines as spaces keep the caret aligned).
+        shown = text.replace("\t", " ").replace("\n", " ").replace("\r", " ")
+        caret = " " * self.position + "^"
+        message = (f"{reason} at position {self.position} of the formula:\n"
+                   f"  {shown}\n  {caret}")
+        super().__init__(message)
+
+
+class UnsupportedFormulaError(ValueError):
+    """The builtin backend cannot translate this formula (use the Spot backend)."""
+
+
+class BackendNotAvailableError(ImportError):
+    """The requested translation backend (Spot) is not installed."""

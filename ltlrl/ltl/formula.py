@@ -1,0 +1,384 @@
+"""Immutable LTL formulas (thesis, chapter 2: syntax of LTL).
+
+A :class:`Formula` is a node ``(op, args, name)``: ``op`` is one of the operator strings
+below, ``args`` the tuple of sub-formulas, ``name`` the atom name for ``op == "ap"``.
+Formulas are immutable and hashable with structural equality; conjunctions and
+disjunctions are n-ary and flattened (``a & (b & c)`` and ``(a & b) & c`` are the same
+formula ``a & b & c``), everything else is kept as written.
+
+``str(f)`` prints Spot's syntax, which both :func:`ltlrl.ltl.parse` and ``spot.formula``
+read back as the same formula.
+
+Operators (Spot's precedences, lowest first): ``->`` and ``<->`` (right associative),
+``|``, ``^`` (xor), ``&``, then ``U R W M`` (right associative), then the prefix operators
+``! X X[!] F G``. ``X[!]`` is Spot's *strong* next: over infinite words it is ``X``; over
+finite traces (LTLf) ``X a`` is the weak next (true at the last position) and ``X[!] a``
+the strong next (needs a next position), exactly as ``spot.from_ltlf`` reads them.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+
+__all__ = [
+    "Formula", "TRUE", "FALSE", "ap", "Not", "And", "Or", "Xor", "Implies", "Equiv",
+    "X", "StrongX", "F", "G", "U", "R", "W", "M", "OPERATORS",
+]
+
+#: op -> arity (None = n-ary, at least two arguments)
+OPERATORS: dict[str, int | None] = {
+    "true": 0, "false": 0, "ap": 0,
+    "!": 1, "X": 1, "X[!]": 1, "F": 1, "G": 1,
+    "&": None, "|": None, "^": 2, "->": 2, "<->": 2,
+    "U": 2, "R": 2, "W": 2, "M": 2,
+}
+_TEMPORAL = frozenset({"X", "X[!]", "F", "G", "U", "R", "W", "M"})
+#: binary operator -> (precedence, right associative)
+_BINARY_PRECEDENCE: dict[str, tuple[int, bool]] = {
+    "->": (1, True), "<->": (1, True), "|": (2, False), "^": (3, False), "&": (4, False),
+    "U": (5, True), "R": (5, True), "W": (5, True), "M": (5, True),
+}
+_UNARY_PRECEDENCE = 6
+_BARE_ATOM = re.compile(r"[a-z_][a-zA-Z0-9_]*\Z")
+#: lower-case words Spot reads as keywords: atoms with these names are printed quoted.
+_KEYWORDS = frozenset({"true", "false", "xor"})
+
+
+class Formula:
+    """An immutable LTL formula node. Build formulas with :func:`ltlrl.ltl.parse` or the
+    constructors of this module (:func:`ap`, :func:`And`, :func:`U`, ...)."""
+
+    __slots__ = ("op", "args", "name", "_hash", "_str", "_atoms", "_classes")
+
+    op: str
+    args: tuple[Formula, ...]
+    name: str | None
+
+    def __init__(self, op: str, args: Iterable[Formula] = (), name: str | None = None) -> None:
+        if op not in OPERATORS:
+            raise ValueError(f"Expected an operator among {sorted(OPERATORS)}, got {op!r}")
+        args = tuple(args)
+        for a in args:
+            if not isinstance(a, Formula):
+                raise TypeError(f"Expected Formula arguments, got {type(a).__name__}")
+        arity = OPERATORS[op]
+        if arity is None:
+            if len(args) < 2:
+                raise ValueError(f"Expected at least 2 arguments for {op!r}, got {len(args)}")
+        elif len(args) != arity:
+            raise ValueError(f"Expected {arity} arguments for {op!r}, got {len(args)}")
+        if op == "ap":
+            if not isinstance(name, str) or not name or '"' in name:
+                raise ValueError(f"Expected a non-empty atom name without '\"', got {name!r}")
+        elif name is not None:
+            raise ValueError(f"Expected no name for operator {op!r}, got {name!r}")
+        object.__setattr__(self, "op", op)
+        object.__setattr__(self, "args", args)
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "_hash", hash((op, args, name)))
+        object.__setattr__(self, "_str", None)
+        object.__setattr__(self, "_atoms", None)
+        object.__setattr__(self, "_classes", None)
+
+    # ------------------------------------------------------------------ immutability
+    def __setattr__(self, key: str, value: object) -> None:
+        raise AttributeError("Formula is immutable")
+
+    def __delattr__(self, key: str) -> None:
+        raise AttributeError("Formula is immutable")
+
+    def __reduce__(self):  # copy/deepcopy support (never used for loading files)
+        return (Formula, (self.op, self.args, self.name))
+
+    # ------------------------------------------------------------------ equality
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other: object) -> bool:
+        if self is other:
+            return True
+        if not isinstance(other, Formula):
+            return NotImplemented
+        return (self._hash == other._hash and self.op == other.op
+                and self.name == other.name and self.args == other.args)
+
+    def __ne__(self, other: object) -> bool:
+        eq = self.__eq__(other)
+        return eq if eq is NotImplemented else not eq
+
+    # ------------------------------------------------------------------ printing
+    def __str__(self) -> str:
+        s = self._str
+        if s is None:
+            s = _to_str(self)
+            object.__setattr__(self, "_str", s)
+        return s
+
+    def __repr__(self) -> str:
+        return f"Formula({str(self)!r})"
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def atoms(self) -> frozenset[str]:
+        """The atomic propositions occurring in the formula."""
+        a = self._atoms
+        if a is None:
+            if self.op == "ap":
+                a = frozenset((self.name,))
+            else:
+                a = frozenset().union(*(c.atoms for c in self.args)) if self.args else frozenset()
+            object.__setattr__(self, "_atoms", a)
+        return a
+
+    def is_propositional(self) -> bool:
+        """True when the formula has no temporal operator."""
+        return self._class()[2]
+
+    def is_cosafe(self) -> bool:
+        """Syntactic co-safety (guarantee), as Spot's ``is_syntactic_guarantee``.
+
+        Grammar: atoms and constants; ``&``, ``|``, ``X``, ``X[!]``, ``F``, ``U``, ``M`` of
+        co-safe formulas; ``!`` of a syntactic safety formula; ``a -> b`` with ``a`` safety
+        and ``b`` co-safe; ``<->``/``^`` of formulas that are both.
+        """
+        return self._class()[0]
+
+    def is_safety(self) -> bool:
+        """Syntactic safety, as Spot's ``is_syntactic_safety`` (the dual of
+        :meth:`is_cosafe`: ``G``, ``R``, ``W`` instead of ``F``, ``U``, ``M``)."""
+        return self._class()[1]
+
+    def _class(self) -> tuple[bool, bool, bool]:
+        """(syntactic guarantee, syntactic safety, propositional), cached."""
+        c = self._classes
+        if c is not None:
+            return c
+        op = self.op
+        if op in ("true", "false", "ap"):
+            c = (True, True, True)
+        else:
+            ch = [a._class() for a in self.args]
+            prop = all(x[2] for x in ch) and op not in _TEMPORAL
+            if prop:
+                c = (True, True, True)
+            elif op == "!":
+                c = (ch[0][1], ch[0][0], False)
+            elif op in ("&", "|", "X", "X[!]"):
+                c = (all(x[0] for x in ch), all(x[1] for x in ch), False)
+            elif op in ("F", "U", "M"):
+                c = (all(x[0] for x in ch), False, False)
+            elif op in ("G", "R", "W"):
+                c = (False, all(x[1] for x in ch), False)
+            elif op == "->":
+                c = (ch[0][1] and ch[1][0], ch[0][0] and ch[1][1], False)
+            else:  # "<->", "^"
+                both = all(x[0] and x[1] for x in ch)
+                c = (both, both, False)
+        object.__setattr__(self, "_classes", c)
+        return c
+
+    def evaluate(self, label: Iterable[str]) -> bool:
+        """Truth value of a propositional formula under ``label`` (the set of true atoms).
+
+        Raises ``ValueError`` for a formula with temporal operators.
+        """
+        if not self.is_propositional():
+            raise ValueError(f"Expected a propositional formula, got the temporal formula {self}")
+        true_atoms = label if isinstance(label, (set, frozenset)) else frozenset(label)
+        return _eval(self, true_atoms)
+
+    def evaluate_masks(self, atom_order: tuple[str, ...], masks) -> "object":
+        """Vectorised :meth:`evaluate`: ``masks`` is an int array of valuations, bit ``i``
+        set when ``atom_order[i]`` is true. Returns a bool array of the same shape."""
+        import numpy as np
+
+        masks = np.asarray(masks, dtype=np.int64)
+        if not self.is_propositional():
+            raise ValueError(f"Expected a propositional formula, got the temporal formula {self}")
+        index = {a: i for i, a in enumerate(atom_order)}
+        return _eval_masks(self, index, masks)
+
+
+def _eval(f: Formula, label) -> bool:
+    op = f.op
+    if op == "ap":
+        return f.name in label
+    if op == "true":
+        return True
+    if op == "false":
+        return False
+    if op == "!":
+        return not _eval(f.args[0], label)
+    if op == "&":
+        return all(_eval(a, label) for a in f.args)
+    if op == "|":
+        return any(_eval(a, label) for a in f.args)
+    if op == "^":
+        return _eval(f.args[0], label) != _eval(f.args[1], label)
+    if op == "->":
+        return (not _eval(f.args[0], label)) or _eval(f.args[1], label)
+    if op == "<->":
+        return _eval(f.args[0], label) == _eval(f.args[1], label)
+    raise ValueError(f"Expected a propositional formula, got operator {op}")  # pragma: no cover
+
+
+def _eval_masks(f: Formula, index: dict[str, int], masks):
+    import numpy as np
+
+    op = f.op
+    if op == "ap":
+        i = index.get(f.name)
+        if i is None:
+            return np.zeros(masks.shape, dtype=bool)
+        return ((masks >> i) & 1).astype(bool)
+    if op == "true":
+        return np.ones(masks.shape, dtype=bool)
+    if op == "false":
+        return np.zeros(masks.shape, dtype=bool)
+    vals = [_eval_masks(a, index, masks) for a in f.args]
+    if op == "!":
+        return ~vals[0]
+    if op == "&":
+        out = vals[0].copy()
+        for v in vals[1:]:
+            out &= v
+        return out
+    if op == "|":
+        out = vals[0].copy()
+        for v in vals[1:]:
+            out |= v
+        return out
+    if op == "^":
+        return vals[0] ^ vals[1]
+    if op == "->":
+        return ~vals[0] | vals[1]
+    if op == "<->":
+        return ~(vals[0] ^ vals[1])
+    raise ValueError(f"Expected a propositional formula, got operator {op}")  # pragma: no cover
+
+
+# ---------------------------------------------------------------------- printing
+def _atom_str(name: str) -> str:
+    if _BARE_ATOM.match(name) and name not in _KEYWORDS:
+        return name
+    return f'"{name}"'
+
+
+def _prec(f: Formula) -> int:
+    if f.op in _BINARY_PRECEDENCE:
+        return _BINARY_PRECEDENCE[f.op][0]
+    return 7 if not f.args else _UNARY_PRECEDENCE
+
+
+def _to_str(f: Formula) -> str:
+    op = f.op
+    if op == "ap":
+        return _atom_str(f.name)
+    if op == "true":
+        return "true"
+    if op == "false":
+        return "false"
+    if op in ("!", "X", "X[!]", "F", "G"):
+        child = f.args[0]
+        cs = str(child)
+        if _prec(child) < _UNARY_PRECEDENCE:
+            return f"{op}({cs})"
+        return f"!{cs}" if op == "!" else f"{op} {cs}"
+    prec, right = _BINARY_PRECEDENCE[op]
+    parts = []
+    last = len(f.args) - 1
+    for i, child in enumerate(f.args):
+        cs = str(child)
+        cp = _prec(child)
+        if cp < prec:
+            cs = f"({cs})"
+        elif cp == prec:
+            # Same level: only the associative side of the same operator goes bare.
+            assoc_side = (i == last) if right else (i == 0)
+            if not (child.op == op and assoc_side):
+                cs = f"({cs})"
+        parts.append(cs)
+    return f" {op} ".join(parts)
+
+
+# ---------------------------------------------------------------------- constructors
+TRUE = Formula("true")
+FALSE = Formula("false")
+
+
+def ap(name: str) -> Formula:
+    """The atomic proposition ``name``."""
+    return Formula("ap", (), name)
+
+
+def Not(a: Formula) -> Formula:  # noqa: N802 - operator names
+    return Formula("!", (a,))
+
+
+def _nary(op: str, args: tuple[Formula, ...], unit: Formula) -> Formula:
+    flat: list[Formula] = []
+    for a in args:
+        if a.op == op:
+            flat.extend(a.args)
+        else:
+            flat.append(a)
+    if not flat:
+        return unit
+    if len(flat) == 1:
+        return flat[0]
+    return Formula(op, flat)
+
+
+def And(*args: Formula) -> Formula:  # noqa: N802
+    """n-ary conjunction, flattened (``And()`` is ``true``)."""
+    return _nary("&", args, TRUE)
+
+
+def Or(*args: Formula) -> Formula:  # noqa: N802
+    """n-ary disjunction, flattened (``Or()`` is ``false``)."""
+    return _nary("|", args, FALSE)
+
+
+def Xor(a: Formula, b: Formula) -> Formula:  # noqa: N802
+    return Formula("^", (a, b))
+
+
+def Implies(a: Formula, b: Formula) -> Formula:  # noqa: N802
+    return Formula("->", (a, b))
+
+
+def Equiv(a: Formula, b: Formula) -> Formula:  # noqa: N802
+    return Formula("<->", (a, b))
+
+
+def X(a: Formula) -> Formula:  # noqa: N802
+    return Formula("X", (a,))
+
+
+def StrongX(a: Formula) -> Formula:  # noqa: N802
+    return Formula("X[!]", (a,))
+
+
+def F(a: Formula) -> Formula:  # noqa: N802
+    return Formula("F", (a,))
+
+
+def G(a: Formula) -> Formula:  # noqa: N802
+    return Formula("G", (a,))
+
+
+def U(a: Formula, b: Formula) -> Formula:  # noqa: N802
+    return Formula("U", (a, b))
+
+
+def R(a: Formula, b: Formula) -> Formula:  # noqa: N802
+    return Formula("R", (a, b))
+
+
+def W(a: Formula, b: Formula) -> Formula:  # noqa: N802
+    return Formula("W", (a, b))
+
+
+def M(a: Formula, b: Formula) -> Formula:  # noqa: N802
+    return Formula("M", (a, b))

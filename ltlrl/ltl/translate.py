@@ -1,0 +1,53 @@
+"""``translate``: LTL formula -> deterministic automaton, with a choice of reading and
+backend (thesis, chapter 2; the task automaton of chapter 4).
+
+``semantics="infinite"``
+    LTL over infinite words, what Storm and PRISM check: Büchi acceptance when the formula
+    is recognisable by a deterministic Büchi automaton, else parity (min even).
+``semantics="finite"``
+    LTLf (De Giacomo and Vardi), LTL over finite, non-empty traces: a DFA whose accepting
+    states mean "the trace read so far satisfies the formula"; ``X`` is the weak next and
+    ``X[!]`` the strong next, as in ``spot.from_ltlf``.
+
+Backends: ``"spot"`` (every LTL formula), ``"builtin"`` (formula progression and
+minimisation; co-safe/safety fragment for infinite words, all of LTLf), ``"auto"``
+(Spot when importable, else builtin).
+"""
+
+from __future__ import annotations
+
+from .automaton import Automaton
+from .formula import Formula
+from .parser import parse
+
+__all__ = ["translate", "SEMANTICS", "BACKENDS"]
+
+SEMANTICS = ("infinite", "finite")
+BACKENDS = ("auto", "spot", "builtin")
+
+
+def translate(spec: str | Formula, *, semantics: str = "infinite",
+              backend: str = "auto") -> Automaton:
+    """Translate ``spec`` (LTL text in Spot syntax or a :class:`Formula`) into a
+    deterministic, complete :class:`Automaton` over ``spec``'s atoms.
+
+    Raises :class:`LTLSyntaxError` for malformed text, :class:`BackendNotAvailableError`
+    for ``backend="spot"`` without Spot, :class:`UnsupportedFormulaError` when the builtin
+    backend cannot translate the formula, ``ValueError`` for unknown options.
+    """
+    if semantics not in SEMANTICS:
+        raise ValueError(f"Expected semantics 'infinite' or 'finite', got {semantics!r}")
+    if backend not in BACKENDS:
+        raise ValueError(f"Expected backend 'auto', 'spot' or 'builtin', got {backend!r}")
+    formula = parse(spec) if not isinstance(spec, Formula) else spec
+    if backend == "auto":
+        from .spot_backend import is_available
+
+        backend = "spot" if is_available() else "builtin"
+    if backend == "spot":
+        from .spot_backend import translate_spot
+
+        return translate_spot(formula, semantics)
+    from .builtin import translate_builtin
+
+    return translate_builtin(formula, semantics)

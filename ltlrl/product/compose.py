@@ -1,0 +1,236 @@
+"""Product of a labelled MDP with a deterministic automaton (the reachable part).
+
+Convention (Storm / PRISM, Baier & Katoen Def. 10.50 with the first label read): the automaton
+reads the label of every state the path visits, the first one included, so
+
+- the initial product state is ``(s0, step(q0, L(s0)))``,
+- ``(s, q) --a--> (s', step(q, L(s')))`` with probability ``P(s' | s, a)``.
+
+With ``violation="stay"`` a step whose label would send the automaton into a rejecting sink
+keeps the automaton state instead (the thesis's soft obstacles, chapter 4: the agent may cross
+an obstacle at a penalty). Such a step enters a *violating copy* ``(s', q, violated)`` of the
+product state, so that :attr:`ProductMDP.violating` marks exactly the states entered by a
+violating step (a state ``(s', q)`` can be entered both by a violating and by a regular step,
+e.g. for ``G(a -> X !a)``); the copy behaves like ``(s', q)`` afterwards.
+
+The construction is a breadth-first search by frontier over product states: each layer takes
+the CSR row slices of all frontier states at once and looks the automaton successors up in
+``automaton.transition_table`` over the MDP's distinct labels (no Python loop per state or
+transition).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from .graph import gather_rows
+from .mdp import LabelledMDP
+
+__all__ = ["ProductMDP", "compose"]
+
+_VIOLATION_MODES = ("sink", "stay")
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class ProductMDP:
+    """The reachable product ``M x A`` of a labelled MDP and a deterministic automaton.
+
+    Attributes:
+        n_states: number ``S_p`` of reachable product states.
+        n_actions: ``A`` (the MDP's actions).
+        transitions: CSR ``(S_p*A, S_p)``; row ``i*A + a`` is ``P(. | i, a)``.
+        mdp_state, automaton_state: int arrays ``(S_p,)``: product state ``i`` is
+            ``(mdp_state[i], automaton_state[i])``.
+        initial: index of ``(s0, step(q0, L(s0)))``.
+        accepting: bool ``(S_p,)``: the automaton state is an accepting sink (every word from
+            there is accepted); for a finite-semantics automaton (``acceptance == "finite"``)
+            every accepting automaton state.
+        rejecting: bool ``(S_p,)``: the automaton state is a rejecting sink.
+        violating: bool ``(S_p,)``: states entered by a step whose label violates the task
+            (equals ``rejecting`` for ``violation="sink"``; the violating copies for
+            ``"stay"``).
+        automaton: the automaton; mdp: the labelled MDP; violation: ``"sink"`` or ``"stay"``.
+
+    States are numbered in breadth-first order from ``initial`` (so ``initial == 0``).
+    """
+
+    n_states: int
+    n_actions: int
+    transitions: sp.csr_matrix
+    mdp_state: np.ndarray
+    automaton_state: np.ndarray
+    initial: int
+    accepting: np.ndarray
+    rejecting: np.ndarray
+    violating: np.ndarray
+    automaton: Any
+    mdp: LabelledMDP
+    violation: str
+    _sorted_keys: np.ndarray = field(repr=False)
+    _sorted_ids: np.ndarray = field(repr=False)
+
+    def index(self, s: int, q: int, *, violated: bool = False) -> int:
+        """Product index of ``(s, q)``, or ``-1`` if that pair is not reachable.
+
+        ``violated=True`` asks for the violating copy (only ``violation="stay"`` has them).
+        """
+        S, Q = self.mdp.n_states, self.automaton.n_states
+        if not (0 <= int(s) < S and 0 <= int(q) < Q):
+            raise ValueError(f"Expected 0 <= s < {S} and 0 <= q < {Q}, got s={s}, q={q}")
+        V = 2 if self.violation == "stay" else 1
+        if violated and V == 1:
+            return -1
+        key = (int(s) * Q + int(q)) * V + int(bool(violated))
+        k = int(np.searchsorted(self._sorted_keys, key))
+        if k < self._sorted_keys.size and self._sorted_keys[k] == key:
+            return int(self._sorted_ids[k])
+        return -1
+
+    @property
+    def labels(self) -> tuple[frozenset[str], ...]:
+        """``L(mdp_state[i])`` for every product state."""
+        labs = self.mdp.labels
+        return tuple(labs[s] for s in self.mdp_state)
+
+    def __repr__(self) -> str:
+        return (f"ProductMDP(n_states={self.n_states}, n_actions={self.n_actions}, "
+                f"transitions={self.transitions.nnz} nonzeros, automaton states="
+                f"{self.automaton.n_states}, violation={self.violation!r})")
+
+
+def _automaton_masks(automaton: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(accepting, rejecting)`` bool arrays over automaton states (see ProductMDP)."""
+    Q = int(automaton.n_states)
+    acc = np.zeros(Q, dtype=bool)
+    if automaton.acceptance == "finite":
+        for q in range(Q):
+            acc[q] = bool(automaton.graph.nodes[q].get("accepting", False))
+    else:
+        acc[list(automaton.accepting_sinks())] = True
+    rej = np.zeros(Q, dtype=bool)
+    rej[list(automaton.rejecting_sinks())] = True
+    return acc, rej
+
+
+def compose(mdp: LabelledMDP, automaton: Any, *, violation: str = "sink") -> ProductMDP:
+    """The reachable product MDP of ``mdp`` and a deterministic complete ``automaton``.
+
+    Args:
+        mdp: a :class:`LabelledMDP` (``S`` states, ``A`` actions).
+        automaton: an ``ltlrl.ltl.Automaton`` (anything with ``n_states``, ``initial``,
+            ``atoms``, ``acceptance``, ``graph``, ``transition_table``, ``accepting_sinks``,
+            ``rejecting_sinks``).
+        violation: ``"sink"`` (the automaton enters its rejecting sink) or ``"stay"`` (a
+            violating step keeps the automaton state; see the module docstring).
+
+    Returns:
+        A :class:`ProductMDP` with the convention ``(s0, step(q0, L(s0)))`` /
+        ``(s, q) --a--> (s', step(q, L(s')))``.
+
+    Raises:
+        ValueError: an unknown ``violation``; an automaton atom the MDP does not know
+            (declare atoms that hold nowhere with ``LabelledMDP(..., atoms=...)``).
+    """
+    if violation not in _VIOLATION_MODES:
+        raise ValueError(f"Expected violation='sink' or 'stay', got {violation!r}")
+    if not isinstance(mdp, LabelledMDP):
+        raise ValueError(f"Expected a LabelledMDP, got {type(mdp).__name__}")
+    missing = sorted(set(automaton.atoms) - set(mdp.atoms))
+    if missing:
+        raise ValueError(
+            f"Expected every atom of the task to be an atom of the MDP, got {missing} which "
+            f"label no state (the MDP has {sorted(mdp.atoms)}); declare atoms that hold "
+            "nowhere with LabelledMDP(..., atoms=...)")
+    S, A = mdp.n_states, mdp.n_actions
+    Q = int(automaton.n_states)
+    T = mdp.transitions
+    distinct, label_index = mdp.label_table()
+    table = np.asarray(automaton.transition_table(list(distinct)), dtype=np.int64)
+    if table.shape != (Q, len(distinct)):
+        raise ValueError(f"Expected automaton.transition_table to have shape "
+                         f"({Q}, {len(distinct)}), got {table.shape}")
+    acc_q, rej_q = _automaton_masks(automaton)
+    delta = table[:, label_index]                      # (Q, S): state after entering s
+    if violation == "stay":
+        V = 2
+        viol = rej_q[delta] & ~rej_q[:, None]          # (Q, S): entering s from q violates
+        delta = np.where(viol, np.arange(Q)[:, None], delta)
+        viol = viol.astype(np.int64)
+    else:
+        V = 1
+        viol = np.zeros((Q, S), dtype=np.int64)
+
+    n_keys = S * Q * V
+    pid = np.full(n_keys, -1, dtype=np.int64)
+    q_init = int(automaton.initial)
+    s0 = int(mdp.initial)
+    k0 = (s0 * Q + int(delta[q_init, s0])) * V + int(viol[q_init, s0])
+    pid[k0] = 0
+    n = 1
+    frontier = np.array([k0], dtype=np.int64)
+    layer_keys = [frontier]
+    layer_succ = []
+    layer_data = []
+    layer_lens = []
+    row_len = np.diff(T.indptr).astype(np.int64)
+    actions = np.arange(A, dtype=np.int64)
+    while frontier.size:
+        s = frontier // (Q * V)
+        q = (frontier // V) % Q
+        rows = (s[:, None] * A + actions[None, :]).ravel()
+        pos, owner = gather_rows(T.indptr, rows)
+        t = T.indices[pos].astype(np.int64)
+        qs = q[owner // A]
+        k2 = (t * Q + delta[qs, t]) * V + viol[qs, t]
+        layer_succ.append(k2)
+        layer_data.append(T.data[pos])
+        layer_lens.append(row_len[rows])
+        fresh = np.unique(k2[pid[k2] < 0])
+        pid[fresh] = np.arange(n, n + fresh.size)
+        n += fresh.size
+        frontier = fresh
+        if fresh.size:
+            layer_keys.append(fresh)
+    keys = np.concatenate(layer_keys)
+    indptr = np.zeros(n * A + 1, dtype=np.int64)
+    np.cumsum(np.concatenate(layer_lens), out=indptr[1:])
+    indices = pid[np.concatenate(layer_succ)]
+    data = np.concatenate(layer_data).astype(np.float64)
+    idx_dtype = np.int32 if max(n, indices.size) < 2**31 - 1 else np.int64
+    P = sp.csr_matrix((data, indices.astype(idx_dtype), indptr.astype(idx_dtype)),
+                      shape=(n * A, n))
+    P.has_sorted_indices = False
+    P.sort_indices()
+    for arr in (P.data, P.indices, P.indptr):
+        _readonly(arr)
+    mdp_state = keys // (Q * V)
+    aut_state = (keys // V) % Q
+    flag = (keys % V).astype(bool)
+    rejecting = rej_q[aut_state]
+    violating = flag if violation == "stay" else rejecting.copy()
+    order = np.argsort(keys)
+    return ProductMDP(
+        n_states=int(n),
+        n_actions=A,
+        transitions=P,
+        mdp_state=_readonly(mdp_state),
+        automaton_state=_readonly(aut_state),
+        initial=0,
+        accepting=_readonly(acc_q[aut_state]),
+        rejecting=_readonly(rejecting),
+        violating=_readonly(violating),
+        automaton=automaton,
+        mdp=mdp,
+        violation=violation,
+        _sorted_keys=_readonly(keys[order]),
+        _sorted_ids=_readonly(order.astype(np.int64)),
+    )

@@ -1,0 +1,269 @@
+"""Graph algorithms on sparse MDPs: attractors, Prob0/Prob1, SCCs, maximal end components.
+
+Every function works on the transition matrix alone: a scipy.sparse CSR matrix ``T`` of
+shape ``(S*A, S)`` with row ``s*A + a`` holding ``P(. | s, a)`` (the layout of
+:class:`~ltlrl.product.LabelledMDP` and :class:`~ltlrl.product.ProductMDP`). Only the sparsity
+pattern matters (entries must be strictly positive; explicit zeros are dropped).
+
+The algorithms are the standard ones of probabilistic model checking (Baier & Katoen,
+*Principles of Model Checking*, Sec. 10.6; de Alfaro 1997 for end components), written as
+frontier searches on CSR row slices so that each edge is looked at a bounded number of times
+and no Python loop runs per transition:
+
+- :func:`attractor` -- the states that can reach a target with positive probability using only
+  some allowed choices, with a witness choice that moves strictly closer (backward BFS);
+- :func:`prob0_max` / :func:`prob1_max` -- ``Pmax = 0`` and ``Pmax = 1`` for reachability
+  (Prob0A and the nested fixpoint Prob1E), the latter with an almost-sure reaching strategy;
+- :func:`maximal_end_components` -- the MEC decomposition by repeated SCC refinement
+  (strongly connected components via :func:`scipy.sparse.csgraph.connected_components`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+__all__ = [
+    "SparseGraph",
+    "attractor",
+    "prob0_max",
+    "prob1_max",
+    "closed_subset",
+    "maximal_end_components",
+    "gather_rows",
+]
+
+
+def gather_rows(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions of the stored entries of ``rows`` in a CSR matrix, without a Python loop.
+
+    Returns ``(pos, owner)``: ``pos`` indexes ``indices``/``data``, ``owner[k]`` is the index
+    into ``rows`` that entry ``pos[k]`` belongs to. Entries come row by row, in ``rows`` order.
+    """
+    rows = np.asarray(rows, dtype=np.int64)
+    starts = indptr[rows].astype(np.int64)
+    lens = indptr[rows + 1].astype(np.int64) - starts
+    total = int(lens.sum())
+    if total == 0:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    owner = np.repeat(np.arange(rows.size, dtype=np.int64), lens)
+    offsets = np.cumsum(lens) - lens  # start of each row's block in the output
+    pos = np.arange(total, dtype=np.int64) - np.repeat(offsets - starts, lens)
+    return pos, owner
+
+
+@dataclass(frozen=True)
+class SparseGraph:
+    """The sparsity pattern of an MDP in the forms the algorithms need.
+
+    Attributes:
+        n_states: ``S``; n_actions: ``A``.
+        T: CSR ``(S*A, S)`` (the transition matrix, canonical: no explicit zeros).
+        entry_row: int array ``(nnz,)``, the row (choice) of each stored entry of ``T``.
+        rev: CSR ``(S, S*A)``: row ``t`` lists the choices ``s*A + a`` with ``P(t|s,a) > 0``.
+    """
+
+    n_states: int
+    n_actions: int
+    T: sp.csr_matrix
+    entry_row: np.ndarray
+    rev: sp.csr_matrix
+
+    @classmethod
+    def from_transitions(cls, T: sp.spmatrix, n_actions: int) -> SparseGraph:
+        T = sp.csr_matrix(T)
+        if T.nnz and np.any(T.data <= 0):
+            T = T.copy()
+            T.data[T.data < 0] = 0.0
+            T.eliminate_zeros()
+        n_rows, n_states = T.shape
+        if n_rows != n_states * n_actions:
+            raise ValueError(f"Expected a matrix of shape (S*A, S) = ({n_states * n_actions}, "
+                             f"{n_states}), got {T.shape}")
+        entry_row = np.repeat(np.arange(n_rows, dtype=np.int64), np.diff(T.indptr))
+        pattern = sp.csr_matrix((np.ones(T.nnz, dtype=np.int8), T.indices, T.indptr),
+                                shape=T.shape)
+        rev = pattern.T.tocsr()
+        rev.sort_indices()
+        return cls(n_states, n_actions, T, entry_row, rev)
+
+    @property
+    def n_rows(self) -> int:
+        return self.n_states * self.n_actions
+
+    def rows_inside(self, inside: np.ndarray) -> np.ndarray:
+        """Bool mask ``(S*A,)``: choices all of whose successors lie in ``inside``."""
+        outside = ~inside[self.T.indices]
+        bad = np.bincount(self.entry_row[outside], minlength=self.n_rows) > 0
+        return ~bad
+
+
+def _as_graph(T: sp.spmatrix | SparseGraph, n_actions: int | None) -> SparseGraph:
+    if isinstance(T, SparseGraph):
+        return T
+    if n_actions is None:
+        raise ValueError("Expected n_actions with a raw transition matrix, got None")
+    return SparseGraph.from_transitions(T, n_actions)
+
+
+def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | None = None,
+              states: np.ndarray | None = None, greedy: bool = False
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Backward breadth-first search: who can reach ``target`` with positive probability.
+
+    Only choices with ``allowed[s*A + a]`` are used and only states in ``states`` are added
+    (both default to everything). Returns ``(reach, action, distance)``, arrays ``(S,)``:
+    ``reach`` (bool; includes ``target``), ``action`` (int; for a reached non-target state an
+    allowed action with a successor at distance ``distance - 1``; ``-1`` elsewhere) and
+    ``distance`` (int; 0 on target, ``-1`` if not reached). Following ``action`` moves closer to
+    the target with positive probability from every reached state. ``greedy=True`` picks,
+    among the candidate actions of a state, one with the largest probability of moving
+    closer (a better starting policy for policy iteration; costs one more pass per layer).
+    """
+    S, A = graph.n_states, graph.n_actions
+    reach = np.asarray(target, dtype=bool).copy()
+    if states is not None:
+        states = np.asarray(states, dtype=bool)
+    action = np.full(S, -1, dtype=np.int64)
+    distance = np.full(S, -1, dtype=np.int64)
+    distance[reach] = 0
+    frontier = np.flatnonzero(reach)
+    rev_ptr, rev_idx = graph.rev.indptr, graph.rev.indices
+    level = 0
+    while frontier.size:
+        level += 1
+        pos, _ = gather_rows(rev_ptr, frontier)
+        rows = rev_idx[pos].astype(np.int64)
+        if allowed is not None:
+            rows = rows[allowed[rows]]
+        src = rows // A
+        keep = ~reach[src]
+        if states is not None:
+            keep &= states[src]
+        rows, src = rows[keep], src[keep]
+        if not rows.size:
+            break
+        if greedy:
+            # among the candidate choices of a state take the one with the largest
+            # probability of entering the already reached set (a better witness)
+            pos, owner = gather_rows(graph.T.indptr, rows)
+            hit = reach[graph.T.indices[pos]]
+            mass = np.bincount(owner[hit], weights=graph.T.data[pos][hit], minlength=rows.size)
+            order = np.lexsort((-mass, src))
+            rows, src = rows[order], src[order]
+        new, first = np.unique(src, return_index=True)
+        action[new] = rows[first] % A
+        distance[new] = level
+        reach[new] = True
+        frontier = new
+    return reach, action, distance
+
+
+def prob0_max(graph: SparseGraph, target: np.ndarray) -> np.ndarray:
+    """Bool mask of the states with ``Pmax(F target) = 0`` (no path to ``target``; Prob0A)."""
+    reach, _, _ = attractor(graph, target)
+    return ~reach
+
+
+def closed_subset(graph: SparseGraph, states: np.ndarray, keep: np.ndarray | None = None
+                  ) -> np.ndarray:
+    """Greatest ``W`` within ``states`` where every state outside ``keep`` has a choice with
+    all successors in ``W`` (the states that can stay in ``states`` forever, or until they
+    reach ``keep``, which is never removed). Backward propagation of dead choices, each edge
+    looked at once."""
+    S, A = graph.n_states, graph.n_actions
+    W = np.asarray(states, dtype=bool).copy()
+    keep = np.zeros(S, dtype=bool) if keep is None else np.asarray(keep, dtype=bool)
+    W |= keep
+    row_alive = graph.rows_inside(W) & np.repeat(W, A)
+    alive_count = row_alive.reshape(S, A).sum(axis=1)
+    alive_count[keep] = A + 1  # never reaches 0
+    frontier = np.flatnonzero(W & (alive_count == 0))
+    W[frontier] = False
+    rev_ptr, rev_idx = graph.rev.indptr, graph.rev.indices
+    while frontier.size:
+        pos, _ = gather_rows(rev_ptr, frontier)
+        rows = np.unique(rev_idx[pos])
+        rows = rows[row_alive[rows]]
+        row_alive[rows] = False
+        src, cnt = np.unique(rows // A, return_counts=True)
+        alive_count[src] -= cnt
+        dead = src[(alive_count[src] == 0) & W[src]]
+        W[dead] = False
+        frontier = dead
+    return W
+
+
+def prob1_max(graph: SparseGraph, target: np.ndarray, *, positive: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """States with ``Pmax(F target) = 1`` and a memoryless strategy achieving it (Prob1E).
+
+    Greatest fixpoint ``U`` of ``U = {s : s can reach target inside U using only choices whose
+    successors all lie in U}`` (Baier & Katoen Alg. 45). ``positive`` (optional): the states
+    with ``Pmax > 0`` if already known. Returns ``(prob1, action)``: ``action[s]`` for
+    ``s`` in ``prob1 \\ target`` keeps the run inside ``prob1`` and moves it closer to the
+    target with positive probability, hence reaches the target almost surely; ``-1``
+    elsewhere.
+    """
+    target = np.asarray(target, dtype=bool)
+    if positive is None:
+        positive, _, _ = attractor(graph, target)
+    U = np.asarray(positive, dtype=bool) | target
+    while True:
+        # first drop, in one pass, the states that cannot even stay in U (the target counts
+        # as a place to stay); then those that cannot reach the target inside U
+        U = closed_subset(graph, U, keep=target)
+        allowed = graph.rows_inside(U)
+        R, action, _ = attractor(graph, target, allowed=allowed, states=U, greedy=True)
+        if np.array_equal(R, U):
+            return U, action
+        U = R
+
+
+def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
+                           allowed: np.ndarray | None = None
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """Maximal end components of the sub-MDP on ``states`` with choices ``allowed``.
+
+    An end component is a set of states ``C`` with, for each state, a non-empty set of
+    choices whose successors all lie in ``C``, such that the graph they span is strongly
+    connected (de Alfaro 1997; Baier & Katoen Alg. 47). The decomposition repeats: compute the
+    SCCs of the graph of the remaining choices; drop every choice with a successor outside its
+    state's SCC (or outside ``states``); drop states left without choices; until nothing
+    changes.
+
+    Returns ``(mec, inside)``: ``mec`` int ``(S,)`` -- the MEC index ``0..k-1`` of each state,
+    ``-1`` for states in no end component; ``inside`` bool ``(S*A,)`` -- the choices that stay in
+    their MEC (the choices of the end component).
+    """
+    S, A = graph.n_states, graph.n_actions
+    T = graph.T
+    alive = np.ones(S, dtype=bool) if states is None else np.asarray(states, dtype=bool).copy()
+    rows_ok = np.repeat(alive, A)
+    if allowed is not None:
+        rows_ok &= np.asarray(allowed, dtype=bool)
+    src_of_entry = graph.entry_row // A
+    dst_of_entry = T.indices.astype(np.int64)
+    while True:
+        # choices with a successor outside the alive states go
+        rows_ok &= graph.rows_inside(alive)
+        ent = rows_ok[graph.entry_row]
+        G = sp.csr_matrix((np.ones(int(ent.sum()), dtype=np.int8),
+                           (src_of_entry[ent], dst_of_entry[ent])), shape=(S, S))
+        _, scc = connected_components(G, directed=True, connection="strong")
+        leaves = ent & (scc[src_of_entry] != scc[dst_of_entry])
+        bad_rows = np.bincount(graph.entry_row[leaves], minlength=S * A) > 0
+        rows_ok &= ~bad_rows
+        new_alive = alive & (np.bincount(np.flatnonzero(rows_ok) // A, minlength=S) > 0)
+        if not bad_rows.any() and np.array_equal(new_alive, alive):
+            break
+        alive = new_alive
+        rows_ok &= np.repeat(alive, A)
+    mec = np.full(S, -1, dtype=np.int64)
+    if alive.any():
+        _, relabel = np.unique(scc[alive], return_inverse=True)
+        mec[alive] = relabel
+    return mec, rows_ok

@@ -1,0 +1,224 @@
+"""Exact maximal probability of satisfying an LTL task on a labelled MDP, with an optimal policy.
+
+``max_satisfaction(mdp, spec)`` translates ``spec`` into a deterministic automaton, builds the
+product (:func:`~ltlrl.product.compose`, Storm/PRISM convention) and reduces the objective to
+maximal reachability on the product (Baier & Katoen Sec. 10.6.4; de Alfaro 1997):
+
+- ``semantics="finite"`` (LTLf, the thesis's episodic reading, chapter 4): reach a product
+  state whose automaton state is accepting; the episode may stop there.
+- ``semantics="infinite"``, Büchi automaton: reach an *accepting end component* -- a maximal
+  end component (MEC) that contains an accepting state. Co-safe tasks (accepting sinks) are
+  the special case where the accepting sink states form closed winning sets; they are marked
+  winning directly and left out of the MEC analysis (like rejecting sinks, they cannot share
+  an end component with other automaton states).
+- ``semantics="infinite"``, parity automaton (min even: a run is accepting iff the least
+  priority seen infinitely often is even): for each even priority ``p``, the MECs of the
+  sub-MDP restricted to states of priority ``>= p`` that contain a state of priority ``p``
+  are winning; their union is the target of maximal reachability.
+
+Reachability is solved by :func:`~ltlrl.product.reachability.max_reachability` (Prob0/Prob1
+precomputation, then policy iteration with sparse linear solves; exact). The returned policy
+is one action per product state, i.e. a finite-memory policy of the MDP whose memory is the
+automaton state. Outside the winning states it is the optimal reachability policy; inside a
+winning end component it uses only the component's own actions and moves towards the
+component's good states (accepting, or priority ``p``), so the run stays in the component and
+visits good states infinitely often with probability 1 (an arbitrary action inside the MEC would
+not ensure that). :func:`evaluate_policy` checks any product policy exactly (bottom strongly
+connected components of the induced Markov chain).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .compose import ProductMDP, compose
+from .graph import SparseGraph, attractor, maximal_end_components
+from .mdp import LabelledMDP
+from .reachability import evaluate_reachability, max_reachability
+
+__all__ = ["Satisfaction", "max_satisfaction", "solve_product", "winning_states",
+           "evaluate_policy"]
+
+_SEMANTICS = ("infinite", "finite")
+
+
+@dataclass(frozen=True, eq=False)
+class Satisfaction:
+    """Result of :func:`max_satisfaction`.
+
+    Attributes:
+        probability: maximal probability of satisfying the task from the MDP's initial state
+            (``values[product.initial]``).
+        values: float ``(S_p,)``: the maximal probability from each product state.
+        policy: int ``(S_p,)``: an optimal action per product state (a finite-memory policy of
+            the MDP: memory = automaton state). It achieves ``values`` (see
+            :func:`evaluate_policy`).
+        product: the :class:`~ltlrl.product.ProductMDP` everything refers to.
+        semantics: ``"infinite"`` or ``"finite"`` -- which reading of LTL the result uses.
+        target: bool ``(S_p,)``: the product states reduced to (accepting automaton states for
+            finite semantics; the winning end components for infinite semantics).
+    """
+
+    probability: float
+    values: np.ndarray
+    policy: np.ndarray
+    product: ProductMDP
+    semantics: str = "infinite"
+    target: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        return (f"Satisfaction(probability={self.probability:.12g}, semantics="
+                f"{self.semantics!r}, product={self.product!r})")
+
+
+def _priorities(automaton: Any) -> np.ndarray:
+    """Priority of every automaton state, parity min even (Büchi: accepting -> 0, else 1)."""
+    Q = int(automaton.n_states)
+    nodes = automaton.graph.nodes
+    if automaton.acceptance == "buchi":
+        return np.array([0 if nodes[q].get("accepting", False) else 1 for q in range(Q)],
+                        dtype=np.int64)
+    if automaton.acceptance == "parity":
+        return np.array([int(nodes[q]["priority"]) for q in range(Q)], dtype=np.int64)
+    raise ValueError(f"Expected an automaton with acceptance 'buchi' or 'parity' for infinite "
+                     f"semantics, got {automaton.acceptance!r}")
+
+
+def winning_states(product: ProductMDP, graph: SparseGraph | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Winning end components of an infinite-semantics product, with a strategy inside them.
+
+    Returns ``(win, policy)``: bool ``(S_p,)`` -- the union of accepting-sink states and of
+    the winning MECs (Büchi: containing an accepting state; parity: for an even priority
+    ``p``, MECs of the states of priority ``>= p`` containing priority ``p``); int ``(S_p,)``
+    -- on ``win`` an action that keeps the run in its component and reaches the component's
+    good states with positive probability (so almost surely infinitely often); 0 elsewhere.
+    """
+    if graph is None:
+        graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
+    S, A = graph.n_states, graph.n_actions
+    prio = _priorities(product.automaton)[product.automaton_state]
+    acc_sink = np.asarray(product.accepting, dtype=bool)
+    free = ~acc_sink & ~np.asarray(product.rejecting, dtype=bool)
+    win = acc_sink.copy()
+    assigned = acc_sink.copy()
+    policy = np.zeros(S, dtype=np.int64)
+    even = np.unique(prio[free])
+    for p in even[even % 2 == 0]:
+        states = free & (prio >= p)
+        mec, inside = maximal_end_components(graph, states)
+        good = (prio == p) & (mec >= 0)
+        if not good.any():
+            continue
+        in_win = np.isin(mec, np.unique(mec[good])) & (mec >= 0)
+        good &= in_win
+        _, act, _ = attractor(graph, good, allowed=inside, states=in_win)
+        stay = inside.reshape(S, A).argmax(axis=1)    # some action of the component
+        act = np.where(good, stay, act)
+        new = in_win & ~assigned
+        policy[new] = act[new]
+        assigned |= new
+        win |= in_win
+    return win, policy
+
+
+def solve_product(product: ProductMDP, *, semantics: str | None = None) -> Satisfaction:
+    """:func:`max_satisfaction` on an already built product.
+
+    ``semantics`` defaults to ``"finite"`` if the automaton's acceptance is ``"finite"``,
+    otherwise ``"infinite"``.
+    """
+    acceptance = product.automaton.acceptance
+    if semantics is None:
+        semantics = "finite" if acceptance == "finite" else "infinite"
+    if semantics not in _SEMANTICS:
+        raise ValueError(f"Expected semantics='infinite' or 'finite', got {semantics!r}")
+    if (semantics == "finite") != (acceptance == "finite"):
+        raise ValueError(f"Expected an automaton for {semantics} semantics, got acceptance "
+                         f"{acceptance!r}")
+    graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
+    if semantics == "finite":
+        target = np.asarray(product.accepting, dtype=bool)
+        inner = np.zeros(product.n_states, dtype=np.int64)
+    else:
+        target, inner = winning_states(product, graph)
+    reach = max_reachability(graph, target)
+    policy = np.where(target, inner, reach.policy)
+    values = reach.values
+    for arr in (values, policy, target):
+        arr.flags.writeable = False
+    return Satisfaction(probability=float(values[product.initial]), values=values,
+                        policy=policy, product=product, semantics=semantics, target=target)
+
+
+def max_satisfaction(mdp: LabelledMDP, spec: Any, *, semantics: str = "infinite",
+                     backend: str = "auto") -> Satisfaction:
+    """Maximal probability of satisfying ``spec`` on ``mdp`` and a policy achieving it.
+
+    Args:
+        mdp: a :class:`~ltlrl.product.LabelledMDP`.
+        spec: an LTL string, an ``ltlrl.ltl.Formula``, or an ``ltlrl.ltl.Automaton`` (then
+            ``semantics`` must match its acceptance).
+        semantics: ``"infinite"`` (LTL over infinite words, what Storm/PRISM check) or
+            ``"finite"`` (LTLf: reach an accepting state of the DFA; the episode may stop).
+        backend: passed to ``ltlrl.ltl.translate``.
+
+    Returns:
+        :class:`Satisfaction`; ``.probability`` is exact (up to the linear solves' round-off).
+    """
+    if semantics not in _SEMANTICS:
+        raise ValueError(f"Expected semantics='infinite' or 'finite', got {semantics!r}")
+    if hasattr(spec, "transition_table") and hasattr(spec, "acceptance"):
+        automaton = spec
+    else:
+        from ltlrl.ltl import translate
+
+        automaton = translate(spec, semantics=semantics, backend=backend)
+    product = compose(mdp, automaton)
+    return solve_product(product, semantics=semantics)
+
+
+def evaluate_policy(product: ProductMDP, policy: np.ndarray, *,
+                    semantics: str | None = None) -> np.ndarray:
+    """Exact satisfaction probability of a memoryless product ``policy`` from every state.
+
+    Finite semantics: probability of reaching an accepting state. Infinite semantics: the
+    induced Markov chain's bottom SCCs are accepting iff they lie in accepting sinks or their
+    least priority is even (Büchi: they contain an accepting state); the value is the
+    probability of reaching an accepting bottom SCC.
+    """
+    S, A = product.n_states, product.n_actions
+    policy = np.asarray(policy, dtype=np.int64)
+    if policy.shape != (S,) or policy.min(initial=0) < 0 or policy.max(initial=0) >= A:
+        raise ValueError(f"Expected a policy of {S} actions in [0, {A}), got shape "
+                         f"{policy.shape}")
+    acceptance = product.automaton.acceptance
+    if semantics is None:
+        semantics = "finite" if acceptance == "finite" else "infinite"
+    graph = SparseGraph.from_transitions(product.transitions, A)
+    if semantics == "finite":
+        return evaluate_reachability(graph, policy, product.accepting)
+    chain = product.transitions[np.arange(S) * A + policy]
+    n_scc, scc = connected_components(chain, directed=True, connection="strong")
+    coo = chain.tocoo()
+    leaving = scc[coo.row] != scc[coo.col]
+    bottom = np.ones(n_scc, dtype=bool)
+    bottom[np.unique(scc[coo.row[leaving]])] = False
+    prio = _priorities(product.automaton)[product.automaton_state]
+    big = np.iinfo(np.int64).max
+    min_prio = np.full(n_scc, big, dtype=np.int64)
+    np.minimum.at(min_prio, scc, prio)
+    good_scc = bottom & (min_prio % 2 == 0)
+    sink_scc = np.zeros(n_scc, dtype=bool)
+    sink_scc[scc[np.asarray(product.accepting, dtype=bool)]] = True
+    good_scc |= bottom & sink_scc
+    rej_scc = np.zeros(n_scc, dtype=bool)
+    rej_scc[scc[np.asarray(product.rejecting, dtype=bool)]] = True
+    good_scc &= ~rej_scc
+    target = good_scc[scc]
+    return evaluate_reachability(graph, policy, target)

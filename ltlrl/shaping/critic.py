@@ -1,0 +1,218 @@
+"""Heuristic critic initialisation for the shaped actor-critic (thesis Eq. 4.33).
+
+Two initialisations over the states of a :class:`~ltlrl.product.ProductMDP`:
+
+``method="thesis"`` (Eq. 4.33)
+    ``V(s, q) = max_i gamma ** dist(s, g_i(q))``, the maximum over the goal cells ``g_i(q)`` of
+    the reach-avoid subtasks of ``q`` found by :func:`~ltlrl.shaping.decompose` (the MDP states
+    whose label satisfies a subtask's goal guard). ``distance="manhattan"`` is the L1 distance
+    between grid positions, as in the thesis; ``distance="shortest_path"`` is the number of
+    moves in the MDP's transition graph (an edge ``s -> s'`` wherever some action reaches
+    ``s'`` with positive probability) on a path that never *enters* a cell whose label
+    satisfies the subtask's avoid guard (a multi-source BFS with ``scipy.sparse.csgraph``); it
+    works for any MDP, gridded or not, and routes the heuristic around obstacles.
+
+    Each automaton state is scored by its own subtasks only, so the value *drops* when the
+    automaton makes progress: on the chapter-4 grid the Task-1 value at ``r1`` is ``1`` while
+    the Task-2 value there, reached by the same step, is ``gamma ** dist(r1, r3)``. The
+    one-step TD error of the initial critic is then negative exactly on the step that
+    completes Task 1.
+
+``method="product"`` (beyond the thesis)
+    ``V(p) = gamma ** d(p)`` with ``d(p)`` the number of moves in the product graph from ``p``
+    to the target product states (the accepting product states; for Büchi/parity automata also
+    those whose automaton state is a recurrent target of
+    :func:`~ltlrl.shaping.decompose.recurrent_targets`) on a path that never enters a
+    violating product state (the rejecting sinks, or with ``violation="stay"`` the states
+    entered by a violating step). This is the optimal value of the deterministic relaxation
+    of the product, so it never drops when the automaton makes progress; it needs no grid
+    positions (``distance`` is ignored), costs one BFS over the product.
+
+Values on the boundary (the same for both methods): accepting product states get ``1.0``
+(``gamma ** 0``, the task is done), rejecting product states ``0.0`` (no goal is reachable),
+and every state from which no goal cell / target is reachable ``0.0`` (``gamma ** inf``).
+Learners treat accepting and (with ``violation="terminate"``) rejecting states as terminal, so
+their value never enters a TD target; for potential shaping
+(:func:`~ltlrl.shaping.potential_shaping`) the potential after entering a terminal state is 0.
+
+The heuristic is on the scale ``[0, 1]``; multiply it by the accept reward to put it on the
+scale of the returns.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from ltlrl.shaping.decompose import decompose, recurrent_targets
+
+__all__ = ["critic_init", "goal_cells", "cell_distances", "transition_graph"]
+
+_CHUNK = 1 << 22  # max entries of the (states x goals) block of Manhattan distances
+
+
+def _check_gamma(gamma: float) -> float:
+    try:
+        g = float(gamma)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected gamma a number in (0, 1], got {gamma!r}") from None
+    if not (0.0 < g <= 1.0):
+        raise ValueError(f"Expected gamma in (0, 1], got {gamma!r}")
+    return g
+
+
+def goal_cells(mdp, formula) -> np.ndarray:
+    """Boolean mask ``(S,)`` of the MDP states whose label satisfies the propositional
+    ``formula`` (evaluated once per distinct label)."""
+    if hasattr(mdp, "label_table"):
+        distinct, index = mdp.label_table()
+        holds = np.array([bool(formula.evaluate(set(lab))) for lab in distinct], dtype=bool)
+        return holds[np.asarray(index, dtype=np.int64)] if holds.size else np.zeros(
+            mdp.n_states, dtype=bool)
+    cache: dict[frozenset, bool] = {}
+    out = np.zeros(mdp.n_states, dtype=bool)
+    for s, label in enumerate(mdp.labels):
+        v = cache.get(label)
+        if v is None:
+            v = cache[label] = bool(formula.evaluate(set(label)))
+        out[s] = v
+    return out
+
+
+def transition_graph(model) -> sp.csr_matrix:
+    """The support graph ``(N, N)`` (CSR, 0/1) of an MDP-like ``model``: an edge ``i -> j``
+    iff some action moves ``i`` to ``j`` with positive probability."""
+    T = sp.csr_matrix(model.transitions)
+    n, a = model.n_states, model.n_actions
+    coo = T.tocoo()
+    keep = coo.data > 0
+    rows = coo.row[keep] // a
+    g = sp.csr_matrix((np.ones(int(keep.sum()), dtype=np.float64), (rows, coo.col[keep])),
+                      shape=(n, n))
+    g.sum_duplicates()
+    g.data[:] = 1.0
+    return g
+
+
+def _bfs_to(graph: sp.csr_matrix, targets: np.ndarray, blocked: np.ndarray | None) -> np.ndarray:
+    """Hop distance from every node to the nearest ``targets`` node in the directed ``graph``,
+    on paths whose every node after the first (the targets excepted) is not ``blocked``."""
+    n = graph.shape[0]
+    idx = np.flatnonzero(targets)
+    if idx.size == 0:
+        return np.full(n, np.inf)
+    g = graph
+    if blocked is not None and blocked.any():
+        stop = blocked & ~targets
+        keep = sp.diags((~stop).astype(np.float64))
+        g = sp.csr_matrix(g @ keep)  # drop the edges into stopped nodes
+        g.eliminate_zeros()
+    # distances *to* the targets: search from the targets on the reversed graph
+    return csgraph.dijkstra(g.T.tocsr(), directed=True, indices=idx, unweighted=True,
+                            min_only=True)
+
+
+def cell_distances(mdp, targets: np.ndarray, *, distance: str = "manhattan",
+                   positions: np.ndarray | None = None,
+                   blocked: np.ndarray | None = None,
+                   graph: sp.csr_matrix | None = None) -> np.ndarray:
+    """Distance ``(S,)`` from every MDP state to the nearest state of the mask ``targets``.
+
+    ``distance="manhattan"``: L1 distance between ``positions`` (``(S, 2)``); ``blocked`` is
+    ignored. ``distance="shortest_path"``: hop distance in :func:`transition_graph` on paths
+    that never enter a ``blocked`` state. ``inf`` where no target exists / is reachable.
+    """
+    targets = np.asarray(targets, dtype=bool)
+    if distance == "manhattan":
+        if positions is None:
+            raise ValueError("Expected grid positions for distance='manhattan' (the MDP has "
+                             "no `positions`; pass positions= or use "
+                             "distance='shortest_path'), got None")
+        pos = np.asarray(positions, dtype=np.float64)
+        goal = pos[targets]
+        out = np.full(mdp.n_states, np.inf)
+        if goal.shape[0] == 0:
+            return out
+        step = max(1, _CHUNK // goal.shape[0])
+        for lo in range(0, mdp.n_states, step):
+            block = np.abs(pos[lo:lo + step, None, :] - goal[None, :, :]).sum(axis=2)
+            out[lo:lo + step] = block.min(axis=1)
+        return out
+    if distance == "shortest_path":
+        g = transition_graph(mdp) if graph is None else graph
+        return _bfs_to(g, targets, None if blocked is None else np.asarray(blocked, bool))
+    raise ValueError(f"Expected distance 'manhattan' or 'shortest_path', got {distance!r}")
+
+
+def _positions(product, positions) -> np.ndarray | None:
+    pos = positions if positions is not None else getattr(product.mdp, "positions", None)
+    if pos is None:
+        return None
+    pos = np.asarray(pos, dtype=np.float64)
+    if pos.shape != (product.mdp.n_states, 2) or not np.all(np.isfinite(pos)):
+        raise ValueError(f"Expected positions of shape ({product.mdp.n_states}, 2) with finite "
+                         f"entries (one (x, y) per MDP state), got shape {pos.shape}")
+    return pos
+
+
+def critic_init(product, *, gamma: float,
+                method: Literal["thesis", "product"] = "thesis",
+                distance: Literal["manhattan", "shortest_path"] = "manhattan",
+                positions: np.ndarray | None = None) -> np.ndarray:
+    """Initial critic values, one per product state, shape ``(product.n_states,)``.
+
+    ``method="thesis"`` is Eq. 4.33, ``V(s, q) = max_i gamma ** dist(s, g_i(q))`` over the
+    goal cells of the subtasks of ``q`` (:func:`~ltlrl.shaping.decompose`), with
+    ``distance="manhattan"`` (grid positions: ``positions`` or ``product.mdp.positions``) or
+    ``distance="shortest_path"`` (hops in the MDP graph, never entering a cell of the
+    subtask's avoid guard). ``method="product"`` is ``gamma ** d`` with ``d`` the hop distance
+    to acceptance in the product graph avoiding violating states. Accepting product states get
+    1, rejecting ones 0 (see the module docstring for the reasons and the difference between
+    the methods).
+    """
+    g = _check_gamma(gamma)
+    if method not in ("thesis", "product"):
+        raise ValueError(f"Expected method 'thesis' or 'product', got {method!r}")
+    if distance not in ("manhattan", "shortest_path"):
+        raise ValueError(f"Expected distance 'manhattan' or 'shortest_path', got {distance!r}")
+    accepting = np.asarray(product.accepting, dtype=bool)
+    rejecting = np.asarray(product.rejecting, dtype=bool)
+    q_of = np.asarray(product.automaton_state, dtype=np.int64)
+    s_of = np.asarray(product.mdp_state, dtype=np.int64)
+
+    if method == "product":
+        target = accepting | np.isin(q_of, sorted(recurrent_targets(product.automaton)))
+        target &= ~rejecting
+        violating = np.asarray(getattr(product, "violating", rejecting), dtype=bool)
+        d = _bfs_to(transition_graph(product), target, violating)
+        values = np.where(np.isfinite(d), g ** np.where(np.isfinite(d), d, 0.0), 0.0)
+    else:
+        mdp = product.mdp
+        pos = _positions(product, positions) if distance == "manhattan" else None
+        if distance == "manhattan" and pos is None:
+            raise ValueError("Expected grid positions for distance='manhattan' (the MDP has "
+                             "no `positions`; pass positions= or use "
+                             "distance='shortest_path'), got None")
+        graph = transition_graph(mdp) if distance == "shortest_path" else None
+        subtasks = decompose(product.automaton)
+        values = np.zeros(product.n_states)
+        for q in np.unique(q_of):
+            tasks = subtasks.get(int(q), ())
+            if not tasks:
+                continue
+            best = np.full(mdp.n_states, np.inf)
+            for task in tasks:
+                cells = goal_cells(mdp, task.goal)
+                blocked = goal_cells(mdp, task.avoid) if distance == "shortest_path" else None
+                best = np.minimum(best, cell_distances(mdp, cells, distance=distance,
+                                                       positions=pos, blocked=blocked,
+                                                       graph=graph))
+            vq = np.where(np.isfinite(best), g ** np.where(np.isfinite(best), best, 0.0), 0.0)
+            here = q_of == q
+            values[here] = vq[s_of[here]]
+    values[accepting] = 1.0
+    values[rejecting] = 0.0
+    return values

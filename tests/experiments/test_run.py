@@ -1,0 +1,59 @@
+"""Tests of ``ltlrl run`` (ltlrl.experiments.runner and its CLI front end)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import ltlrl
+from ltlrl.cli import main
+from ltlrl.experiments.config import load_experiment
+from ltlrl.experiments.runner import build_product, run_experiment
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def test_dry_run_writes_a_resolved_configuration_that_reloads_equal(tmp_path):
+    out = tmp_path / "out"
+    output = run_experiment(EXAMPLES / "chapter4.toml", out=out, dry_run=True,
+                            executor="local:2")
+    assert {p.name for p in output.files} == {"config.json", "config.toml", "VERSION"}
+    assert (out / "VERSION").read_text().strip() == ltlrl.__version__
+    data = json.loads((out / "config.json").read_text())
+    assert data["environment"]["ltlrl_version"] == ltlrl.__version__
+    assert data["environment"]["executor"] == "local:2"
+    assert data["experiment"]["seed"] == 2026 and data["experiment"]["runs"] == 20
+    original = load_experiment(EXAMPLES / "chapter4.toml")
+    assert load_experiment(out / "config.toml") == original  # repeatable from the folder
+
+
+def test_build_product_follows_the_reward_setting(tmp_path):
+    config = load_experiment(EXAMPLES / "chapter4.toml")
+    grid, mdp, automaton, product = build_product(config)
+    assert (mdp.n_states, product.n_actions) == (150, 4)
+    assert product.violation == "sink" and automaton.acceptance == "finite"
+    soft = tmp_path / "soft.toml"
+    soft.write_text((EXAMPLES / "chapter4.toml").read_text().replace(
+        'violation = "terminate"', 'violation = "penalty"').replace(
+        "penalty = 0.0", "penalty = -5.0"))
+    *_, soft_product = build_product(load_experiment(soft))
+    assert soft_product.violation == "stay"
+
+
+def test_cli_dry_run_and_errors(tmp_path, capsys):
+    assert main(["run", str(EXAMPLES / "chapter4.toml"), "--dry-run", "--out",
+                 str(tmp_path / "o")]) == 0
+    assert "config.toml" in capsys.readouterr().out
+    bad = tmp_path / "bad.toml"
+    bad.write_text("variants = ['a']\n[task]\nsemantics = 'finte'\n")
+    assert main(["run", str(bad), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bad.toml: [task] semantics: Expected" in err
+    assert main(["run", str(tmp_path / "missing.toml")]) == 2
+    assert "Expected an experiment TOML file" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main(["run", str(bad), "--executor", "dask://nohost"])
+    assert info.value.code == 2
+    assert "Expected dask://HOST:PORT" in capsys.readouterr().err

@@ -1,0 +1,175 @@
+"""Graph algorithms and the reachability solver on raw CSR matrices.
+
+References are independent brute-force computations: MECs by enumerating all state subsets
+(networkx for strong connectivity), Prob0/Prob1 and Pmax by long value iteration.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import networkx as nx
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from ltlrl.product.graph import (SparseGraph, attractor, closed_subset, maximal_end_components,
+                                 prob0_max, prob1_max)
+from ltlrl.product.reachability import evaluate_reachability, max_reachability
+
+
+def random_csr(rng: np.random.Generator, S: int, A: int, k: int = 3) -> sp.csr_matrix:
+    rows, cols, vals = [], [], []
+    for r in range(S * A):
+        kk = int(rng.integers(1, min(k, S) + 1))
+        c = rng.choice(S, kk, replace=False)
+        rows += [r] * kk
+        cols += c.tolist()
+        vals += rng.dirichlet(np.ones(kk)).tolist()
+    return sp.csr_matrix((vals, (rows, cols)), shape=(S * A, S))
+
+
+def succ(T, A, s, a):
+    r = s * A + a
+    return set(T.indices[T.indptr[r]:T.indptr[r + 1]].tolist())
+
+
+def brute_force_mecs(T, A, S):
+    """All maximal end components by enumeration (S <= 7)."""
+    ecs = []
+    for size in range(1, S + 1):
+        for C in itertools.combinations(range(S), size):
+            Cs = set(C)
+            acts = {s: [a for a in range(A) if succ(T, A, s, a) <= Cs] for s in C}
+            if any(not v for v in acts.values()):
+                continue
+            g = nx.DiGraph()
+            g.add_nodes_from(C)
+            for s, al in acts.items():
+                for a in al:
+                    g.add_edges_from((s, t) for t in succ(T, A, s, a))
+            if nx.is_strongly_connected(g):
+                ecs.append(frozenset(C))
+    return {c for c in ecs if not any(c < d for d in ecs)}
+
+
+def value_iteration(T, A, target, n=50_000):
+    S = T.shape[1]
+    v = target.astype(float)
+    for _ in range(n):
+        new = np.maximum((T @ v).reshape(S, A).max(axis=1), target)
+        if np.abs(new - v).max() < 1e-15:
+            break
+        v = new
+    return v
+
+
+def test_gather_rows_and_reverse_graph():
+    T = sp.csr_matrix(np.array([[0.5, 0.5, 0], [0, 0, 1.0], [1.0, 0, 0], [0, 0.2, 0.8],
+                                [0, 1.0, 0], [0, 0, 1.0]]))
+    g = SparseGraph.from_transitions(T, 2)
+    # state 1 is a successor of choices 0 (s0,a0), 3 (s1,a1), 4 (s2,a0)
+    assert g.rev[1].indices.tolist() == [0, 3, 4]
+    inside = np.array([True, True, False])
+    assert g.rows_inside(inside).tolist() == [True, False, True, False, True, False]
+
+
+def test_hand_made_mec():
+    # s0 -a0-> s0 ; s0 -a1-> s1 ; s1 -a0-> s0 ; s1 -a1-> s2 (absorbing); s2 loops
+    T = sp.csr_matrix(np.array([[1, 0, 0], [0, 1, 0], [1, 0, 0], [0, 0, 1],
+                                [0, 0, 1], [0, 0, 1]], dtype=float))
+    g = SparseGraph.from_transitions(T, 2)
+    mec, inside = maximal_end_components(g)
+    assert mec[0] == mec[1] != mec[2] >= 0
+    assert inside.tolist() == [True, True, True, False, True, True]
+    # without s2 allowed, {s0, s1} is still an MEC but s1's move to s2 is not in it
+    mec, inside = maximal_end_components(g, states=np.array([True, True, False]))
+    assert mec.tolist()[:2] == [0, 0] and mec[2] == -1
+    # a transient state: s0 -> s1 only, s1 absorbing
+    T2 = sp.csr_matrix(np.array([[0, 1.0], [0, 1.0]]))
+    mec, _ = maximal_end_components(SparseGraph.from_transitions(T2, 1))
+    assert mec.tolist() == [-1, 0]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_mec_decomposition_matches_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(25):
+        S, A = int(rng.integers(1, 7)), int(rng.integers(1, 4))
+        T = random_csr(rng, S, A, k=2)
+        g = SparseGraph.from_transitions(T, A)
+        mec, inside = maximal_end_components(g)
+        got = {frozenset(np.flatnonzero(mec == i).tolist()) for i in range(mec.max() + 1)}
+        assert got == brute_force_mecs(T, A, S)
+        for s in range(S):
+            for a in range(A):
+                stays = mec[s] >= 0 and all(mec[t] == mec[s] for t in succ(T, A, s, a))
+                assert inside[s * A + a] == stays
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_prob0_prob1_and_pmax_against_value_iteration(seed):
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(40):
+        S, A = int(rng.integers(2, 15)), int(rng.integers(1, 4))
+        T = random_csr(rng, S, A)
+        g = SparseGraph.from_transitions(T, A)
+        target = rng.random(S) < 0.2
+        vi = value_iteration(T, A, target)
+        assert np.array_equal(prob0_max(g, target), vi < 1e-12)
+        prob1, action = prob1_max(g, target)
+        assert np.array_equal(prob1, vi > 1 - 1e-9)
+        # the Prob1E strategy reaches the target almost surely
+        pol = np.where(action >= 0, action, 0)
+        ev = evaluate_reachability(g, pol, target)
+        assert np.all(ev[prob1] > 1 - 1e-9)
+        res = max_reachability(g, target)
+        assert np.allclose(res.values, vi, atol=1e-8)
+        # the policy achieves the values (exact evaluation of the induced chain)
+        assert np.allclose(evaluate_reachability(g, res.policy, target), res.values, atol=1e-9)
+
+
+def test_attractor_distances_and_witnesses():
+    # a chain 0 -> 1 -> 2 (target); action 1 of state 0 loops
+    T = sp.csr_matrix(np.array([[0, 1, 0], [1, 0, 0], [0, 0, 1], [0, 1, 0],
+                                [0, 0, 1], [0, 0, 1]], dtype=float))
+    g = SparseGraph.from_transitions(T, 2)
+    reach, action, dist = attractor(g, np.array([False, False, True]))
+    assert reach.all() and dist.tolist() == [2, 1, 0]
+    assert action[0] == 0 and action[1] == 0 and action[2] == -1
+    allowed = np.ones(6, dtype=bool)
+    allowed[2] = False  # forbid s1's move to s2
+    reach, _, _ = attractor(g, np.array([False, False, True]), allowed=allowed)
+    assert reach.tolist() == [False, False, True]
+
+
+def test_closed_subset():
+    # s0 must leave {0, 1} (only action goes to 2); s1 can loop
+    T = sp.csr_matrix(np.array([[0, 0, 1.0], [0, 1.0, 0], [0, 0, 1.0]]))
+    g = SparseGraph.from_transitions(T, 1)
+    assert closed_subset(g, np.array([True, True, False])).tolist() == [False, True, False]
+    kept = closed_subset(g, np.array([True, True, False]), keep=np.array([False, False, True]))
+    assert kept.tolist() == [True, True, True]
+
+
+def test_large_chain_is_solved_exactly():
+    """A 2000-state gambler's chain: Pmax from state i is known in closed form."""
+    n, p = 2000, 0.55
+    S = n + 1
+    rows, cols, vals = [], [], []
+    for s in range(S):
+        if s in (0, n):
+            rows.append(s), cols.append(s), vals.append(1.0)
+        else:
+            rows += [s, s]
+            cols += [s + 1, s - 1]
+            vals += [p, 1 - p]
+    T = sp.csr_matrix((vals, (rows, cols)), shape=(S, S))
+    g = SparseGraph.from_transitions(T, 1)
+    target = np.zeros(S, dtype=bool)
+    target[n] = True
+    res = max_reachability(g, target)
+    r = (1 - p) / p
+    i = np.arange(S)
+    exact = (1 - r ** i) / (1 - r ** n)
+    assert np.allclose(res.values, exact, atol=1e-10)
