@@ -101,7 +101,148 @@ def _run_run(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = [_add_translate, _add_plan, _add_run]
+# --------------------------------------------------------------------------- cluster
+def _add_cluster(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("cluster", help="cluster demonstrations into behaviours with "
+                                       "non-parametric BCIRL (thesis ch. 3)")
+    p.add_argument("demos", help="demonstrations, JSON Lines: {\"states\": [...], "
+                                 "\"actions\": [...]} per line, states of the map's grid")
+    p.add_argument("--map", required=True, dest="map_file",
+                   help="ASCII map file (one character per cell, first line = top row)")
+    p.add_argument("--spec", default=None,
+                   help="LTL task: cluster on the product MDP (automaton run along the "
+                        "demonstrations)")
+    p.add_argument("--semantics", choices=["finite", "infinite"], default="finite",
+                   help="reading of --spec (default finite: the task over the episode)")
+    p.add_argument("--backend", choices=["spot", "builtin", "auto"], default="auto",
+                   help="LTL translation backend for --spec")
+    p.add_argument("--features", default="actions",
+                   help="actions (default), states, state-actions, labels, or a .npy file "
+                        "with an (S, A, d) or (S, d) array")
+    p.add_argument("--alpha", type=float, default=3.0, help="CRP concentration (default 3)")
+    p.add_argument("--gamma", type=float, default=0.9, help="discount factor (default 0.9)")
+    p.add_argument("--slip", type=float, default=0.1, help="slip probability (default 0.1)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="output folder for clusters.json, rewards.npz, "
+                                               "policies.npz, responsibilities.png")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(run=_run_cluster)
+
+
+def _run_cluster(args: argparse.Namespace) -> int:
+    from ltlrl.experiments.clustering import cluster_demonstrations
+
+    report = cluster_demonstrations(args.demos, args.map_file, spec=args.spec,
+                                    features=args.features, alpha=args.alpha, gamma=args.gamma,
+                                    semantics=args.semantics, backend=args.backend,
+                                    slip=args.slip, seed=args.seed, out=args.out,
+                                    progress=not args.quiet)
+    print(report.summary())
+    for path in report.files:
+        print(f"wrote {path}")
+    return 0
+
+
+# --------------------------------------------------------------------------- reproduce
+def _add_reproduce(sub: argparse._SubParsersAction) -> None:
+    from ltlrl.experiments.sweep import parse_executor_spec
+
+    p = sub.add_parser("reproduce", help="reproduce the experiments of a thesis chapter "
+                                         "(figures and JSON in an output folder)")
+    p.add_argument("chapter", choices=["chapter3", "chapter4"])
+    p.add_argument("--runs", type=int, default=None,
+                   help="independent runs (default: the thesis's, 100 for chapter 3, 20 for "
+                        "chapter 4)")
+    p.add_argument("--out", default=None, help="output folder (default results/<chapter>)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--executor", type=parse_executor_spec, default=None,
+                   help="where the runs execute: local (default), local:N, threads[:N], "
+                        "serial, or dask://HOST:PORT")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(run=_run_reproduce)
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    if args.runs is not None and args.runs < 1:
+        raise CLIError(f"Expected --runs >= 1, got {args.runs}")
+    out = args.out or f"results/{args.chapter}"
+    kw = {} if args.runs is None else {"runs": args.runs}
+    if args.chapter == "chapter3":
+        from ltlrl.experiments.chapter3 import reproduce_chapter3, summary_lines
+
+        result = reproduce_chapter3(out, seed=args.seed, executor=args.executor,
+                                    progress=not args.quiet, **kw)
+        for line in summary_lines(result):
+            print(line)
+    else:
+        from ltlrl.experiments.chapter4 import reproduce_chapter4
+
+        result = reproduce_chapter4(out, seed=args.seed, executor=args.executor,
+                                    progress=not args.quiet, **kw)
+        summary = getattr(result, "summary", None)
+        if callable(summary):
+            print(summary())
+    print(f"wrote {out}")
+    return 0
+
+
+# --------------------------------------------------------------------------- compare
+def _add_compare(sub: argparse._SubParsersAction) -> None:
+    from ltlrl.experiments.comparison import DEFAULT_ITERATIONS, DEFAULT_VARIANTS, VARIANTS
+
+    p = sub.add_parser(
+        "compare", help="shaped vs unshaped actor-critic on a grid-world LTL task (thesis "
+                        "ch. 4): results.json and learning_curves.png")
+    p.add_argument("--map", dest="map_file", default=None,
+                   help="ASCII map file (one character per cell, first line = top row; "
+                        "default: the chapter-4 world)")
+    p.add_argument("--spec", default=None,
+                   help="LTL task in Spot syntax, read over the episode (finite semantics; "
+                        "default: the chapter-4 task)")
+    p.add_argument("--runs", type=int, default=20, help="runs per variant (default 20)")
+    p.add_argument("--iterations", type=int, default=DEFAULT_ITERATIONS,
+                   help=f"iterations of 10 episodes per run (default {DEFAULT_ITERATIONS}: "
+                        "2,000 episodes)")
+    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--out", default="results/compare",
+                   help="output folder (default results/compare)")
+    p.add_argument("--variants", nargs="+", choices=list(VARIANTS),
+                   default=list(DEFAULT_VARIANTS),
+                   help="learner variants (default: shaped unshaped)")
+    p.add_argument("--violation", choices=["terminate", "penalty"], default="terminate",
+                   help="a violation ends the episode (default) or costs --penalty (the "
+                        "thesis's soft obstacles)")
+    p.add_argument("--penalty", type=float, default=-5.0,
+                   help="reward for entering a violating cell with --violation penalty "
+                        "(default -5)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(run=_run_compare)
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    import warnings
+
+    from ltlrl.experiments.comparison import run_comparison
+
+    for name in ("runs", "iterations"):
+        if getattr(args, name) < 1:
+            raise CLIError(f"Expected --{name} >= 1, got {getattr(args, name)}")
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"ltlrl compare: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():  # warnings (an atom no cell carries) as one line, at once
+        warnings.simplefilter("always", UserWarning)
+        warnings.showwarning = show
+        result = run_comparison(args.map_file, args.spec, runs=args.runs,
+                                iterations=args.iterations, seed=args.seed, out=args.out,
+                                variants=args.variants, violation=args.violation,
+                                penalty=args.penalty, progress=not args.quiet)
+    if not args.quiet:
+        print(result.summary())
+    return 0
+
+
+COMMANDS = [_add_translate, _add_plan, _add_run, _add_cluster, _add_reproduce, _add_compare]
 
 
 def build_parser() -> argparse.ArgumentParser:

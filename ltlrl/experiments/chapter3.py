@@ -240,7 +240,8 @@ def _plot_policies(pol_summary: dict, path: Path) -> Path:
 
 def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any = None,
                     progress: bool = True, alpha: float = 3.0,
-                    max_iter: int | None = None) -> dict:
+                    max_iter: int | None = None, n_per_expert: int = 25,
+                    length: int = 30) -> dict:
     """``runs`` runs of each algorithm on fresh data, Fig. 3.1, recovery rates, policies."""
     from ltlrl.experiments.sweep import job_seeds, sweep
 
@@ -248,7 +249,8 @@ def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any 
     configs = []
     for algorithm in ("parametric", "nonparametric"):
         for s in seeds:
-            c = {"algorithm": algorithm, "seed": s, "alpha": alpha}
+            c = {"algorithm": algorithm, "seed": s, "alpha": alpha,
+                 "n_per_expert": n_per_expert, "length": length}
             if max_iter is not None:
                 c["max_iter"] = max_iter
             configs.append(c)
@@ -295,15 +297,18 @@ def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any 
 
 
 # ----------------------------------------------------------------------------- driving
-def _cluster_report(mdp, features, demos, style, style_names, *, alpha, seed, progress):
-    rng = np.random.default_rng(seed)
-    t0 = time.perf_counter()
-    res = irl.nonparametric_bcirl(mdp, features, demos, gamma=GAMMA, alpha=alpha, seed=rng,
-                                  progress=progress)
-    t_np = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    single = irl.maxent_irl(mdp, features, demos, gamma=GAMMA, seed=rng, progress=progress)
-    t_me = time.perf_counter() - t0
+#: The feature sets compared on the driving tasks: the thesis's (situation x action indicators
+#: plus the lateral position x) and the indicators alone.
+FEATURE_SETS = ("indicators+x", "indicators")
+#: Restarts of parametric BCIRL on the driving tasks (the best log-likelihood is kept).
+RESTARTS = 3
+
+
+def _features(task: driving.DrivingTask, name: str) -> np.ndarray:
+    return task.features if name == "indicators+x" else task.features[:, :, :-1]
+
+
+def _describe(res, style, style_names, mdp, demos) -> dict:
     labels = np.asarray(res.labels)
     occupied = [int(j) for j in np.unique(labels)]
     occupied.sort(key=lambda j: -np.sum(labels == j))
@@ -314,25 +319,90 @@ def _cluster_report(mdp, features, demos, style, style_names, *, alpha, seed, pr
         clusters.append({"cluster": j, "size": int(members.sum()), "styles": counts,
                          "majority": max(counts, key=counts.get),
                          "weight": float(res.weights[j])})
-    lik_bc = demonstration_likelihood(mdp, res.policies, res.weights, demos)
-    lik_me = demonstration_likelihood(mdp, single.policy, np.ones(1), demos)
+    return {"n_clusters": len(occupied), "sizes": [c["size"] for c in clusters],
+            "clusters": clusters, "ari": float(irl.adjusted_rand_index(style, labels)),
+            "likelihood": demonstration_likelihood(mdp, res.policies, res.weights, demos),
+            "log_likelihood": float(res.log_likelihood)}
+
+
+def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progress,
+                    max_iter=None):
+    """Non-parametric BCIRL, parametric BCIRL (K = number of styles) and one MaxEnt IRL, on
+    each feature set. The variant reported as "best" is the BCIRL run with the highest
+    log-likelihood (an unsupervised choice: the true styles are not used)."""
+    rng = np.random.default_rng(seed)
+    cap = {} if max_iter is None else {"max_iter": int(max_iter)}
+    variants: dict[str, dict] = {}
+    fitted: dict[str, Any] = {}
+    for fs in FEATURE_SETS:
+        phi = _features(task, fs)
+        t0 = time.perf_counter()
+        res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA, alpha=alpha, seed=rng,
+                                      progress=progress, **cap)
+        rep = _describe(res, style, style_names, mdp, demos)
+        rep["seconds"] = time.perf_counter() - t0
+        variants[f"nonparametric BCIRL, {fs}"] = rep
+        fitted[f"nonparametric BCIRL, {fs}"] = res
+        t0 = time.perf_counter()
+        # EM has local optima: the best of RESTARTS runs by log-likelihood (unsupervised)
+        runs = [irl.bcirl(mdp, phi, demos, gamma=GAMMA, n_clusters=len(style_names), seed=rng,
+                          progress=progress, max_iter=cap.get("max_iter", 60))
+                for _ in range(RESTARTS)]
+        res = max(runs, key=lambda r: r.log_likelihood)
+        rep = _describe(res, style, style_names, mdp, demos)
+        rep["seconds"] = time.perf_counter() - t0
+        rep["restart_log_likelihoods"] = [float(r.log_likelihood) for r in runs]
+        rep["restart_ari"] = [float(irl.adjusted_rand_index(style, r.labels)) for r in runs]
+        variants[f"parametric BCIRL K={len(style_names)}, {fs}"] = rep
+        fitted[f"parametric BCIRL K={len(style_names)}, {fs}"] = res
+        t0 = time.perf_counter()
+        single = irl.maxent_irl(mdp, phi, demos, gamma=GAMMA, seed=rng, progress=progress,
+                                max_iter=cap.get("max_iter", 300))
+        variants[f"MaxEnt IRL, {fs}"] = {
+            "n_clusters": 1, "sizes": [len(demos)],
+            "likelihood": demonstration_likelihood(mdp, single.policy, np.ones(1), demos),
+            "log_likelihood": float(single.log_likelihood),
+            "seconds": time.perf_counter() - t0}
+        fitted[f"MaxEnt IRL, {fs}"] = single
+        # reference (uses the true styles, so not a clustering): one MaxEnt IRL per style.
+        # It shows whether the features can tell the styles apart at all.
+        t0 = time.perf_counter()
+        per_style = [irl.maxent_irl(mdp, phi, [d for d, s in zip(demos, style) if s == k],
+                                    gamma=GAMMA, seed=rng, progress=progress,
+                                    max_iter=cap.get("max_iter", 300))
+                     for k in range(len(style_names))]
+        pols = np.stack([f.policy for f in per_style])
+        w = np.array([np.mean(style == k) for k in range(len(style_names))])
+        Lk = np.asarray(irl.trajectory_log_likelihood(mdp, pols, demos, include_dynamics=False))
+        variants[f"reference: MaxEnt IRL per true style, {fs}"] = {
+            "n_clusters": len(style_names),
+            "sizes": [int(np.sum(style == k)) for k in range(len(style_names))],
+            "likelihood": demonstration_likelihood(mdp, pols, w, demos),
+            "log_likelihood": float(sum(f.log_likelihood for f in per_style)),
+            "classification_accuracy": float(np.mean(np.argmax(Lk, axis=1) == style)),
+            "seconds": time.perf_counter() - t0}
+    best = max((k for k in variants if "BCIRL" in k), key=lambda k: variants[k]["log_likelihood"])
+    thesis_np = f"nonparametric BCIRL, {FEATURE_SETS[0]}"
+    thesis_me = f"MaxEnt IRL, {FEATURE_SETS[0]}"
     report = {
-        "n_clusters": len(occupied),
-        "sizes": [c["size"] for c in clusters],
-        "clusters": clusters,
-        "ari": float(irl.adjusted_rand_index(style, labels)),
-        "likelihood_bcirl": lik_bc,
-        "likelihood_maxent": lik_me,
-        "log_likelihood_bcirl": float(res.log_likelihood),
-        "log_likelihood_maxent": float(single.log_likelihood),
-        "seconds_bcirl": t_np,
-        "seconds_maxent": t_me,
+        "variants": variants,
+        "best_bcirl": best,
+        # the thesis's comparison: non-parametric BCIRL against one MaxEnt IRL (its features)
+        "n_clusters": variants[thesis_np]["n_clusters"],
+        "sizes": variants[thesis_np]["sizes"],
+        "ari": variants[thesis_np]["ari"],
+        "likelihood_bcirl": variants[thesis_np]["likelihood"],
+        "likelihood_maxent": variants[thesis_me]["likelihood"],
+        "best": {"variant": best, "n_clusters": variants[best]["n_clusters"],
+                 "sizes": variants[best]["sizes"], "ari": variants[best]["ari"],
+                 "likelihood": variants[best]["likelihood"]},
     }
-    return report, res, single
+    return report, fitted[best], variants[best], fitted[thesis_me]
 
 
 def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: bool = True,
-                  n_per_style: int = 25, length: int = 30, test_rollouts: int = 50) -> dict:
+                  n_per_style: int = 25, length: int = 30, test_rollouts: int = 50,
+                  max_iter: int | None = None) -> dict:
     """The grid-world driving task: clustering, likelihoods, behaviours on new traffic."""
     rng = np.random.default_rng(seed)
     task = driving.driving_task()
@@ -340,9 +410,10 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
                                                            length=length, seed=rng)
     demos = [irl.Trajectory(r.states, r.actions) for r in rolls]
     names = ("aggressive", "evasive")
-    report, res, single = _cluster_report(task.mdp, task.features, demos, style, names,
-                                          alpha=alpha, seed=rng, progress=progress)
-    # roll out on new traffic: the experts, the clusters' policies and the single MaxEnt
+    report, res, best, single = _cluster_report(task.mdp, task, demos, style, names,
+                                                alpha=alpha, seed=rng, progress=progress,
+                                                max_iter=max_iter)
+    # roll out on new traffic: the experts, the best clustering's policies, the single MaxEnt
     traffic = [int(x) for x in rng.integers(0, 2**31, size=test_rollouts)]
     experts_pol = {"aggressive": driving.aggressive_policy(task),
                    "evasive": driving.evasive_policy(task)}
@@ -351,7 +422,7 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
         behaviour[f"expert {name}"] = driving.behaviour_statistics(
             task, [driving.simulate(task, pol, steps=length, seed=s) for s in traffic])
     learned = {}
-    for c in report["clusters"]:
+    for c in best["clusters"]:
         if c["size"] < 3:
             continue
         key = f"cluster {c['cluster']} ({c['majority']}, {c['size']} demos)"
@@ -361,7 +432,7 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
             task, [driving.simulate(task, pol, steps=length, seed=s) for s in traffic])
     behaviour["maxent (all demonstrations)"] = driving.behaviour_statistics(
         task, [driving.simulate(task, single.policy, steps=length, seed=s) for s in traffic])
-    report["behaviour_on_new_traffic"] = behaviour
+    report["behaviour_on_new_traffic"] = {"clustering": report["best_bcirl"], **behaviour}
     # Fig. 3.2: demonstration and learned behaviour of each style on new traffic
     plt = _plt()
     fig, axes = plt.subplots(4, 1, figsize=(11, 9))
@@ -374,11 +445,13 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
                                 seed=show), "(d) evasive driver, learned behaviour, new traffic")]
     for ax, (r, title) in zip(axes, panels):
         driving.plot_rollout(task, r, ax, title=title)
+    fig.suptitle(f"Grid driving ({report['best_bcirl']})")
     fig.tight_layout()
     fig.savefig(out / "fig3_2_driving.png", dpi=100)
     plt.close(fig)
     _plot_responsibilities(np.asarray(res.responsibilities), out / "driving_responsibilities.png",
-                           title="Grid driving: responsibilities (1-25 aggressive, 26-50 evasive)")
+                           title=f"Grid driving, {report['best_bcirl']}: responsibilities "
+                                 f"(1-{n_per_style} aggressive, {n_per_style + 1}-{2 * n_per_style} evasive)")
     report["figures"] = ["fig3_2_driving.png", "driving_responsibilities.png"]
     report["setup"] = {"lanes": task.n_lanes, "states": task.mdp.n_states,
                        "features": int(task.features.shape[-1]), "gamma": GAMMA,
@@ -388,7 +461,7 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
 
 
 def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: bool = True,
-                  n_per_style: int = 25) -> dict:
+                  n_per_style: int = 25, max_iter: int | None = None) -> dict:
     """The continuous highway simulator: potential-field demonstrations, discretised, then
     clustered."""
     rng = np.random.default_rng(seed)
@@ -397,8 +470,8 @@ def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
                                                                   seed=rng)
     demos = [irl.Trajectory(d.states, d.actions) for d in discs]
     names = ("aggressive", "evasive")
-    report, res, _ = _cluster_report(task.mdp, task.features, demos, style, names,
-                                     alpha=alpha, seed=rng, progress=progress)
+    report, res, _, _ = _cluster_report(task.mdp, task, demos, style, names, alpha=alpha,
+                                        seed=rng, progress=progress, max_iter=max_iter)
     steps = sum(len(d.actions) for d in discs)
     report["discretisation_corrections"] = float(sum(d.corrections for d in discs) / steps)
     plt = _plt()
@@ -412,7 +485,8 @@ def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
     fig.savefig(out / "fig3_4_3_5_highway.png", dpi=100)
     plt.close(fig)
     _plot_responsibilities(np.asarray(res.responsibilities), out / "highway_responsibilities.png",
-                           title="Highway: responsibilities (1-25 aggressive, 26-50 evasive)")
+                           title=f"Highway, {report['best_bcirl']}: responsibilities "
+                                 f"(1-{n_per_style} aggressive, {n_per_style + 1}-{2 * n_per_style} evasive)")
     report["figures"] = ["fig3_4_3_5_highway.png", "highway_responsibilities.png"]
     report["setup"] = {"cells": "4.6 m x 4 m", "states": task.mdp.n_states, "gamma": GAMMA,
                        "demonstrations": f"{n_per_style} aggressive + {n_per_style} evasive",
@@ -438,7 +512,7 @@ def _jsonable(x: Any) -> Any:
 def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100, seed: int = 0,
                        executor: Any = None, progress: bool = True, alpha: float = 3.0,
                        parts: tuple[str, ...] = ("gridworld", "driving", "highway"),
-                       max_iter: int | None = None) -> dict:
+                       max_iter: int | None = None, small: bool = False) -> dict:
     """Run the chapter-3 experiments and write ``out/chapter3.json`` and the figures.
 
     Args:
@@ -450,7 +524,10 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
         progress: progress bars.
         alpha: the CRP concentration (thesis: 3).
         parts: any of ``"gridworld"``, ``"driving"``, ``"highway"``.
-        max_iter: cap on EM iterations / sweeps per grid-world run (default: the algorithms').
+        max_iter: cap on EM iterations / sweeps / gradient steps of every algorithm run
+            (default: the algorithms' own).
+        small: tiny data sets (smoke tests): 5 demonstrations per expert or style, length
+            15.
 
     Returns:
         The dictionary written to ``chapter3.json``.
@@ -471,11 +548,18 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
                    "(BCIRL) against 0.09 (MaxEnt IRL)"}}
     if "gridworld" in parts:
         result["gridworld"] = gridworld_study(out, runs=int(runs), seed=seed, executor=executor,
-                                              progress=progress, alpha=alpha, max_iter=max_iter)
+                                              progress=progress, alpha=alpha, max_iter=max_iter,
+                                              **({"n_per_expert": 5, "length": 15} if small
+                                                 else {}))
     if "driving" in parts:
-        result["driving"] = driving_study(out, seed=seed, alpha=alpha, progress=progress)
+        result["driving"] = driving_study(out, seed=seed, alpha=alpha, progress=progress,
+                                          max_iter=max_iter,
+                                          **({"n_per_style": 5, "length": 15,
+                                              "test_rollouts": 3} if small else {}))
     if "highway" in parts:
-        result["highway"] = highway_study(out, seed=seed, alpha=alpha, progress=progress)
+        result["highway"] = highway_study(out, seed=seed, alpha=alpha, progress=progress,
+                                          max_iter=max_iter,
+                                          **({"n_per_style": 5} if small else {}))
     result["seconds"] = time.perf_counter() - t0
     try:
         from importlib.metadata import version
@@ -502,7 +586,9 @@ def summary_lines(result: dict) -> list[str]:
     for part in ("driving", "highway"):
         d = result.get(part)
         if d:
-            lines.append(f"{part}: {d['n_clusters']} clusters of sizes {d['sizes']} (ARI "
-                         f"{d['ari']:.3f}); likelihood BCIRL {d['likelihood_bcirl']:.3f} vs "
-                         f"MaxEnt {d['likelihood_maxent']:.3f}")
+            lines.append(f"{part}: non-parametric BCIRL (thesis features) {d['n_clusters']} "
+                         f"clusters of sizes {d['sizes']} (ARI {d['ari']:.3f}), likelihood "
+                         f"{d['likelihood_bcirl']:.3f} vs MaxEnt {d['likelihood_maxent']:.3f}; "
+                         f"best BCIRL: {d['best']['variant']}, sizes {d['best']['sizes']}, ARI "
+                         f"{d['best']['ari']:.3f}, likelihood {d['best']['likelihood']:.3f}")
     return lines

@@ -63,6 +63,7 @@ from typing import Any
 
 __all__ = [
     "BUILTIN_WORLDS",
+    "VARIANT_PRESETS",
     "ExperimentConfig",
     "ExperimentConfigError",
     "WorldConfig",
@@ -75,6 +76,17 @@ __all__ = [
 BUILTIN_WORLDS: dict[str, tuple[str, str, str]] = {
     "chapter4": ("ltlrl.envs.chapter4", "CHAPTER4_MAP", "CHAPTER4_TASK"),
 }
+
+#: Variant names that need no table (``variants = ["shaped", "unshaped"]``), and the defaults
+#: a ``[variants.<name>]`` table of that name starts from.
+VARIANT_PRESETS: dict[str, dict[str, Any]] = {
+    "shaped": {"learner": "actor_critic", "critic_init": "thesis"},
+    "unshaped": {"learner": "actor_critic", "critic_init": "zero"},
+    "product": {"learner": "actor_critic", "critic_init": "product"},
+    "potential": {"learner": "actor_critic", "critic_init": "zero", "potential": "thesis"},
+    "q-learning": {"learner": "q_learning", "critic_init": "zero"},
+}
+_STATE_VALUES = ("zero", "thesis", "product")  # critic_init / potential (shaping.critic_init)
 
 _TOP_KEYS = {"name", "description", "runs", "iterations", "seed", "world", "task", "reward",
              "learner", "variants"}
@@ -336,6 +348,7 @@ def _parse_variants(data: Mapping[str, Any], v: _Validator,
     elif not isinstance(raw, Mapping) or not raw:
         raise ExperimentConfigError(f"{v.where}: variants: Expected [variants.NAME] tables or "
                                     f"a list of names, got {_type_name(raw)} {raw!r}")
+    _check_shared_learner_keys(learner, v)
     variants: dict[str, dict[str, Any]] = {}
     for name, params in raw.items():
         if not _NAME_RE.match(name):
@@ -345,10 +358,87 @@ def _parse_variants(data: Mapping[str, Any], v: _Validator,
         if not isinstance(params, Mapping):
             raise ExperimentConfigError(f"{v.where}: [variants] {name}: Expected a table of "
                                         f"hyperparameters, got {_type_name(params)}")
-        merged = dict(learner)
-        merged.update(v.params(params, f"variants.{name}"))
-        variants[name] = merged
+        own = v.params(params, f"variants.{name}")
+        if not own and name not in VARIANT_PRESETS:
+            raise ExperimentConfigError(
+                f"{v.where}: variants: Expected a [variants.{name}] table or one of the preset "
+                f"names {', '.join(VARIANT_PRESETS)}, got {name!r} without settings")
+        variants[name] = _complete_variant(name, own, learner, v)
     return variants
+
+
+def _check_shared_learner_keys(learner: Mapping[str, Any], v: _Validator) -> None:
+    import importlib
+
+    hyper = importlib.import_module("ltlrl.learners.compare")._HYPER
+    known = {"learner", "critic_init", "potential"}.union(*hyper.values())
+    unknown = sorted(set(learner) - known)
+    if unknown:
+        close = _closest(unknown[0], known)
+        raise ExperimentConfigError(
+            f"{v.where}: [learner] {unknown[0]}: Expected a hyperparameter of some learner "
+            f"({', '.join(sorted(known))}), got {', '.join(map(repr, unknown))}"
+            + (f" (did you mean {close!r}?)" if close else ""))
+
+
+def _learner_defaults(learner: str) -> tuple[set[str], dict[str, Any]]:
+    """The hyperparameters ``learner`` takes and their default values (read from the
+    learner's signature, so that the resolved configuration spells out every value)."""
+    import importlib
+    import inspect
+
+    from ltlrl.learners import QLearning, reinforce
+    from ltlrl.learners.actor_critic import ActorCritic
+
+    compare_module = importlib.import_module("ltlrl.learners.compare")
+    allowed = set(compare_module._HYPER[learner])
+    target = {"actor_critic": ActorCritic.__init__, "q_learning": QLearning.__init__,
+              "reinforce": reinforce}[learner]
+    defaults = {k: p.default for k, p in inspect.signature(target).parameters.items()
+                if k in allowed and p.default is not inspect.Parameter.empty}
+    defaults.setdefault("gamma", 0.95)  # compare's default for every learner
+    return allowed, defaults
+
+
+def _complete_variant(name: str, own: Mapping[str, Any], learner_defaults: Mapping[str, Any],
+                      v: _Validator) -> dict[str, Any]:
+    """One variant: preset < ``[learner]`` < its own table; every default made explicit.
+
+    Keys of ``[learner]`` that this variant's learner does not take (e.g. ``epsilon`` for an
+    actor-critic) are left out for it; unknown keys in its own table are an error.
+    """
+    from ltlrl.learners import LEARNERS
+
+    section = f"variants.{name}"
+    preset = VARIANT_PRESETS.get(name, {})
+    learner = own.get("learner", learner_defaults.get("learner", preset.get("learner",
+                                                                             "actor_critic")))
+    if learner not in LEARNERS:
+        where = section if "learner" in own else "learner"
+        v.fail(where, "learner", " or ".join(f'"{x}"' for x in LEARNERS), learner)
+    allowed, defaults = _learner_defaults(learner)
+    out: dict[str, Any] = {"learner": learner}
+    for key in ("critic_init", "potential"):
+        value = own.get(key, learner_defaults.get(key, preset.get(key, "zero")))
+        if value not in _STATE_VALUES:
+            where = section if key in own else "learner"
+            v.fail(where, key, " or ".join(f'"{x}"' for x in _STATE_VALUES), value)
+        out[key] = value
+    if learner == "reinforce" and out["critic_init"] != "zero":
+        where = section if "critic_init" in own else "learner"
+        v.fail(where, "critic_init", '"zero" for learner "reinforce" (it has no critic)',
+               out["critic_init"])
+    structural = {"learner", "critic_init", "potential"}
+    unknown = sorted(set(own) - structural - allowed)
+    if unknown:
+        raise ExperimentConfigError(
+            f"{v.where}: [{section}] {unknown[0]}: Expected a hyperparameter of {learner} "
+            f"({', '.join(sorted(allowed))}), got {', '.join(map(repr, unknown))}")
+    hyper = dict(defaults)
+    hyper.update({k: x for k, x in learner_defaults.items() if k in allowed})
+    hyper.update({k: x for k, x in own.items() if k in allowed})
+    out.update(sorted(hyper.items()))
+    return out
 
 
 def _builtin_module(name: str):

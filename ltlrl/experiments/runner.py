@@ -8,8 +8,8 @@ The output folder holds everything needed to repeat the run exactly:
 - ``config.toml`` -- the same configuration as an experiment file:
   ``ltlrl run OUT/config.toml`` repeats the run;
 - ``VERSION`` -- the ltlrl version, on one line;
-- ``results.json`` and the figures (``learning_curves.png``, ...) -- written by the
-  comparison machinery (:func:`ltlrl.learners.compare`, see issue 4).
+- ``results.json`` (the issue-4 schema), ``learning_curves.png`` (mean and 10-90% band
+  over runs, as thesis Fig. 4.3) and ``summary.txt`` -- from :func:`ltlrl.learners.compare`.
 
 Every stochastic part derives from ``config.seed``; a run does not depend on the executor.
 """
@@ -19,14 +19,14 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import platform
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ltlrl.experiments.config import ExperimentConfig, load_experiment
+from ltlrl.experiments.config import ExperimentConfig, ExperimentConfigError, load_experiment
 
-__all__ = ["RunOutput", "build_product", "run_experiment", "write_resolved_config"]
+__all__ = ["RunOutput", "build_product", "make_variants", "run_experiment",
+           "write_resolved_config"]
 
 
 @dataclass(frozen=True)
@@ -99,12 +99,43 @@ def _comparison():
     """The comparison entry point, or an ImportError saying what is missing."""
     try:
         from ltlrl.learners import compare
-    except ImportError as exc:
+    except ImportError as exc:  # pragma: no cover - present since issue 4
         raise ImportError(
             "ltlrl run needs ltlrl.learners.compare (issue 4), which this installation does "
-            "not provide yet; use --dry-run to check the experiment file and write the "
-            "resolved configuration") from exc
+            "not provide; use --dry-run to check the experiment file and write the resolved "
+            "configuration") from exc
     return compare
+
+
+def make_variants(config: ExperimentConfig, product: Any) -> list:
+    """The :class:`ltlrl.learners.Variant` objects of an experiment, each checked by building
+    its learner once on ``product`` (so that a bad hyperparameter value is reported with the
+    file and the variant before any run starts)."""
+    from ltlrl.learners import QLearning, TaskReward, Variant, reinforce
+    from ltlrl.learners.actor_critic import ActorCritic
+
+    where = str(config.path) if config.path is not None else "<experiment>"
+    reward = TaskReward(**config.reward)
+    variants = []
+    for name, params in config.variants.items():
+        params = dict(params)
+        learner = params.pop("learner")
+        critic = params.pop("critic_init")
+        potential = params.pop("potential")
+        try:
+            variant = Variant(name=name, learner=learner, critic_init=critic,
+                              potential=None if potential == "zero" else potential,
+                              reward=reward, hyperparameters=params)
+            if learner == "actor_critic":
+                ActorCritic(product, reward, seed=0, **params)
+            elif learner == "q_learning":
+                QLearning(product, reward, seed=0, **params)
+            else:
+                reinforce(product, reward, iterations=0, seed=0, progress=False, **params)
+        except (ValueError, TypeError) as exc:
+            raise ExperimentConfigError(f"{where}: [variants.{name}]: {exc}") from None
+        variants.append(variant)
+    return variants
 
 
 def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path | None = None,
@@ -114,40 +145,37 @@ def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path
 
     ``out`` defaults to ``results/<name>``.  ``executor`` is any specification accepted by
     :func:`ltlrl.experiments.sweep.resolve_executor` (default: a local process pool).  With
-    ``dry_run`` only the resolved configuration is written (after the world, the task and
-    the product have been built, so that every error shows up before any learning).
+    ``dry_run`` only the resolved configuration is written (after the world, the task, the
+    product and every variant's learner have been built, so that every error shows up
+    before any learning).  Writes ``results.json`` (the issue-4 schema of
+    :meth:`ltlrl.learners.ComparisonResult.to_dict`), ``learning_curves.png`` (thesis
+    Fig. 4.3) and ``summary.txt`` besides the configuration files.
     """
     config = experiment if isinstance(experiment, ExperimentConfig) else load_experiment(
         experiment)
     out = Path(out) if out is not None else Path("results") / config.name
-    compare = None if dry_run else _comparison()
+    compare = _comparison()
     _grid, _mdp, _automaton, product = build_product(config)
+    variants = make_variants(config, product)
     files = write_resolved_config(config, out, executor=executor)
     if dry_run:
         return RunOutput(out, files, None)
     from ltlrl.experiments.sweep import executor_scope
+    from ltlrl.learners import TaskReward
 
-    with executor_scope(executor) as ex:
-        result = compare(product, _variants_for_compare(config), runs=config.runs,
-                         iterations=config.iterations, seed=config.seed, executor=ex)
-    written = _save_result(result, out)
+    with executor_scope(executor, n_jobs=config.runs * len(variants)) as ex:
+        result = compare(product, variants, runs=config.runs, iterations=config.iterations,
+                         seed=config.seed, executor=ex, reward=TaskReward(**config.reward),
+                         spec=config.spec, map=config.world.ascii,
+                         semantics=config.semantics, progress=progress)
+    written = _save_result(result, out, title=f"{config.name}: {config.spec} "
+                                              f"({config.semantics} semantics)")
     return RunOutput(out, files + written, result)
 
 
-def _variants_for_compare(config: ExperimentConfig) -> Mapping[str, Any]:
-    """The variants in the form ``compare`` takes: ``{name: {hyperparameter: value}}`` with
-    the reward settings of the experiment (the comparison machinery validates the keys)."""
-    return {name: {**params, "reward": dict(config.reward)}
-            for name, params in config.variants.items()}
-
-
-def _save_result(result: Any, out: Path) -> tuple[Path, ...]:
-    save = getattr(result, "save", None)
-    if save is None:
-        raise TypeError(f"Expected a comparison result with .save(folder), got "
-                        f"{type(result).__name__}")
-    written = save(out)
-    if written is None:
-        return tuple(sorted(p for p in out.iterdir() if p.name not in (
-            "config.json", "config.toml", "VERSION")))
-    return tuple(Path(p) for p in written)
+def _save_result(result: Any, out: Path, *, title: str) -> tuple[Path, ...]:
+    """``results.json``, ``learning_curves.png`` and ``summary.txt`` of a comparison."""
+    summary = out / "summary.txt"
+    summary.write_text(result.summary() + "\n", encoding="utf-8")
+    return (result.save_json(out / "results.json"),
+            result.plot(out / "learning_curves.png", title=title), summary)

@@ -16,7 +16,11 @@ remote Dask cluster the workers must have ``ltlrl`` (and the module defining ``f
 installed.
 
 Results stream back as they finish (a tqdm bar, silenced by ``progress=False``) and are
-returned **in config order**.  A job that raises does not stop the others.
+returned **in config order**.  A job that raises does not stop the others.  A job that kills
+its worker process (a segfault, ``os._exit``, the OOM killer) breaks a local process pool
+and with it every unfinished job; those jobs are then re-run each in a process of its own,
+so only the job that dies again is reported (Dask restarts dead workers by itself and
+reports such a task as ``KilledWorker``).
 
 Failure policy (the return shape)
 ---------------------------------
@@ -476,12 +480,56 @@ def sweep(
             for future in futures:
                 future.cancel()
             raise
+        if isinstance(ex, ProcessPoolExecutor):
+            failed = _rerun_after_broken_pool(job, configs, results, failed, ex)
     if failed:
         failed.sort(key=lambda f: f.index)
         if raise_on_error:
             raise SweepError(results, failed)
         warnings.warn(_failure_report(failed, len(configs)), SweepWarning, stacklevel=2)
     return results
+
+
+_DIED = ("the process running this job died (killed by a signal or out of memory, "
+         "os._exit, or a crash in C code)")
+
+
+def _rerun_after_broken_pool(job: _Job, configs: list[Any], results: list[Any],
+                             failed: list[JobFailure], ex: ProcessPoolExecutor
+                             ) -> list[JobFailure]:
+    """Re-run, each in a process of its own, the jobs lost when a process-pool worker died.
+
+    When one worker of a ``ProcessPoolExecutor`` dies, every unfinished job of the pool fails
+    with ``BrokenProcessPool``, so one crashing job would take all pending ones with it.
+    Jobs are pure, so those jobs are run again, isolated (one fresh single-worker pool per
+    job, as many at a time as the pool had workers): the others complete, and only a job
+    that kills its own process again is reported, as the one that died.
+    """
+    from concurrent.futures.process import BrokenProcessPool
+
+    lost = [f.index for f in failed if f.error_type == BrokenProcessPool.__name__]
+    if not lost:
+        return failed
+    n = max(1, min(len(lost), int(getattr(ex, "_max_workers", 0) or available_cpus())))
+    context = getattr(ex, "_mp_context", None)
+
+    def isolated(i: int) -> Any:
+        with ProcessPoolExecutor(1, mp_context=context) as pool:
+            future = pool.submit(job, configs[i])
+            try:
+                future.result()
+            except BrokenProcessPool as exc:
+                tb = "".join(traceback.format_exception(exc))
+                return JobFailure(i, configs[i], type(exc).__name__, _DIED, tb, "")
+            except Exception:  # noqa: BLE001 - turned into a JobFailure by _outcome
+                pass
+            return _outcome(future, i, configs[i])
+
+    with ThreadPoolExecutor(n) as threads:
+        for i, outcome in zip(lost, threads.map(isolated, lost)):
+            results[i] = outcome
+    still = {i for i in lost if isinstance(results[i], JobFailure)}
+    return [f for f in failed if f.index not in set(lost)] + [results[i] for i in sorted(still)]
 
 
 def _outcome(future: Future, index: int, config: Any) -> Any:

@@ -12,6 +12,7 @@ Features are ``(S, A, d)`` or ``(S, d)`` arrays (broadcast over actions), or sci
 ``(S*A, d)`` / ``(S, d)`` matrices for large one-hot features.
 """
 
+from ltlrl.irl.apprenticeship import ApprenticeshipResult, apprenticeship
 from ltlrl.irl.clustering import (ClusteringResult, adjusted_rand_index, bcirl,
                                   nonparametric_bcirl)
 from ltlrl.irl.maxent import IRLResult, maxent_irl
@@ -22,4 +23,5 @@ from ltlrl.irl.visitation import (feature_expectation, trajectory_log_likelihood
 __all__ = ["Trajectory", "load_demonstrations", "save_demonstrations", "lift",
            "visitation_from_demonstrations", "visitation_from_policy", "feature_expectation",
            "trajectory_log_likelihood", "IRLResult", "maxent_irl", "ClusteringResult", "bcirl",
-           "nonparametric_bcirl", "adjusted_rand_index"]
+           "nonparametric_bcirl", "adjusted_rand_index", "ApprenticeshipResult",
+           "apprenticeship"]

@@ -165,7 +165,7 @@ def _bootstrap(rng: np.random.Generator, post: np.ndarray, n_particles: int) -> 
 
 def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                         alpha: float = 3.0, temperature: float = 1.0, max_iter: int = 100,
-                        min_iter: int = 10, patience: int = 5, m_steps: int = 2,
+                        min_iter: int = 10, patience: int = 5, m_steps: int = 1,
                         final_m_steps: int = 20, step_size: float = 0.5,
                         m_step: str = "maxent", n_particles: int = 1, prior_scale: float = 1.0,
                         horizon: Any = "demonstrations", terminal: Any = None,

@@ -222,7 +222,7 @@ def maxent_irl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         temperature: soft-VI temperature (1 is Eq. 3.1).
         optimizer: ``"adam"`` (default; Adam with ``beta1=0.9``, ``beta2=0.999``) or
             ``"gradient"`` (plain ascent ``theta += learning_rate * grad``).
-        learning_rate: default ``0.05`` for Adam and ``1 - gamma`` for plain ascent (feature
+        learning_rate: default ``0.1`` for Adam and ``1 - gamma`` for plain ascent (feature
             expectations scale like ``1/(1 - gamma)``).
         max_iter: maximal number of gradient steps.
         tol: stop when ``||phi_bar_D - phi_bar_pi||_inf < tol``.
@@ -248,7 +248,7 @@ def maxent_irl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     max_iter = check_count(max_iter, "max_iter")
     tol = check_positive(tol, "tol")
     if learning_rate is None:
-        lr = 0.05 if optimizer == "adam" else 1.0 - prob.gamma if prob.gamma < 1 else 0.1
+        lr = 0.1 if optimizer == "adam" else 1.0 - prob.gamma if prob.gamma < 1 else 0.1
     else:
         lr = check_positive(learning_rate, "learning_rate")
     d = prob.dim

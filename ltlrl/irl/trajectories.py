@@ -201,8 +201,10 @@ def lift(demos: Sequence[Trajectory], product: Any) -> list[Trajectory]:
         q0 = aut.step(aut.initial, labels[int(st[0])])
         p = int(product.index(int(st[0]), int(q0)))
         if p < 0:
-            raise ValueError(f"demonstration {i}, step 0: the product has no state for MDP state "
-                             f"{int(st[0])} with automaton state {int(q0)}")
+            raise ValueError(f"demonstration {i}, step 0: expected a start state in the product, "
+                             f"got MDP state {int(st[0])} with automaton state {int(q0)}, which "
+                             f"is not reachable from the product's initial state (the product "
+                             f"holds only the part reachable from mdp.initial)")
         ps = np.empty(st.size, dtype=np.int64)
         ps[0] = p
         for t in range(ac.size):

@@ -12,7 +12,8 @@ them.
 - sampling (Sec. 2.3): :func:`monte_carlo_evaluation`, :func:`td0`, :func:`q_learning`,
   :func:`reinforce`, :class:`ActorCritic` (Sec. 4.4), all on batched numpy rollouts
   (:class:`TransitionSampler`, :func:`rollout`);
-- experiments: :class:`TaskReward`, :class:`Variant`, :func:`compare`.
+- experiments: :class:`TaskReward`, :class:`Variant`, :func:`compare`;
+- gymnasium: :func:`tabular_model`, :func:`gym_q_learning`.
 """
 
 from ltlrl.learners.actor_critic import ActorCritic, softmax
@@ -22,6 +23,7 @@ from ltlrl.learners.dp import (ConvergenceError, PolicyValue, SoftValueResult, V
                                q_from_v, reachability_probability, soft_value_iteration,
                                value_iteration)
 from ltlrl.learners.evaluation import monte_carlo_evaluation, td0
+from ltlrl.learners.gym_adapter import TabularModel, gym_q_learning, tabular_model
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.policy_gradient import BASELINES, reinforce
 from ltlrl.learners.q_learning import QLearning, greedy_policy, q_learning
@@ -31,9 +33,9 @@ from ltlrl.learners.sampling import Rollouts, TransitionSampler, rollout
 __all__ = [
     "ActorCritic", "BASELINES", "ComparisonResult", "LEARNERS", "Variant", "VariantResult",
     "compare", "ConvergenceError", "PolicyValue", "QLearning", "Rollouts",
-    "SoftValueResult", "TaskReward", "TaskRewardArrays", "TrainingHistory", "TransitionSampler",
-    "ValueResult", "greedy_policy", "max_reachability_probability", "monte_carlo_evaluation",
+    "SoftValueResult", "TabularModel", "TaskReward", "TaskRewardArrays", "TrainingHistory", "TransitionSampler",
+    "ValueResult", "greedy_policy", "gym_q_learning", "max_reachability_probability", "monte_carlo_evaluation",
     "policy_evaluation", "policy_iteration", "q_from_v", "q_learning",
     "reachability_probability", "reinforce", "rollout", "soft_value_iteration", "softmax",
-    "td0", "value_iteration",
+    "tabular_model", "td0", "value_iteration",
 ]

@@ -318,9 +318,13 @@ class ComparisonResult:
                          f"{hits:>5}/{len(p):<4} {med:>23}")
         return "\n".join(lines)
 
-    def plot(self, path: str | os.PathLike, *, title: str | None = None) -> Path:
+    def plot(self, path: str | os.PathLike, *, title: str | None = None,
+             smooth: int = 1) -> Path:
         """Learning curves as thesis Fig. 4.3: mean return and success rate per iteration,
-        mean over runs with the 10-90% band of the runs; ``pmax`` dashed. Saved as PNG."""
+        mean over runs with the 10-90% band of the runs; ``pmax`` dashed. ``smooth > 1``
+        averages each run over a trailing window of that many iterations first. Saved as
+        PNG."""
+        smooth = check_count(smooth, "smooth")
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
@@ -331,6 +335,7 @@ class ComparisonResult:
         for i, (name, v) in enumerate(self.variants.items()):
             colour = f"C{i}"
             for ax, data in ((axes[0], v.mean_return), (axes[1], v.success_rate)):
+                data = _trailing_mean(data, smooth)
                 x = np.arange(data.shape[1])
                 mean = np.nanmean(data, axis=0)
                 lo, hi = np.nanpercentile(data, [10, 90], axis=0)
@@ -344,12 +349,26 @@ class ComparisonResult:
             ax.set_xlabel("iteration")
             ax.grid(alpha=0.3)
         axes[1].legend(loc="best", fontsize=8)
-        fig.suptitle(title or (f"{self.spec}" if self.spec else "learning curves")
-                     + f"  ({self.runs} runs; mean and 10-90% band)", fontsize=9)
+        note = f"{self.runs} runs; mean and 10-90% band"
+        if smooth > 1:
+            note += f"; trailing mean over {smooth} iterations"
+        fig.suptitle((title or (f"{self.spec}" if self.spec else "learning curves"))
+                     + f"  ({note})", fontsize=9)
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)
         return path
+
+
+def _trailing_mean(data: np.ndarray, k: int) -> np.ndarray:
+    """Mean over the last ``k`` iterations (fewer at the start), row by row."""
+    if k <= 1:
+        return data
+    c = np.cumsum(np.nan_to_num(data), axis=1)
+    c = np.concatenate([np.zeros((data.shape[0], 1)), c], axis=1)
+    idx = np.arange(1, data.shape[1] + 1)
+    lo = np.maximum(idx - k, 0)
+    return (c[:, idx] - c[:, lo]) / (idx - lo)
 
 
 def _default_executor(n_tasks: int) -> ProcessPoolExecutor:

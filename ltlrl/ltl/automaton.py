@@ -91,22 +91,15 @@ class Automaton:
             raise ValueError(f"Expected nodes 0..{n - 1}, got {sorted(graph.nodes)[:10]}...")
         if not (isinstance(initial, (int, np.integer)) and 0 <= int(initial) < n):
             raise ValueError(f"Expected an initial state in 0..{n - 1}, got {initial!r}")
-        self.graph = graph
-        self.initial = int(initial)
-        self.acceptance = acceptance
-        self.formula = formula
-        self.backend = backend
-        self.n_states = n
         guard_atoms: set[str] = set()
-        self._out: list[list[tuple[Formula, int]]] = [[] for _ in range(n)]
+        out: list[list[tuple[Formula, int]]] = [[] for _ in range(n)]
         for u, v, data in graph.edges(data=True):
             g = data.get("guard")
             if not isinstance(g, Formula) or not g.is_propositional():
-                raise ValueError(f"Expected a propositional Formula as 'guard' of the edge "
-                                 f"{u} -> {v}, got {g!r}")
+                raise ValueError(f"Expected a propositional Formula as 'guard' of the "
+                                 f"edge {u} -> {v}, got {g!r}")
             guard_atoms |= g.atoms
-            self._out[u].append((g, int(v)))
-        self.atoms: frozenset[str] = frozenset(atoms) | frozenset(guard_atoms)
+            out[u].append((g, int(v)))
         for q in range(n):
             data = graph.nodes[q]
             if acceptance == "parity":
@@ -117,13 +110,69 @@ class Automaton:
                 if not isinstance(data.get("accepting"), (bool, np.bool_)):
                     raise ValueError(f"Expected a bool 'accepting' on state {q}, got "
                                      f"{data.get('accepting')!r}")
-        self.atom_order: tuple[str, ...] = tuple(sorted(self.atoms))
+        self._setup(n, initial, frozenset(atoms) | frozenset(guard_atoms), acceptance,
+                    [graph.nodes[q] for q in range(n)], formula, backend)
+        self._graph = graph
+        self._out = out
+        if check and len(self.atom_order) <= MAX_DENSE_ATOMS:
+            self._build_table()
+
+    def _setup(self, n: int, initial: int, atoms: frozenset[str], acceptance: str,
+               node_attrs: list[dict], formula: Formula | None, backend: str | None) -> None:
+        self.initial = int(initial)
+        self.acceptance = acceptance
+        self.formula = formula
+        self.backend = backend
+        self.n_states = n
+        self.atoms: frozenset[str] = atoms
+        self.atom_order: tuple[str, ...] = tuple(sorted(atoms))
         self._index = {a: i for i, a in enumerate(self.atom_order)}
+        self._nodes = node_attrs
         self._table: np.ndarray | None = None
         self._cache: dict[tuple[int, int], int] = {}
         self._sinks: tuple[frozenset[int], frozenset[int]] | None = None
-        if check and len(self.atom_order) <= MAX_DENSE_ATOMS:
-            self._build_table()
+        self._graph: nx.MultiDiGraph | None = None
+        self._out: list[list[tuple[Formula, int]]] | None = None
+        self._edge_factory = None
+
+    @classmethod
+    def _from_backend(cls, *, initial: int, atoms: Iterable[str], acceptance: str,
+                      node_attrs: list[dict], table: np.ndarray | None, edge_factory,
+                      formula: Formula | None = None, backend: str | None = None) -> Automaton:
+        """Trusted constructor for the backends: the successor ``table`` (over masks of the
+        sorted atoms, or ``None`` beyond :data:`MAX_DENSE_ATOMS`) is given and the guards
+        are built on first use by ``edge_factory() -> list of [(guard, target), ...] per
+        state``. The tests check that guards and table agree."""
+        self = object.__new__(cls)
+        self._setup(len(node_attrs), initial, frozenset(atoms), acceptance, node_attrs,
+                    formula, backend)
+        if table is not None:
+            table = np.asarray(table, dtype=np.int64)
+            expected = (len(node_attrs), 1 << len(self.atom_order))
+            if table.shape != expected:
+                raise ValueError(f"Expected a table of shape {expected}, got {table.shape}")
+        self._table = table
+        self._edge_factory = edge_factory
+        return self
+
+    @property
+    def graph(self) -> nx.MultiDiGraph:
+        """The automaton as a ``networkx.MultiDiGraph`` (see the class docstring); built
+        on first access for backend-made automata."""
+        if self._graph is None:
+            g = nx.MultiDiGraph()
+            g.add_nodes_from(enumerate(self._nodes))
+            g.add_edges_from((q, v, {"guard": guard})
+                             for q, edges in enumerate(self._outgoing()) for guard, v in edges)
+            self._nodes = [g.nodes[q] for q in range(self.n_states)]
+            self._graph = g
+        return self._graph
+
+    def _outgoing(self) -> list[list[tuple[Formula, int]]]:
+        if self._out is None:
+            self._out = self._edge_factory()
+            self._edge_factory = None
+        return self._out
 
     # ------------------------------------------------------------------ basics
     def __repr__(self) -> str:
@@ -133,19 +182,19 @@ class Automaton:
 
     @property
     def n_edges(self) -> int:
-        return self.graph.number_of_edges()
+        return sum(len(e) for e in self._outgoing())
 
     def is_accepting(self, q: int) -> bool:
         """``accepting`` of state ``q`` (Büchi and finite acceptance)."""
-        return bool(self.graph.nodes[q]["accepting"])
+        return bool(self._nodes[q]["accepting"])
 
     def priority(self, q: int) -> int:
         """``priority`` of state ``q`` (parity acceptance, min even)."""
-        return int(self.graph.nodes[q]["priority"])
+        return int(self._nodes[q]["priority"])
 
     def residual(self, q: int) -> Formula | None:
         """The residual formula of state ``q`` when the backend knows it, else ``None``."""
-        return self.graph.nodes[q].get("residual")
+        return self._nodes[q].get("residual")
 
     @property
     def accepting_mask(self) -> np.ndarray:
@@ -176,7 +225,7 @@ class Automaton:
         masks = np.arange(1 << k, dtype=np.int64)
         table = np.full((self.n_states, 1 << k), -1, dtype=np.int64)
         evaluated: dict[Formula, np.ndarray] = {}
-        for q, edges in enumerate(self._out):
+        for q, edges in enumerate(self._outgoing()):
             for g, v in edges:
                 hit = evaluated.get(g)
                 if hit is None:
@@ -212,7 +261,7 @@ class Automaton:
         hit = self._cache.get(key)
         if hit is None:
             label = self._mask_label(m)
-            targets = [v for g, v in self._out[q] if g.evaluate(label)]
+            targets = [v for g, v in self._outgoing()[q] if g.evaluate(label)]
             if len(targets) != 1:
                 raise ValueError(f"Expected exactly one edge from state {q} for the label "
                                  f"{sorted(label)}, got {len(targets)}")
@@ -261,7 +310,7 @@ class Automaton:
 
     def successors(self, q: int) -> list[tuple[Formula, int]]:
         """The outgoing edges of ``q`` as ``(guard, target)`` pairs."""
-        return list(self._out[self._check_state(q)])
+        return list(self._outgoing()[self._check_state(q)])
 
     # ------------------------------------------------------------------ sinks
     def accepting_sinks(self) -> frozenset[int]:
@@ -276,7 +325,13 @@ class Automaton:
     def _digraph(self) -> nx.DiGraph:
         d = nx.DiGraph()
         d.add_nodes_from(range(self.n_states))
-        for q, edges in enumerate(self._out):
+        if self._table is not None:
+            pairs = np.unique(np.stack([np.repeat(np.arange(self.n_states),
+                                                  self._table.shape[1]),
+                                        self._table.reshape(-1)], axis=1), axis=0)
+            d.add_edges_from(map(tuple, pairs.tolist()))
+            return d
+        for q, edges in enumerate(self._outgoing()):
             for g, v in edges:
                 if g != FALSE:
                     d.add_edge(q, v)
@@ -368,7 +423,7 @@ class Automaton:
             else:
                 mark = " {0}" if self.is_accepting(q) else ""
             lines.append(f"State: {q}{mark}")
-            for g, v in self._out[q]:
+            for g, v in self._outgoing()[q]:
                 lines.append(f"[{_hoa_label(g, idx)}] {v}")
         lines.append("--END--")
         return "\n".join(lines) + "\n"
@@ -402,7 +457,7 @@ class Automaton:
             res = self.residual(q)
             tooltip = f', tooltip="{_dot_escape(str(res))}"' if res is not None else ""
             lines.append(f'  {q} [label="{label}", shape={shape}{tooltip}];')
-        for q, edges in enumerate(self._out):
+        for q, edges in enumerate(self._outgoing()):
             for g, v in edges:
                 lines.append(f'  {q} -> {v} [label="{_dot_escape(str(g))}"];')
         lines.append("}")
@@ -436,7 +491,7 @@ class Automaton:
             if res is not None:
                 line += f"  residual: {res}"
             out.append(line)
-            for g, v in self._out[q]:
+            for g, v in self._outgoing()[q]:
                 out.append(f"  --[{g}]--> {v}")
         return "\n".join(out)
 

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import networkx as nx
 import numpy as np
 
 from .automaton import MAX_DENSE_ATOMS, Automaton
@@ -543,18 +542,26 @@ def translate_builtin(f: Formula, semantics: str = "infinite") -> Automaton:
                 number[t] = len(number)
                 queue.append(t)
     renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
-    graph = nx.MultiDiGraph()
-    for b in sorted(range(n_blocks), key=lambda x: renum[x]):
+    order_blocks = sorted(range(n_blocks), key=lambda x: renum[x])
+    node_attrs = []
+    for b in order_blocks:
         s = int(rep[b])
-        q = int(renum[b])
         parts = [prog.formula_of(int(r)) for r in res[s]]
-        residual = g if s == 0 else (_substitute(structure, parts) if components else TRUE)
-        graph.add_node(q, accepting=bool(final[s]), residual=residual)
-    for b in sorted(range(n_blocks), key=lambda x: renum[x]):
-        q = int(renum[b])
-        targets = renum[quotient[b]]
-        for t in dict.fromkeys(targets.tolist()):
-            graph.add_edge(q, int(t), guard=guard_from_truth(order, targets == t))
+        residual = g if s == 0 else _substitute(structure, parts)
+        node_attrs.append({"accepting": bool(final[s]), "residual": residual})
+    final_table = np.empty((n_blocks, n_masks), dtype=np.int64)
+    for b in order_blocks:
+        final_table[renum[b]] = renum[quotient[b]]
+
+    def edge_factory() -> list[list[tuple[Formula, int]]]:
+        out = []
+        for q in range(n_blocks):
+            row = final_table[q]
+            out.append([(guard_from_truth(order, row == t), int(t))
+                        for t in dict.fromkeys(row.tolist())])
+        return out
+
     acceptance = "finite" if finite else "buchi"
-    return Automaton(graph, initial=0, atoms=f.atoms, acceptance=acceptance, formula=f,
-                     backend="builtin")
+    return Automaton._from_backend(initial=0, atoms=order, acceptance=acceptance,
+                                   node_attrs=node_attrs, table=final_table,
+                                   edge_factory=edge_factory, formula=f, backend="builtin")

@@ -76,10 +76,24 @@ class Formula:
         object.__setattr__(self, "op", op)
         object.__setattr__(self, "args", args)
         object.__setattr__(self, "name", name)
-        object.__setattr__(self, "_hash", hash((op, args, name)))
+        object.__setattr__(self, "_hash", None)
         object.__setattr__(self, "_str", None)
         object.__setattr__(self, "_atoms", None)
         object.__setattr__(self, "_classes", None)
+
+    @classmethod
+    def _make(cls, op: str, args: tuple[Formula, ...] = (), name: str | None = None) -> Formula:
+        """Trusted fast constructor (no validation) used by the module's constructors."""
+        self = object.__new__(cls)
+        sa = object.__setattr__
+        sa(self, "op", op)
+        sa(self, "args", args)
+        sa(self, "name", name)
+        sa(self, "_hash", None)
+        sa(self, "_str", None)
+        sa(self, "_atoms", None)
+        sa(self, "_classes", None)
+        return self
 
     # ------------------------------------------------------------------ immutability
     def __setattr__(self, key: str, value: object) -> None:
@@ -93,15 +107,20 @@ class Formula:
 
     # ------------------------------------------------------------------ equality
     def __hash__(self) -> int:
-        return self._hash
+        h = self._hash
+        if h is None:  # computed lazily, once
+            h = hash((self.op, self.name, tuple(hash(a) for a in self.args)))
+            object.__setattr__(self, "_hash", h)
+        return h
 
     def __eq__(self, other: object) -> bool:
         if self is other:
             return True
         if not isinstance(other, Formula):
             return NotImplemented
-        return (self._hash == other._hash and self.op == other.op
-                and self.name == other.name and self.args == other.args)
+        return (self.op == other.op and self.name == other.name
+                and len(self.args) == len(other.args) and hash(self) == hash(other)
+                and self.args == other.args)
 
     def __ne__(self, other: object) -> bool:
         eq = self.__eq__(other)
@@ -309,16 +328,25 @@ FALSE = Formula("false")
 
 def ap(name: str) -> Formula:
     """The atomic proposition ``name``."""
-    return Formula("ap", (), name)
+    if not isinstance(name, str) or not name or '"' in name:
+        raise ValueError(f"Expected a non-empty atom name without '\"', got {name!r}")
+    return Formula._make("ap", (), name)
+
+
+def _check(*args: Formula) -> tuple[Formula, ...]:
+    for a in args:
+        if not isinstance(a, Formula):
+            raise TypeError(f"Expected Formula arguments, got {type(a).__name__}")
+    return args
 
 
 def Not(a: Formula) -> Formula:  # noqa: N802 - operator names
-    return Formula("!", (a,))
+    return Formula._make("!", _check(a))
 
 
 def _nary(op: str, args: tuple[Formula, ...], unit: Formula) -> Formula:
     flat: list[Formula] = []
-    for a in args:
+    for a in _check(*args):
         if a.op == op:
             flat.extend(a.args)
         else:
@@ -327,7 +355,7 @@ def _nary(op: str, args: tuple[Formula, ...], unit: Formula) -> Formula:
         return unit
     if len(flat) == 1:
         return flat[0]
-    return Formula(op, flat)
+    return Formula._make(op, tuple(flat))
 
 
 def And(*args: Formula) -> Formula:  # noqa: N802
@@ -341,44 +369,44 @@ def Or(*args: Formula) -> Formula:  # noqa: N802
 
 
 def Xor(a: Formula, b: Formula) -> Formula:  # noqa: N802
-    return Formula("^", (a, b))
+    return Formula._make("^", _check(a, b))
 
 
 def Implies(a: Formula, b: Formula) -> Formula:  # noqa: N802
-    return Formula("->", (a, b))
+    return Formula._make("->", _check(a, b))
 
 
 def Equiv(a: Formula, b: Formula) -> Formula:  # noqa: N802
-    return Formula("<->", (a, b))
+    return Formula._make("<->", _check(a, b))
 
 
 def X(a: Formula) -> Formula:  # noqa: N802
-    return Formula("X", (a,))
+    return Formula._make("X", _check(a))
 
 
 def StrongX(a: Formula) -> Formula:  # noqa: N802
-    return Formula("X[!]", (a,))
+    return Formula._make("X[!]", _check(a))
 
 
 def F(a: Formula) -> Formula:  # noqa: N802
-    return Formula("F", (a,))
+    return Formula._make("F", _check(a))
 
 
 def G(a: Formula) -> Formula:  # noqa: N802
-    return Formula("G", (a,))
+    return Formula._make("G", _check(a))
 
 
 def U(a: Formula, b: Formula) -> Formula:  # noqa: N802
-    return Formula("U", (a, b))
+    return Formula._make("U", _check(a, b))
 
 
 def R(a: Formula, b: Formula) -> Formula:  # noqa: N802
-    return Formula("R", (a, b))
+    return Formula._make("R", _check(a, b))
 
 
 def W(a: Formula, b: Formula) -> Formula:  # noqa: N802
-    return Formula("W", (a, b))
+    return Formula._make("W", _check(a, b))
 
 
 def M(a: Formula, b: Formula) -> Formula:  # noqa: N802
-    return Formula("M", (a, b))
+    return Formula._make("M", _check(a, b))

@@ -22,7 +22,7 @@ from .errors import BackendNotAvailableError
 from .formula import FALSE, TRUE, And, Equiv, Formula, Implies, Not, Or, Xor, ap
 
 __all__ = ["is_available", "import_spot", "to_spot_formula", "from_spot_formula",
-           "translate_spot", "raw_spot_translate"]
+           "translate_spot", "raw_spot_translate", "from_twa"]
 
 INSTALL_HINT = ('the Spot backend needs Spot\'s Python bindings: pip install "ltlrl[spot]" '
                 '(Linux x86_64 wheels), or use backend="builtin"')
@@ -171,21 +171,147 @@ def translate_spot(f: Formula, semantics: str = "infinite") -> Automaton:
     """Translate with Spot; see the module docstring for the exact Spot calls.
 
     Returns a deterministic complete :class:`Automaton` over ``f.atoms`` with acceptance
-    ``"buchi"``, ``"parity"`` (min even) or ``"finite"``.
+    ``"buchi"``, ``"parity"`` (min even) or ``"finite"``; missing edges (Spot's DFAs
+    after ``to_finite`` are not complete) lead to an added rejecting sink.
     """
-    from .hoa import read_hoa
-
     aut = raw_spot_translate(f, semantics)
     if not aut.is_deterministic():  # pragma: no cover - Spot guarantees it here
         raise RuntimeError(f"Expected Spot to return a deterministic automaton for {f}, got a "
                            f"nondeterministic one")
     spot = import_spot()
-    if semantics == "infinite" and not aut.acc().is_buchi() and not aut.acc().is_t() \
-            and not aut.acc().is_f():
-        kind = aut.acc().is_parity()
+    acceptance = "finite" if semantics == "finite" else "buchi"
+    acc = aut.acc()
+    if semantics == "infinite" and not (acc.is_buchi() or acc.is_t() or acc.is_f()):
+        kind = acc.is_parity()
         if not (kind[0] and not kind[1] and not kind[2]):
             aut = spot.change_parity(aut, spot.parity_kind_min, spot.parity_style_even)
         aut = spot.colorize_parity(aut, True)
-    text = aut.to_str("hoa")
-    return read_hoa(text, complete=True, atoms=f.atoms, formula=f,
-                    finite=(semantics == "finite"), backend="spot")
+        acceptance = "parity"
+    return from_twa(aut, acceptance=acceptance, atoms=f.atoms, formula=f)
+
+
+def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) -> Automaton:
+    """Convert a deterministic, state-based ``spot.twa_graph`` into an :class:`Automaton`
+    directly from its BDD edge labels (no text round trip).
+
+    The dense successor table is filled from the truth tables of the BDDs (one numpy
+    ``where`` per BDD node); guards are read off the BDDs by Shannon expansion (one shared
+    :class:`Formula` per BDD node) when the graph is first used. Missing edges go to an
+    added rejecting sink.
+    """
+    import numpy as np
+
+    from .automaton import MAX_DENSE_ATOMS
+
+    import_spot()
+    import buddy  # Spot's BDD library, shipped with Spot
+
+    bdict = aut.get_dict()
+    var_name = {bdict.varnum(a): a.ap_name() for a in aut.ap()}
+    order = tuple(sorted(set(atoms) | set(var_name.values())))
+    pos = {a: i for i, a in enumerate(order)}
+    dense = len(order) <= MAX_DENSE_ATOMS
+    n = aut.num_states()
+    src_l: list[int] = []
+    dst_l: list[int] = []
+    conds: list = []
+    for s in range(n):
+        for e in aut.out(s):
+            src_l.append(s)
+            dst_l.append(e.dst)
+            conds.append(e.cond)
+    if acceptance == "parity":
+        node_attrs = []
+        for s in range(n):
+            sets = list(aut.state_acc_sets(s).sets())
+            if len(sets) != 1:  # pragma: no cover - colorize_parity gives one colour
+                raise RuntimeError(f"Expected one colour on state {s}, got {sets}")
+            node_attrs.append({"priority": int(sets[0])})
+    else:
+        node_attrs = [{"accepting": bool(aut.state_is_accepting(s))} for s in range(n)]
+    sink_attrs = {"priority": 1} if acceptance == "parity" else {"accepting": False}
+
+    table = None
+    missing: list[int] = []
+    if dense:
+        masks = np.arange(1 << len(order), dtype=np.int64)
+        truth_memo: dict[int, np.ndarray] = {0: np.zeros(len(masks), dtype=bool),
+                                             1: np.ones(len(masks), dtype=bool)}
+        bits: dict[int, np.ndarray] = {}
+
+        def truth(b) -> np.ndarray:
+            i = b.id()
+            hit = truth_memo.get(i)
+            if hit is not None:
+                return hit
+            v = buddy.bdd_var(b)
+            x = bits.get(v)
+            if x is None:
+                x = ((masks >> pos[var_name[v]]) & 1).astype(bool)
+                bits[v] = x
+            out = np.where(x, truth(buddy.bdd_high(b)), truth(buddy.bdd_low(b)))
+            truth_memo[i] = out
+            return out
+
+        table = np.full((n, len(masks)), -1, dtype=np.int64)
+        if conds:
+            hit = np.stack([truth(c) for c in conds])
+            ei, mi = np.nonzero(hit)
+            table[np.asarray(src_l)[ei], mi] = np.asarray(dst_l)[ei]
+        missing = np.flatnonzero((table < 0).any(axis=1)).tolist()
+        if missing:
+            table[table < 0] = n
+            table = np.vstack([table, np.full((1, len(masks)), n, dtype=np.int64)])
+    else:
+        rests = {}
+        for s, c in zip(src_l, conds):
+            rests[s] = buddy.bdd_and(rests.get(s, buddy.bddtrue), buddy.bdd_not(c))
+        missing = [s for s in range(n) if rests.get(s, buddy.bddtrue).id() != 0]
+    if missing:
+        node_attrs.append(sink_attrs)
+
+    # The Spot automaton owns the BDDs (and their variables) of its edge labels: keep it
+    # alive until the guards are built.
+    keep_alive = [aut]
+
+    def edge_factory() -> list[list[tuple[Formula, int]]]:
+        memo: dict[int, Formula] = {0: FALSE, 1: TRUE}
+
+        def guard(b) -> Formula:
+            i = b.id()
+            hit = memo.get(i)
+            if hit is not None:
+                return hit
+            x = ap(var_name[buddy.bdd_var(b)])
+            lo_b, hi_b = buddy.bdd_low(b), buddy.bdd_high(b)
+            lo, hi = guard(lo_b), guard(hi_b)
+            lo_i, hi_i = lo_b.id(), hi_b.id()
+            if lo_i == 0:
+                out = x if hi_i == 1 else And(x, hi)
+            elif hi_i == 0:
+                out = Not(x) if lo_i == 1 else And(Not(x), lo)
+            elif hi_i == 1:
+                out = Or(x, lo)
+            elif lo_i == 1:
+                out = Or(Not(x), hi)
+            else:
+                out = Or(And(x, hi), And(Not(x), lo))
+            memo[i] = out
+            return out
+
+        out: list[list[tuple[Formula, int]]] = [[] for _ in range(len(node_attrs))]
+        rest = [buddy.bddtrue for _ in range(n)] if missing else None
+        for s, d, c in zip(src_l, dst_l, conds):
+            out[s].append((guard(c), d))
+            if rest is not None:
+                rest[s] = buddy.bdd_and(rest[s], buddy.bdd_not(c))
+        if missing:
+            for s in missing:
+                out[s].append((guard(rest[s]), n))
+            out[n].append((TRUE, n))
+        keep_alive.clear()
+        return out
+
+    return Automaton._from_backend(initial=aut.get_init_state_number(), atoms=order,
+                                   acceptance=acceptance, node_attrs=node_attrs, table=table,
+                                   edge_factory=edge_factory, formula=formula, backend="spot")

@@ -13,10 +13,14 @@ product state, so that :attr:`ProductMDP.violating` marks exactly the states ent
 violating step (a state ``(s', q)`` can be entered both by a violating and by a regular step,
 e.g. for ``G(a -> X !a)``); the copy behaves like ``(s', q)`` afterwards.
 
-The construction is a breadth-first search by frontier over product states: each layer takes
-the CSR row slices of all frontier states at once and looks the automaton successors up in
-``automaton.transition_table`` over the MDP's distinct labels (no Python loop per state or
-transition).
+Construction (vectorised numpy, no Python loop per state or transition): the automaton
+successors come from ``automaton.transition_table`` over the MDP's distinct labels, giving a
+``(|Q|, S)`` table of ``step(q, L(s'))``. Small products (see :data:`FULL_PRODUCT_LIMIT`) are
+built over all pairs at once and pruned to the part reachable from the initial pair with one
+breadth-first search (:func:`scipy.sparse.csgraph.breadth_first_order`); larger ones by a
+breadth-first search by frontier, where each layer takes the CSR row slices of all frontier
+states at once, so that only reachable pairs are touched. Either way states are numbered in
+breadth-first order from the initial state.
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+
+from scipy.sparse.csgraph import breadth_first_order
 
 from .graph import gather_rows
 from .mdp import LabelledMDP
@@ -121,6 +127,91 @@ def _automaton_masks(automaton: Any) -> tuple[np.ndarray, np.ndarray]:
     return acc, rej
 
 
+#: Products with at most this many candidate entries (``nnz(T) * |Q|``, twice that with
+#: ``violation="stay"``) are built over all pairs at once and pruned to the reachable part
+#: with one breadth-first search in C (scipy.sparse.csgraph); larger ones by the frontier
+#: search, which only ever touches reachable pairs.
+FULL_PRODUCT_LIMIT = 8_000_000
+
+
+def _csr(data, indices, indptr, shape) -> sp.csr_matrix:
+    big = max(shape[0], shape[1], indices.size) >= 2**31 - 1
+    dtype = np.int64 if big else np.int32
+    P = sp.csr_matrix((data, indices.astype(dtype), indptr.astype(dtype)), shape=shape)
+    P.has_sorted_indices = False
+    P.sort_indices()
+    return P
+
+
+def _reachable_full(T, A, S, Q, V, delta, viol, k0):
+    """All pairs at once, then the reachable part in breadth-first order from ``k0``."""
+    K = S * Q * V
+    keys_all = np.arange(K, dtype=np.int64)
+    s_of = keys_all // (Q * V)
+    q_of = (keys_all // V) % Q
+    rows = (s_of[:, None] * A + np.arange(A)[None, :]).ravel()
+    pos, owner = gather_rows(T.indptr, rows)
+    t = T.indices[pos].astype(np.int64)
+    qs = q_of[owner // A]
+    succ = (t * Q + delta[qs, t]) * V + viol[qs, t]
+    row_len = np.diff(T.indptr).astype(np.int64)[rows]
+    indptr_rows = np.zeros(rows.size + 1, dtype=np.int64)
+    np.cumsum(row_len, out=indptr_rows[1:])
+    G = sp.csr_matrix((np.ones(succ.size, dtype=np.int8), succ, indptr_rows[::A]),
+                      shape=(K, K))
+    order = breadth_first_order(G, k0, directed=True, return_predecessors=False)
+    order = np.asarray(order, dtype=np.int64)
+    pid = np.full(K, -1, dtype=np.int64)
+    pid[order] = np.arange(order.size)
+    prow = (order[:, None] * A + np.arange(A)[None, :]).ravel()
+    ppos, _ = gather_rows(indptr_rows, prow)
+    lens = row_len[prow]
+    indptr = np.zeros(prow.size + 1, dtype=np.int64)
+    np.cumsum(lens, out=indptr[1:])
+    n = order.size
+    P = _csr(T.data[pos[ppos]].astype(np.float64), pid[succ[ppos]], indptr, (n * A, n))
+    return order, P
+
+
+def _reachable_frontier(T, A, S, Q, V, delta, viol, k0):
+    """Breadth-first search by frontier: each layer takes the CSR row slices of all frontier
+    states at once; only reachable pairs are ever touched."""
+    n_keys = S * Q * V
+    pid = np.full(n_keys, -1, dtype=np.int64)
+    pid[k0] = 0
+    n = 1
+    frontier = np.array([k0], dtype=np.int64)
+    layer_keys = [frontier]
+    layer_succ = []
+    layer_data = []
+    layer_lens = []
+    row_len = np.diff(T.indptr).astype(np.int64)
+    actions = np.arange(A, dtype=np.int64)
+    while frontier.size:
+        s = frontier // (Q * V)
+        q = (frontier // V) % Q
+        rows = (s[:, None] * A + actions[None, :]).ravel()
+        pos, owner = gather_rows(T.indptr, rows)
+        t = T.indices[pos].astype(np.int64)
+        qs = q[owner // A]
+        k2 = (t * Q + delta[qs, t]) * V + viol[qs, t]
+        layer_succ.append(k2)
+        layer_data.append(T.data[pos])
+        layer_lens.append(row_len[rows])
+        fresh = np.unique(k2[pid[k2] < 0])
+        pid[fresh] = np.arange(n, n + fresh.size)
+        n += fresh.size
+        frontier = fresh
+        if fresh.size:
+            layer_keys.append(fresh)
+    keys = np.concatenate(layer_keys)
+    indptr = np.zeros(n * A + 1, dtype=np.int64)
+    np.cumsum(np.concatenate(layer_lens), out=indptr[1:])
+    P = _csr(np.concatenate(layer_data).astype(np.float64), pid[np.concatenate(layer_succ)],
+             indptr, (n * A, n))
+    return keys, P
+
+
 def compose(mdp: LabelledMDP, automaton: Any, *, violation: str = "sink") -> ProductMDP:
     """The reachable product MDP of ``mdp`` and a deterministic complete ``automaton``.
 
@@ -169,47 +260,15 @@ def compose(mdp: LabelledMDP, automaton: Any, *, violation: str = "sink") -> Pro
         V = 1
         viol = np.zeros((Q, S), dtype=np.int64)
 
-    n_keys = S * Q * V
-    pid = np.full(n_keys, -1, dtype=np.int64)
     q_init = int(automaton.initial)
     s0 = int(mdp.initial)
     k0 = (s0 * Q + int(delta[q_init, s0])) * V + int(viol[q_init, s0])
-    pid[k0] = 0
-    n = 1
-    frontier = np.array([k0], dtype=np.int64)
-    layer_keys = [frontier]
-    layer_succ = []
-    layer_data = []
-    layer_lens = []
-    row_len = np.diff(T.indptr).astype(np.int64)
-    actions = np.arange(A, dtype=np.int64)
-    while frontier.size:
-        s = frontier // (Q * V)
-        q = (frontier // V) % Q
-        rows = (s[:, None] * A + actions[None, :]).ravel()
-        pos, owner = gather_rows(T.indptr, rows)
-        t = T.indices[pos].astype(np.int64)
-        qs = q[owner // A]
-        k2 = (t * Q + delta[qs, t]) * V + viol[qs, t]
-        layer_succ.append(k2)
-        layer_data.append(T.data[pos])
-        layer_lens.append(row_len[rows])
-        fresh = np.unique(k2[pid[k2] < 0])
-        pid[fresh] = np.arange(n, n + fresh.size)
-        n += fresh.size
-        frontier = fresh
-        if fresh.size:
-            layer_keys.append(fresh)
-    keys = np.concatenate(layer_keys)
-    indptr = np.zeros(n * A + 1, dtype=np.int64)
-    np.cumsum(np.concatenate(layer_lens), out=indptr[1:])
-    indices = pid[np.concatenate(layer_succ)]
-    data = np.concatenate(layer_data).astype(np.float64)
-    idx_dtype = np.int32 if max(n, indices.size) < 2**31 - 1 else np.int64
-    P = sp.csr_matrix((data, indices.astype(idx_dtype), indptr.astype(idx_dtype)),
-                      shape=(n * A, n))
-    P.has_sorted_indices = False
-    P.sort_indices()
+    full_size = int(T.nnz) * Q * V
+    if full_size <= FULL_PRODUCT_LIMIT:
+        keys, P = _reachable_full(T, A, S, Q, V, delta, viol, k0)
+    else:
+        keys, P = _reachable_frontier(T, A, S, Q, V, delta, viol, k0)
+    n = keys.size
     for arr in (P.data, P.indices, P.indptr):
         _readonly(arr)
     mdp_state = keys // (Q * V)

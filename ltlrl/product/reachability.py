@@ -75,9 +75,12 @@ def _policy_system(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
 
 
 def _factor(system: sp.csc_matrix):
-    # minimum degree on A^T + A suits the (nearly) structurally symmetric systems of
-    # MDPs with reversible moves better than the default COLAMD
-    return spla.splu(system, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+    # I - P_sigma of a proper policy is a non-singular M-matrix: LU without pivoting exists
+    # and is stable, so keep the diagonal pivots (DiagPivotThresh=0) and order for them with
+    # minimum degree on A^T + A, which suits the (nearly) structurally symmetric systems of
+    # MDPs with reversible moves better than the default COLAMD.
+    return spla.splu(system, permc_spec="MMD_AT_PLUS_A",
+                     options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
 
 
 def _solve_policy(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
@@ -147,6 +150,18 @@ def _topological_batches(graph: SparseGraph, maybe_states: np.ndarray, local: np
     return batches
 
 
+def _initial_policy(graph: SparseGraph, prob1: np.ndarray, positive: np.ndarray
+                    ) -> np.ndarray:
+    """A proper starting policy for policy iteration: backward BFS from the ``Pmax = 1``
+    states, first through choices that cannot fall into a ``Pmax = 0`` state, then through
+    all choices for the states not reached that way. Every maybe state gets an action that
+    moves closer with positive probability, so the maybe states are left almost surely."""
+    safe_rows = graph.rows_inside(positive)
+    reach1, act1, _ = attractor(graph, prob1, allowed=safe_rows, states=positive, greedy=True)
+    _, act2, _ = attractor(graph, reach1, states=positive, greedy=True)
+    return np.where(reach1, act1, act2)
+
+
 def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 10_000,
                      min_batch: int = 2048) -> ReachabilityResult:
     """``Pmax(F target)`` and an optimal memoryless policy (see the module docstring).
@@ -176,7 +191,7 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
     if maybe.any():
         maybe_states = np.flatnonzero(maybe)
         # proper initial policy: move towards the Pmax = 1 states
-        _, init_action, _ = attractor(graph, prob1, states=positive, greedy=True)
+        init_action = _initial_policy(graph, prob1, positive)
         policy[maybe_states] = init_action[maybe_states]
         local = np.full(S, -1, dtype=np.int64)
         local[maybe_states] = np.arange(maybe_states.size)
@@ -189,11 +204,12 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
             T_batch = T[rows]
             idx = np.arange(batch.size)
             steps = 0
+            pure = False  # was the last switch a plain policy-iteration step?
             while True:
                 steps += 1
                 previous = values[batch]
                 values[batch] = _solve_policy(graph, batch, policy, values, local)
-                if steps > 1 and np.max(values[batch] - previous) <= NOISE_LEVEL:
+                if pure and np.max(values[batch] - previous) <= NOISE_LEVEL:
                     break  # the last switches were round-off: values did not increase
                 q = (T_batch @ values).reshape(batch.size, A)
                 current = q[idx, policy[batch]]
@@ -202,6 +218,7 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
                 if not better.any() or steps >= max_iter:
                     break
                 policy[batch[better]] = best[better]
+                pure = True
             iterations = max(iterations, steps)
     return ReachabilityResult(values=values, policy=policy, prob0=prob0, prob1=prob1,
                               iterations=iterations)

@@ -57,3 +57,44 @@ def test_cli_dry_run_and_errors(tmp_path, capsys):
         main(["run", str(bad), "--executor", "dask://nohost"])
     assert info.value.code == 2
     assert "Expected dask://HOST:PORT" in capsys.readouterr().err
+
+
+TINY = """
+runs = 2
+iterations = 4
+seed = 5
+variants = ["shaped", "unshaped"]
+[learner]
+rollouts = 3
+horizon = 40
+"""
+
+
+def test_tiny_run_writes_results_and_does_not_depend_on_the_executor(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    a = run_experiment(path, out=tmp_path / "a", executor="serial", progress=False)
+    b = run_experiment(path, out=tmp_path / "b", executor="local:2", progress=False)
+    names = {p.name for p in a.files}
+    assert {"results.json", "learning_curves.png", "summary.txt", "config.toml"} <= names
+    ra = json.loads((tmp_path / "a" / "results.json").read_text())
+    rb = json.loads((tmp_path / "b" / "results.json").read_text())
+    assert ra["runs"] == 2 and ra["iterations"] == 4 and ra["semantics"] == "finite"
+    assert 0.9 < ra["pmax"] <= 1.0  # the chapter-4 task over the episode
+    for name in ("shaped", "unshaped"):
+        va, vb = ra["variants"][name], rb["variants"][name]
+        assert len(va["mean_return"]) == 2 and len(va["mean_return"][0]) == 4
+        for key in ("mean_return", "success_rate", "final_success_probability",
+                    "first_success"):
+            assert va[key] == vb[key], key  # same seeds, same numbers, wherever it ran
+    assert ra["variants"]["shaped"]["description"]["critic_init"] == "thesis"
+    png = (tmp_path / "a" / "learning_curves.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_bad_hyperparameter_value_is_reported_before_any_run(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(TINY.replace("rollouts = 3", "rollouts = 0"))
+    with pytest.raises(ValueError, match=r"bad.toml: \[variants.shaped\]: .*rollouts"):
+        run_experiment(path, out=tmp_path / "o", dry_run=True)
+    assert not (tmp_path / "o").exists()

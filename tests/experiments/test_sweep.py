@@ -97,7 +97,7 @@ def test_serial_threads_and_process_pool_agree(process_pool_results):
 def test_dask_local_cluster_matches_process_pool(process_pool_results):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         on_client = sweep(value_iteration_job, _configs(), executor=client, progress=False)
         # The jobs really ran in the cluster's worker processes.
@@ -208,3 +208,19 @@ def test_job_seeds_are_reproducible_and_distinct():
     assert job_seeds(7, 3) != job_seeds(8, 3)
     with pytest.raises(ValueError, match="Expected a non-negative"):
         job_seeds(1, -1)
+
+
+def crashing_job(config: dict) -> int:
+    if config["crash"]:
+        os._exit(3)  # the worker process dies: a local process pool breaks
+    return sum(np.random.default_rng(config["x"]).integers(0, 100, size=10).tolist())
+
+
+def test_a_job_that_kills_its_worker_does_not_take_the_others_with_it():
+    configs = [{"x": i, "crash": i == 1} for i in range(6)]
+    with pytest.warns(SweepWarning, match="1 of 6 jobs failed"):
+        results = sweep(crashing_job, configs, executor="local:2", progress=False)
+    assert isinstance(results[1], JobFailure) and results[1].config == configs[1]
+    assert results[1].error_type == "BrokenProcessPool" and "died" in results[1].message
+    for i in (0, 2, 3, 4, 5):
+        assert results[i] == crashing_job(configs[i])

@@ -123,7 +123,7 @@ def test_q_learning_matches_value_iteration_on_a_chain():
 def test_q_learning_learns_small_task(small_product):
     probs = [_success(small_product,
                       q_learning(small_product, TaskReward(), gamma=0.95, episodes=3000,
-                                 horizon=50, rollouts=10, seed=s, progress=False).policy)
+                                 horizon=50, rollouts=30, seed=s, progress=False).policy)
              for s in range(3)]
     assert sum(p > 0.6 for p in probs) >= 2, probs
 

@@ -185,3 +185,27 @@ def test_graph_attributes_and_dot():
     dot = aut.to_dot()
     assert dot.startswith("digraph") and "doublecircle" in dot and "->" in dot
     assert aut.to_text().count("state ") == aut.n_states
+
+
+@pytest.mark.parametrize("spec,semantics,backend", [
+    (THESIS_TASK, "infinite", "builtin"), (THESIS_TASK, "finite", "builtin"),
+    (THESIS_TASK, "infinite", "spot"), (THESIS_TASK, "finite", "spot"),
+    ("F G a | G F (b <-> X c)", "infinite", "spot"), ("G(a -> X[!] b) | F c", "finite", "spot"),
+    ("F p1 & F p2 & F p3 & F p4 & F p5", "infinite", "spot"),
+])
+def test_backend_guards_agree_with_their_successor_table(spec, semantics, backend):
+    """Backends give the table and build guards lazily: rebuild the table from the guards
+    (after other translations have churned Spot's BDD variables) and compare."""
+    import gc
+
+    if backend == "spot":
+        pytest.importorskip("spot")
+    aut = translate(spec, semantics=semantics, backend=backend)
+    gc.collect()
+    for other in ["G F x & F y", "z U (w & X v)"]:
+        translate(other, backend="spot" if backend == "spot" else "auto")
+    gc.collect()
+    rebuilt = Automaton(aut.graph, initial=aut.initial, atoms=aut.atoms,
+                        acceptance=aut.acceptance)
+    assert np.array_equal(rebuilt.valuation_table(), aut.valuation_table())
+    assert rebuilt.n_edges == aut.n_edges == aut.graph.number_of_edges()

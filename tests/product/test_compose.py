@@ -80,12 +80,18 @@ def check_against_reference(prod: ProductMDP, mdp, aut, violation):
         assert prod.index(s, q, violated=bool(v)) == i
 
 
+@pytest.mark.parametrize("method", ["full", "frontier"])
 @pytest.mark.parametrize("formula,semantics", [
     ("F(a & F b)", "infinite"), ("G F a", "infinite"), ("F G a", "infinite"),
     ("a U b", "infinite"), ("G(a -> X !a)", "infinite"), ("F(a & F b) & G !c", "finite"),
     ("G a", "finite"), ("X[!] b", "finite"),
 ])
-def test_product_equals_reference(formula, semantics):
+def test_product_equals_reference(formula, semantics, method, monkeypatch):
+    import sys
+
+    compose_module = sys.modules["ltlrl.product.compose"]
+
+    monkeypatch.setattr(compose_module, "FULL_PRODUCT_LIMIT", 10**9 if method == "full" else 0)
     rng = np.random.default_rng(sum(map(ord, formula)))
     aut = translate(formula, semantics=semantics)
     for _ in range(8):

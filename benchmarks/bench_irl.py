@@ -1,0 +1,229 @@
+"""Speed of ``ltlrl.irl`` beside the PyPI peers ``irl-maxent`` and ``imitation`` (MCE IRL).
+
+Measures, on the slippery 4-action grids of thesis Sec. 3.7 (``ltlrl.envs.experts.grid_mdp``,
+10% slip):
+
+1. one non-parametric BCIRL run (Algorithm 4, alpha = 3) on the thesis's 15 x 15 task (4
+   experts, 25 trajectories of length 30 each, gamma 0.9, action-indicator features), per
+   seed: wall-clock and CPU seconds, clusters found, adjusted Rand index with the truth;
+2. parametric BCIRL (Algorithm 3, K = 4) on the same data: seconds and how often it finds the
+   four behaviours (ARI = 1);
+3. MaxEnt IRL seconds per gradient step (soft VI + policy visitation + gradient) at
+   15 x 15, 50 x 50 and 100 x 100 with one-hot state features (sparse), 100 demonstrations
+   of length 30 of the right/up expert from the centre;
+4. a full 100 x 100 MaxEnt IRL run (``--full-iters`` steps) in a fresh process: wall time and
+   peak resident memory (``ru_maxrss``);
+5. the peers on the same grids and demonstrations, each in the peers' venv
+   (``benchmarks/peers_irl_worker.py``): ``imitation``'s tabular ``MCEIRL`` (finite horizon
+   30, dense ``(S, A, S)`` tensor), ``irl-maxent``'s plain MaxEnt and MaxEnt-causal steps.
+   Peers that are not installed or exceed ``--peer-timeout`` are reported as skipped.
+
+Run by hand (the machine is shared: note ``uptime``)::
+
+    python benchmarks/bench_irl.py --out benchmarks/results/irl.json
+
+and record the printed table in ``benchmarks/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from ltlrl import irl
+from ltlrl.envs.experts import (action_features, generate_demonstrations, grid_mdp,
+                                sample_trajectories)
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _timed(fn):
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
+def bench_clustering(seeds: list[int], parametric_seeds: list[int]) -> dict:
+    mdp = grid_mdp()
+    F = action_features(mdp.n_states)
+    rows = []
+    for seed in seeds:
+        data = generate_demonstrations(seed=seed)
+        demos = [irl.Trajectory(*p) for p in data.pairs()]
+        res, wall, cpu = _timed(lambda: irl.nonparametric_bcirl(
+            mdp, F, demos, gamma=0.9, alpha=3.0, seed=seed, progress=False))
+        rows.append({"seed": seed, "wall_s": wall, "cpu_s": cpu, "clusters": res.n_clusters,
+                     "ari": irl.adjusted_rand_index(data.expert, res.labels),
+                     "sweeps": len(res.history["n_clusters"])})
+        print(f"non-parametric BCIRL seed {seed}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
+              f"{res.n_clusters} clusters, ARI {rows[-1]['ari']:.3f}", flush=True)
+    prow = []
+    for seed in parametric_seeds:
+        data = generate_demonstrations(seed=seed)
+        demos = [irl.Trajectory(*p) for p in data.pairs()]
+        res, wall, cpu = _timed(lambda: irl.bcirl(mdp, F, demos, gamma=0.9, n_clusters=4,
+                                                  seed=seed, progress=False))
+        ari = irl.adjusted_rand_index(data.expert, res.labels)
+        ll = np.array(res.history["log_likelihood"])
+        prow.append({"seed": seed, "wall_s": wall, "cpu_s": cpu, "ari": ari,
+                     "monotone": bool(np.all(np.diff(ll) >= -1e-9 * np.abs(ll[:-1]))),
+                     "iterations": len(ll)})
+        print(f"parametric BCIRL (K=4) seed {seed}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
+              f"ARI {ari:.3f}", flush=True)
+    return {"nonparametric": rows, "parametric": prow}
+
+
+def grid_problem(size: int, n_demos: int = 100, length: int = 30, seed: int = 0):
+    mdp = grid_mdp(size)
+    S = mdp.n_states
+    expert = np.array([0.5, 0.5, 0.0, 0.0])            # right / up, thesis pi_1
+    states, actions = sample_trajectories(mdp, expert, mdp.initial, length, seed=seed,
+                                          n=n_demos)
+    demos = [irl.Trajectory(s, a) for s, a in zip(states, actions)]
+    return mdp, sp.identity(S, format="csr"), demos, states
+
+
+def bench_maxent_steps(sizes: list[int], steps: int) -> dict:
+    out = {}
+    for size in sizes:
+        mdp, F, demos, _ = grid_problem(size)
+        # warm-up (imports, caches), then `steps` gradient steps
+        irl.maxent_irl(mdp, F, demos, gamma=0.9, max_iter=1, tol=1e-12, seed=0, progress=False)
+        res, wall, cpu = _timed(lambda: irl.maxent_irl(mdp, F, demos, gamma=0.9,
+                                                        max_iter=steps, tol=1e-12, seed=0,
+                                                        progress=False))
+        out[size] = {"seconds_per_step": wall / steps, "cpu_per_step": cpu / steps,
+                     "steps": steps}
+        print(f"ltlrl maxent_irl {size}x{size}: {1e3 * wall / steps:.1f} ms/step "
+              f"({1e3 * cpu / steps:.1f} ms CPU)", flush=True)
+    return out
+
+
+def full_run_child(size: int, iters: int) -> None:
+    """Child process: one MaxEnt IRL run; prints JSON with time and peak memory."""
+    mdp, F, demos, _ = grid_problem(size)
+    res, wall, cpu = _timed(lambda: irl.maxent_irl(mdp, F, demos, gamma=0.9, max_iter=iters,
+                                                    tol=1e-3, seed=0, progress=False))
+    print(json.dumps({"size": size, "iterations": len(res.history["gradient_norm"]),
+                      "converged": res.converged, "wall_s": wall, "cpu_s": cpu,
+                      "final_gradient_inf": res.history["gradient_norm"][-1],
+                      "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+
+
+def bench_full(size: int, iters: int) -> dict:
+    cmd = [sys.executable, os.path.abspath(__file__), "--child-full", str(size), str(iters)]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    print(f"ltlrl maxent_irl {size}x{size} full run: {res['iterations']} steps in "
+          f"{res['wall_s']:.1f} s, peak RSS {res['max_rss_mb']:.0f} MB, converged "
+          f"{res['converged']}", flush=True)
+    return res
+
+
+def bench_peers(sizes: list[int], peers: list[str], peer_python: str, steps: dict,
+                timeout: float) -> dict:
+    out: dict = {}
+    if not os.path.exists(peer_python):
+        print(f"peers skipped: {peer_python} not found", flush=True)
+        return {"skipped": f"{peer_python} not found"}
+    worker = os.path.join(HERE, "peers_irl_worker.py")
+    with tempfile.TemporaryDirectory() as tmp:
+        for size in sizes:
+            mdp, _F, demos, states = grid_problem(size)
+            S, A = mdp.n_states, mdp.n_actions
+            P = mdp.transitions
+            path = os.path.join(tmp, f"grid{size}.npz")
+            np.savez(path, n_states=S, n_actions=A, data=P.data, indices=P.indices,
+                     indptr=P.indptr, features=np.eye(S), demo_states=states, gamma=0.9,
+                     terminal=S - 1)
+            for peer in peers:
+                res_path = os.path.join(tmp, f"{peer}-{size}.json")
+                k = steps.get(peer, {}).get(size, 3)
+                cmd = [peer_python, worker, path, res_path, "--peer", peer, "--steps", str(k)]
+                t0 = time.perf_counter()
+                try:
+                    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+                except subprocess.TimeoutExpired:
+                    out[f"{peer}/{size}"] = {"skipped": f"timeout after {timeout:.0f} s"}
+                    print(f"{peer} {size}x{size}: skipped (timeout {timeout:.0f} s)", flush=True)
+                    continue
+                if proc.returncode != 0:
+                    err = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "?"
+                    out[f"{peer}/{size}"] = {"skipped": err}
+                    print(f"{peer} {size}x{size}: skipped ({err})", flush=True)
+                    continue
+                with open(res_path) as fh:
+                    res = json.load(fh)
+                res["wall_total_s"] = time.perf_counter() - t0
+                out[f"{peer}/{size}"] = res
+                print(f"{peer} {size}x{size}: {1e3 * res['seconds_per_step']:.1f} ms/step, "
+                      f"peak RSS {res['max_rss_mb']:.0f} MB", flush=True)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=3, help="non-parametric BCIRL runs")
+    ap.add_argument("--parametric-seeds", type=int, default=4)
+    ap.add_argument("--sizes", type=int, nargs="*", default=[15, 50, 100])
+    ap.add_argument("--steps", type=int, default=20, help="MaxEnt gradient steps timed")
+    ap.add_argument("--full-size", type=int, default=100)
+    ap.add_argument("--full-iters", type=int, default=300)
+    ap.add_argument("--peers", nargs="*", default=["imitation", "irl-maxent", "irl-maxent-causal"])
+    ap.add_argument("--peer-sizes", type=int, nargs="*", default=[15, 50])
+    ap.add_argument("--peer-python",
+                    default=os.environ.get("LTLRL_PEERS_PYTHON", "/tmp/peers-venv/bin/python"))
+    ap.add_argument("--peer-timeout", type=float, default=900.0)
+    ap.add_argument("--skip", nargs="*", default=[],
+                    choices=["clustering", "steps", "full", "peers"])
+    ap.add_argument("--out", default=None, help="write all numbers as JSON")
+    ap.add_argument("--child-full", nargs=2, type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child_full:
+        full_run_child(*args.child_full)
+        return
+    results: dict = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
+                                 "python": platform.python_version(),
+                                 "numpy": np.__version__,
+                                 "load_before": os.getloadavg()},
+                     "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+    if "clustering" not in args.skip:
+        results["clustering"] = bench_clustering(list(range(args.seeds)),
+                                                 list(range(args.parametric_seeds)))
+    if "steps" not in args.skip:
+        results["maxent_steps"] = bench_maxent_steps(args.sizes, args.steps)
+    if "full" not in args.skip:
+        results["maxent_full"] = bench_full(args.full_size, args.full_iters)
+    if "peers" not in args.skip:
+        steps = {"irl-maxent": {15: 3, 50: 1}, "irl-maxent-causal": {15: 3, 50: 1},
+                 "imitation": {15: 10, 50: 2}}
+        results["peers"] = bench_peers(args.peer_sizes, args.peers, args.peer_python, steps,
+                                       args.peer_timeout)
+        ours = results.get("maxent_steps", {})
+        ratios = {}
+        for key, res in results["peers"].items():
+            if not isinstance(res, dict) or "seconds_per_step" not in res:
+                continue
+            size = int(key.split("/")[1])
+            if size in ours:
+                ratios[key] = res["seconds_per_step"] / ours[size]["seconds_per_step"]
+                print(f"{key}: ltlrl is {ratios[key]:.1f}x faster per gradient step")
+        results["ratios"] = ratios
+    results["load_after"] = os.getloadavg()
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump(results, fh, indent=1, default=str)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,172 @@
+"""``ltlrl cluster``: non-parametric behaviour clustering of demonstrations on a grid map.
+
+:func:`cluster_demonstrations` loads demonstrations (JSON Lines, ``{"states": [...],
+"actions": [...]}`` per line, states of the map's grid world), builds the grid world of an
+ASCII map, optionally composes it with an LTL task (the clustering then runs on the product
+MDP: ``irl.lift`` runs the automaton along the demonstrations, and every feature is
+replicated per automaton state so that behaviours that differ in *how* they satisfy the task
+stay apart), runs :func:`ltlrl.irl.nonparametric_bcirl` (Algorithm 4) and writes
+
+- ``clusters.json``: the number of clusters, each demonstration's cluster and
+  responsibilities, the cluster weights, reward weights ``theta``, log-likelihoods, history;
+- ``rewards.npz`` / ``policies.npz``: the clusters' rewards ``(K, S, A)`` and policies
+  ``(K, S, A)`` (numpy archives, no pickle);
+- ``responsibilities.png``: ``P(c_j | tau^i)`` against the demonstration index (Fig. 3.1).
+
+Feature sets (``features``): ``"actions"`` (action indicators, the grid experiment of Sec.
+3.7), ``"states"`` (state indicators), ``"state-actions"``, ``"labels"`` (indicators of the
+atoms holding in the state reached, plus the actions), or the path of a ``.npy`` file with an
+``(S, A, d)`` or ``(S, d)`` array over the map's states.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FEATURE_SETS", "ClusterReport", "grid_features", "cluster_demonstrations"]
+
+FEATURE_SETS = ("actions", "states", "state-actions", "labels")
+
+
+@dataclass(frozen=True)
+class ClusterReport:
+    """What :func:`cluster_demonstrations` found (and the files it wrote)."""
+
+    n_clusters: int
+    sizes: list[int]
+    labels: list[int]
+    log_likelihood: float
+    on_product: bool
+    files: list[Path] = field(default_factory=list)
+
+    def summary(self) -> str:
+        where = "product MDP" if self.on_product else "MDP"
+        return (f"{self.n_clusters} clusters on the {where}, sizes {self.sizes}, "
+                f"log-likelihood {self.log_likelihood:.6g}")
+
+
+def grid_features(mdp: Any, kind: str) -> np.ndarray:
+    """Features ``(S, A, d)`` of a named feature set (see the module docstring)."""
+    S, A = mdp.n_states, mdp.n_actions
+    if kind == "actions":
+        return np.broadcast_to(np.eye(A), (S, A, A)).copy()
+    if kind == "states":
+        return np.broadcast_to(np.eye(S)[:, None, :], (S, A, S)).copy()
+    if kind == "state-actions":
+        return np.eye(S * A).reshape(S, A, S * A)
+    if kind == "labels":
+        atoms = sorted(mdp.atoms)
+        lab = np.array([[a in mdp.labels[s] for a in atoms] for s in range(S)], dtype=float)
+        # expected label of the next state, per (s, a), and the action indicators
+        nxt = (mdp.transitions @ lab).reshape(S, A, len(atoms)) if atoms else np.zeros((S, A, 0))
+        return np.concatenate([nxt, np.broadcast_to(np.eye(A), (S, A, A))], axis=2)
+    path = Path(kind)
+    if path.suffix == ".npy":
+        if not path.is_file():
+            raise FileNotFoundError(f"Expected a features file, got {kind!r} (no such file)")
+        arr = np.load(path, allow_pickle=False)
+        if arr.ndim == 2 and arr.shape[0] == S:
+            arr = np.broadcast_to(arr[:, None, :], (S, A, arr.shape[1])).copy()
+        if arr.ndim != 3 or arr.shape[:2] != (S, A):
+            raise ValueError(f"Expected features of shape ({S}, {A}, d) or ({S}, d) in {kind}, "
+                             f"got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"Expected finite features in {kind}")
+        return arr.astype(float)
+    raise ValueError(f"Expected features among {', '.join(FEATURE_SETS)} or a .npy file, "
+                     f"got {kind!r}")
+
+
+def _product_features(phi: np.ndarray, product: Any) -> np.ndarray:
+    """MDP features replicated per automaton state: ``(S_p, A, d * n_q)``."""
+    q = np.asarray(product.automaton_state)
+    nq = int(q.max()) + 1
+    base = phi[np.asarray(product.mdp_state)]                     # (S_p, A, d)
+    out = np.zeros(base.shape[:2] + (base.shape[2] * nq,))
+    d = base.shape[2]
+    for k in range(nq):
+        sel = q == k
+        out[sel, :, k * d:(k + 1) * d] = base[sel]
+    return out
+
+
+def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
+                           spec: str | None = None, features: str = "actions",
+                           alpha: float = 3.0, gamma: float = 0.9, semantics: str = "finite",
+                           backend: str = "auto", slip: float = 0.1, seed: int | None = 0,
+                           out: str | Path | None = None,
+                           progress: bool = True) -> ClusterReport:
+    """Cluster the demonstrations of a JSON Lines file on the grid world of a map.
+
+    Args:
+        demos_path: JSON Lines file of trajectories over the map's states.
+        map_source: ASCII map file (or a built-in map name, as ``ltlrl plan``).
+        spec: optional LTL task; the clustering then runs on the product MDP.
+        features: a feature-set name or a ``.npy`` file (module docstring).
+        alpha: CRP concentration (thesis: 3).
+        gamma: discount factor (thesis: 0.9).
+        semantics: reading of ``spec`` (``"finite"``: LTLf over the episode; ``"infinite"``).
+        backend: LTL translation backend (``"auto"``, ``"spot"``, ``"builtin"``).
+        slip: the grid's slip probability.
+        seed: random seed.
+        out: output folder (nothing written when ``None``).
+    """
+    from ltlrl import irl
+    from ltlrl.envs import GridWorld
+    from ltlrl.experiments.planning import load_map
+
+    demos = irl.load_demonstrations(demos_path)
+    grid = GridWorld.from_ascii(load_map(map_source), slip=slip)
+    mdp = grid.to_mdp()
+    phi = grid_features(mdp, features)
+    model: Any = mdp
+    on_product = spec is not None
+    if on_product:
+        from ltlrl.ltl import translate
+        from ltlrl.product import compose
+
+        product = compose(mdp, translate(spec, semantics=semantics, backend=backend))
+        demos = irl.lift(demos, product)
+        phi = _product_features(phi, product)
+        model = product
+    res = irl.nonparametric_bcirl(model, phi, demos, gamma=gamma, alpha=alpha, seed=seed,
+                                  progress=progress)
+    labels = np.asarray(res.labels)
+    K = res.thetas.shape[0]
+    sizes = [int(np.sum(labels == j)) for j in range(K)]
+    files: list[Path] = []
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        data = {
+            "demonstrations": str(demos_path), "map": str(map_source), "spec": spec,
+            "semantics": semantics if on_product else None, "features": features,
+            "alpha": alpha, "gamma": gamma, "seed": seed, "on_product": on_product,
+            "n_states": int(model.n_states), "n_actions": int(model.n_actions),
+            "n_clusters": int(K), "sizes": sizes, "labels": labels.tolist(),
+            "responsibilities": np.asarray(res.responsibilities).round(6).tolist(),
+            "weights": np.asarray(res.weights).tolist(),
+            "thetas": np.asarray(res.thetas).tolist(),
+            "log_likelihood": float(res.log_likelihood),
+            "history": {k: [float(x) for x in v] for k, v in res.history.items()},
+        }
+        p = out / "clusters.json"
+        p.write_text(json.dumps(data, indent=1), encoding="utf-8")
+        files.append(p)
+        rewards = np.einsum("sad,kd->ksa", phi, np.asarray(res.thetas))
+        np.savez_compressed(out / "rewards.npz", rewards=rewards, thetas=np.asarray(res.thetas))
+        np.savez_compressed(out / "policies.npz", policies=np.asarray(res.policies))
+        files += [out / "rewards.npz", out / "policies.npz"]
+        from ltlrl.experiments.chapter3 import _plot_responsibilities
+
+        files.append(_plot_responsibilities(
+            np.asarray(res.responsibilities), out / "responsibilities.png",
+            title=f"non-parametric BCIRL: {K} clusters, sizes {sizes}"))
+    return ClusterReport(n_clusters=int(K), sizes=sizes, labels=labels.tolist(),
+                         log_likelihood=float(res.log_likelihood), on_product=on_product,
+                         files=files)

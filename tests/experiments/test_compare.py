@@ -1,0 +1,135 @@
+"""``ltlrl compare`` and :func:`ltlrl.experiments.comparison.run_comparison` (tiny budgets),
+plus the chapter-4 learning claim through the automatic decomposition."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ltlrl.ltl")
+from ltlrl.cli import main  # noqa: E402
+from ltlrl.experiments.comparison import (VARIANTS, build_task, make_variants,  # noqa: E402
+                                          run_comparison)
+
+SCHEMA = {"spec", "map", "pmax", "runs", "iterations", "variants"}
+RUN_KEYS = {"mean_return", "success_rate", "first_success", "final_success_probability"}
+SMALL_MAP = "S..#.\n..#1.\n....3\n"
+
+
+def test_results_json_has_exactly_the_issue_schema(tmp_path):
+    run = run_comparison(runs=2, iterations=3, seed=1, out=tmp_path, executor="serial",
+                         progress=False)
+    d = json.loads((tmp_path / "results.json").read_text())
+    assert set(d) == SCHEMA
+    assert d["runs"] == 2 and d["iterations"] == 3
+    assert set(d["variants"]) == {"shaped", "unshaped"}
+    for v in d["variants"].values():
+        assert set(v) == RUN_KEYS
+        assert np.array(v["mean_return"]).shape == (2, 3)
+        assert np.array(v["success_rate"]).shape == (2, 3)
+        assert len(v["first_success"]) == 2 and len(v["final_success_probability"]) == 2
+        assert all(0.0 <= p <= 1.0 for p in v["final_success_probability"])
+    # Pmax from max_satisfaction with the same (finite) semantics
+    from ltlrl.envs import CHAPTER4_TASK, chapter4_world
+    from ltlrl.product import max_satisfaction
+
+    ref = max_satisfaction(chapter4_world().to_mdp(), CHAPTER4_TASK, semantics="finite")
+    assert d["pmax"] == pytest.approx(ref.probability, abs=1e-9)
+    assert 0.9 < d["pmax"] < 1.0
+    assert d["map"].splitlines()[0].startswith("S")
+    assert (tmp_path / "learning_curves.png").stat().st_size > 0
+    assert (tmp_path / "details.json").is_file()
+    assert "shaped" in run.summary()
+
+
+def test_same_seed_same_result(tmp_path):
+    a = run_comparison(runs=2, iterations=4, seed=3, out=None, executor="serial",
+                       progress=False).result
+    b = run_comparison(runs=2, iterations=4, seed=3, out=None, executor="serial",
+                       progress=False).result
+    for name in a.variants:
+        np.testing.assert_array_equal(a.variants[name].mean_return, b.variants[name].mean_return)
+        np.testing.assert_array_equal(a.variants[name].final_success_probability,
+                                      b.variants[name].final_success_probability)
+
+
+def test_potential_shaping_is_the_critic_initialisation():
+    """Eq. 4.1 shaping by phi from a zero critic = the critic started at phi (Sec. 4.2): same
+    seeds give the same runs up to round-off."""
+    r = run_comparison(runs=2, iterations=30, seed=0, out=None, executor="serial",
+                       variants=["shaped", "potential"], progress=False).result
+    s, p = r.variants["shaped"], r.variants["potential"]
+    np.testing.assert_allclose(s.mean_return, p.mean_return, atol=1e-9)
+    np.testing.assert_allclose(s.final_success_probability, p.final_success_probability,
+                               atol=1e-6)
+
+
+def test_chapter4_learning_claim_with_automatic_decomposition():
+    """Shaped (Eq. 4.33 from the automatic decomposition) reaches 90% of Pmax within 2,000
+    episodes in at least 3 of 4 runs; unshaped never gets above 0.5 (it finds no reward)."""
+    r = run_comparison(runs=4, iterations=200, seed=0, out=None, progress=False).result
+    shaped = r.variants["shaped"].final_success_probability
+    unshaped = r.variants["unshaped"].final_success_probability
+    assert np.sum(shaped >= 0.9 * r.pmax) >= 3, (shaped, r.pmax)
+    assert unshaped.max() < 0.5, unshaped
+
+
+def test_variants_and_errors():
+    assert [v.name for v in make_variants(VARIANTS)] == list(VARIANTS)
+    with pytest.raises(ValueError, match="Expected variants among"):
+        make_variants(["shaped", "magic"])
+    with pytest.raises(ValueError, match="more than once"):
+        make_variants(["shaped", "shaped"])
+    with pytest.raises(ValueError, match="bad spec"):
+        build_task(None, "F (r1")
+    with pytest.raises(ValueError, match="bad map"):
+        build_task("S..\n..\n", "F r1")
+    with pytest.warns(UserWarning, match="r7"):
+        setup = build_task(SMALL_MAP, "F r1 & F r7")
+    assert setup.unknown_atoms == ("r7",) and setup.pmax == 0.0
+
+
+def test_cli_compare_end_to_end(tmp_path, capsys):
+    mp = tmp_path / "map.txt"
+    mp.write_text(SMALL_MAP)
+    out = tmp_path / "out"
+    code = main(["compare", "--map", str(mp), "--spec", "F(r1 & F r3) & G !o", "--runs", "1",
+                 "--iterations", "2", "--out", str(out), "--variants", "shaped", "product",
+                 "--violation", "penalty", "--penalty", "-2"])
+    assert code == 0
+    d = json.loads((out / "results.json").read_text())
+    assert set(d) == SCHEMA and set(d["variants"]) == {"shaped", "product"}
+    details = json.loads((out / "details.json").read_text())
+    assert details["reward"]["penalty"] == -2.0 and details["reward"]["violation"] == "penalty"
+    assert (out / "learning_curves.png").is_file()
+    assert "pmax" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--spec", "F (r1 &"], "bad spec"),
+    (["--spec", "G"], "bad spec"),
+    (["--map", "no/such/map.txt"], "no such file"),
+])
+def test_cli_compare_bad_input_is_one_line_exit_2(argv, needle, capsys, tmp_path):
+    code = main(["compare", "--quiet", "--out", str(tmp_path), *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_cli_compare_bad_map_and_unknown_atom(tmp_path, capsys):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("S..\n.\n")
+    assert main(["compare", "--quiet", "--map", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad map" in err and len(err.strip().splitlines()) == 1
+    mp = tmp_path / "map.txt"
+    mp.write_text(SMALL_MAP)
+    code = main(["compare", "--quiet", "--map", str(mp), "--spec", "F r1 & F r8", "--runs", "1",
+                 "--iterations", "1", "--out", str(tmp_path / "o"), "--variants", "unshaped"])
+    assert code == 0
+    err = capsys.readouterr().err
+    assert "warning" in err and "r8" in err
+    assert main(["compare", "--quiet", "--runs", "0"]) == 2

@@ -1,0 +1,86 @@
+"""MaxEnt IRL (Eqs. 3.4-3.11) recovers the expert's feature expectations and behaviour."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ltlrl import irl
+from ltlrl.learners import soft_value_iteration
+
+from .conftest import grid, rollout
+
+
+def _problem(seed, n_demos=150, length=20, d=5):
+    rng = np.random.default_rng(seed)
+    mdp = grid(5, 5, slip=0.2)
+    S, A = mdp.n_states, mdp.n_actions
+    phi = rng.normal(size=(S, A, d))
+    theta_true = rng.normal(size=d)
+    expert = soft_value_iteration(mdp, phi @ theta_true, gamma=0.9).policy
+    demos = rollout(mdp, expert, rng.integers(0, S, n_demos), length, rng)
+    return mdp, phi, theta_true, expert, demos
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_maxent_matches_expert_feature_expectations(seed):
+    mdp, phi, theta_true, expert, demos = _problem(seed)
+    g = 0.9
+    res = irl.maxent_irl(mdp, phi, demos, gamma=g, tol=1e-4, max_iter=2000, seed=seed,
+                         learning_rate=0.2, progress=False)
+    assert res.converged
+    # recompute both feature expectations independently of the optimiser's bookkeeping
+    mu_d = irl.feature_expectation(mdp, phi, irl.visitation_from_demonstrations(mdp, demos, gamma=g))
+    mu_pi = irl.feature_expectation(mdp, phi, irl.visitation_from_policy(
+        mdp, res.policy, demos, gamma=g, horizon="demonstrations"))
+    assert np.max(np.abs(mu_d - mu_pi)) < 1e-4
+    np.testing.assert_allclose(res.expert_feature_expectation, mu_d, rtol=1e-10)
+    # the policy is the soft-VI policy of the returned theta (Eq. 3.4)
+    np.testing.assert_allclose(res.policy, soft_value_iteration(mdp, phi @ res.theta, gamma=g).policy,
+                               atol=1e-6)
+    # the behaviour is recovered: much closer to the expert than the uniform policy is
+    tv = 0.5 * np.abs(res.policy - expert).sum(axis=1).mean()
+    tv_uniform = 0.5 * np.abs(0.25 - expert).sum(axis=1).mean()
+    assert tv < 0.25 * tv_uniform
+    # it explains the demonstrations nearly as well as the true reward does (relative to the
+    # uniform policy; the discounted feature matching of Eq. 3.11 is not exactly the MLE)
+    ll_true = irl.trajectory_log_likelihood(mdp, expert, demos).sum()
+    ll_unif = irl.trajectory_log_likelihood(mdp, np.full(expert.shape, 0.25), demos).sum()
+    assert (res.log_likelihood - ll_unif) > 0.95 * (ll_true - ll_unif)
+    # and the reward direction is recovered
+    cos = res.theta @ theta_true / np.linalg.norm(res.theta) / np.linalg.norm(theta_true)
+    assert cos > 0.95
+    hist = res.history["log_likelihood"]
+    assert hist[-1] > hist[0]
+
+
+def test_maxent_plain_gradient_ascent_and_state_features():
+    mdp, phi, theta_true, expert, demos = _problem(5, d=3)
+    res = irl.maxent_irl(mdp, phi, demos, gamma=0.9, optimizer="gradient", tol=1e-3,
+                         max_iter=3000, seed=0, progress=False)
+    assert res.converged
+    assert np.max(np.abs(res.feature_expectation - res.expert_feature_expectation)) < 1e-3
+    # state features (S, d) broadcast over actions, dense and sparse give the same result
+    import scipy.sparse as sp
+
+    S = mdp.n_states
+    onehot = np.eye(S)[:, :6]
+    r1 = irl.maxent_irl(mdp, onehot, demos, gamma=0.9, max_iter=30, seed=1, progress=False)
+    r2 = irl.maxent_irl(mdp, sp.csr_matrix(onehot), demos, gamma=0.9, max_iter=30, seed=1,
+                        progress=False)
+    np.testing.assert_allclose(r1.theta, r2.theta, rtol=1e-9)
+    np.testing.assert_allclose(r1.policy, r2.policy, rtol=1e-9)
+
+
+def test_maxent_is_reproducible_and_validates():
+    mdp, phi, _, _, demos = _problem(0, n_demos=20)
+    a = irl.maxent_irl(mdp, phi, demos, gamma=0.9, max_iter=20, seed=3, progress=False)
+    b = irl.maxent_irl(mdp, phi, demos, gamma=0.9, max_iter=20, seed=np.random.default_rng(3),
+                       progress=False)
+    np.testing.assert_array_equal(a.theta, b.theta)
+    with pytest.raises(ValueError, match="optimizer"):
+        irl.maxent_irl(mdp, phi, demos, gamma=0.9, optimizer="sgd", progress=False)
+    with pytest.raises(ValueError, match=r"theta0 of shape \(5,\)"):
+        irl.maxent_irl(mdp, phi, demos, gamma=0.9, theta0=[1.0], progress=False)
+    with pytest.raises(ValueError, match="gamma"):
+        irl.maxent_irl(mdp, phi, demos, gamma=1.5, progress=False)

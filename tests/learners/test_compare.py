@@ -1,0 +1,76 @@
+"""compare(): seeds, executors, JSON schema, plot."""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from ltlrl.learners import ComparisonResult, TaskReward, Variant, compare
+from tests.learners.conftest import Chapter4DFA, thesis_critic
+from tests.learners.test_learning import SMALL_MAP
+
+
+@pytest.fixture(scope="module")
+def product():
+    envs = pytest.importorskip("ltlrl.envs")
+    compose = pytest.importorskip("ltlrl.product.compose").compose
+    return compose(envs.GridWorld.from_ascii(SMALL_MAP, slip=0.1).to_mdp(), Chapter4DFA())
+
+
+def _variants():
+    return [Variant("shaped", critic_init=thesis_critic, hyperparameters={"horizon": 50}),
+            Variant("unshaped", hyperparameters={"horizon": 50}),
+            Variant("q-learning", learner="q_learning", hyperparameters={"horizon": 50}),
+            Variant("reinforce", learner="reinforce",
+                    hyperparameters={"horizon": 50, "alpha": 3.0})]
+
+
+def test_compare_schema_plot_and_reproducibility(product, tmp_path):
+    with ThreadPoolExecutor(2) as ex:
+        res = compare(product, _variants(), runs=3, iterations=60, seed=7, executor=ex,
+                      spec="task", map="small", progress=False)
+    path = res.save_json(tmp_path / "results.json")
+    d = json.loads(path.read_text())
+    assert set(d) >= {"spec", "map", "pmax", "runs", "iterations", "variants"}
+    assert d["runs"] == 3 and d["iterations"] == 60 and 0.9 < d["pmax"] < 1.0
+    for name in ("shaped", "unshaped", "q-learning", "reinforce"):
+        v = d["variants"][name]
+        assert len(v["mean_return"]) == 3 and len(v["mean_return"][0]) == 60
+        assert len(v["success_rate"]) == 3 and len(v["first_success"]) == 3
+        assert all(0.0 <= p <= d["pmax"] + 1e-9 for p in v["final_success_probability"])
+    # final_success_probability is the exact value of the run's final policy
+    assert d["variants"]["shaped"]["final_success_probability"] == pytest.approx(
+        list(res.variants["shaped"].final_success_probability))
+    png = res.plot(tmp_path / "learning_curves.png")
+    assert png.stat().st_size > 10_000
+    back = ComparisonResult.load_json(path)
+    np.testing.assert_array_equal(back.variants["shaped"].mean_return,
+                                  res.variants["shaped"].mean_return)
+    # same seed -> same numbers, whatever the executor (here the default process pool)
+    again = compare(product, _variants()[:1], runs=3, iterations=60, seed=7, progress=False)
+    np.testing.assert_array_equal(again.variants["shaped"].mean_return,
+                                  res.variants["shaped"].mean_return)
+    np.testing.assert_allclose(again.variants["shaped"].final_success_probability,
+                               res.variants["shaped"].final_success_probability)
+    # runs are independent: different seeds give different curves
+    curves = res.variants["shaped"].mean_return
+    assert not np.array_equal(curves[0], curves[1])
+    assert "shaped" in res.summary()
+
+
+def test_compare_bad_input(product):
+    with pytest.raises(ValueError, match="distinct variant names"):
+        compare(product, [Variant("a"), Variant("a")], runs=1, iterations=1, seed=0)
+    with pytest.raises(ValueError, match="learner in"):
+        Variant("x", learner="sarsa")
+    with pytest.raises(ValueError, match="hyperparameters of actor_critic"):
+        Variant("x", hyperparameters={"epsilon": 0.1})
+    with pytest.raises(ValueError, match=r"critic_init of variant 'bad'.*shape \(126,\)"):
+        compare(product, [Variant("bad", critic_init=np.zeros(3))], runs=1, iterations=1,
+                seed=0)
+    with pytest.raises(ValueError, match="violation='stay'"):
+        compare(product, [Variant("p", reward=TaskReward(violation="penalty", penalty=-5))],
+                runs=1, iterations=1, seed=0)
