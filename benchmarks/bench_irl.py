@@ -166,8 +166,9 @@ def bench_peers(sizes: list[int], peers: list[str], peer_python: str, steps: dic
                     res = json.load(fh)
                 res["wall_total_s"] = time.perf_counter() - t0
                 out[f"{peer}/{size}"] = res
-                print(f"{peer} {size}x{size}: {1e3 * res['seconds_per_step']:.1f} ms/step, "
-                      f"peak RSS {res['max_rss_mb']:.0f} MB", flush=True)
+                print(f"{peer} {size}x{size}: {1e3 * res['seconds_per_step']:.1f} ms/step "
+                      f"({1e3 * res['cpu_per_step']:.1f} ms CPU), peak RSS "
+                      f"{res['max_rss_mb']:.0f} MB", flush=True)
     return out
 
 
@@ -216,8 +217,10 @@ def main() -> None:
                 continue
             size = int(key.split("/")[1])
             if size in ours:
-                ratios[key] = res["seconds_per_step"] / ours[size]["seconds_per_step"]
-                print(f"{key}: ltlrl is {ratios[key]:.1f}x faster per gradient step")
+                ratios[key] = {"wall": res["seconds_per_step"] / ours[size]["seconds_per_step"],
+                               "cpu": res["cpu_per_step"] / ours[size]["cpu_per_step"]}
+                print(f"{key}: ltlrl is {ratios[key]['wall']:.1f}x faster per gradient step "
+                      f"(wall), {ratios[key]['cpu']:.1f}x (CPU)")
         results["ratios"] = ratios
     results["load_after"] = os.getloadavg()
     if args.out:

@@ -23,6 +23,16 @@ separate virtualenv and never imports ltlrl):
 
 Each peer runs with its own default hyperparameters (``--peer-configs defaults``) and with
 the setting used for ltlrl's Q-learning (``common``: gamma 0.95, alpha 0.5, epsilon 0.1).
+(LCRL 0.0.9.2's ``train_ql`` updates ``Q[s][greedy action]`` even on the steps where epsilon
+exploration executed a random action, so once an action's value is positive it stays the
+argmax and its learning rate never changes which actions are taken: its two settings give
+identical runs for the same seed.)
+
+``--no-obstacles`` is the adapter check: the same map with every obstacle cell made free
+(``G !o`` then holds trivially). There the peers do learn the task within 2,000 episodes,
+which shows that their grids, automata and reward machines are set up right and that on the
+chapter-4 map they fail for the reason the issue gives: their exploration is a random walk
+that meets an obstacle before it ever sees a reward.
 
 ltlrl: the shaped actor-critic of thesis Sec. 4.4 (``ltlrl.learners.ActorCritic`` with
 ``critic_init=ltlrl.shaping.critic_init(product, gamma=0.95, method="thesis")``, Eq. 4.33; 10
@@ -80,11 +90,11 @@ from types import SimpleNamespace  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 
-from ltlrl.envs import CHAPTER4_MAP, CHAPTER4_TASK, chapter4_world  # noqa: E402
+from ltlrl.envs import CHAPTER4_TASK, chapter4_world  # noqa: E402
 from ltlrl.learners import (ActorCritic, QLearning, TaskReward,  # noqa: E402
                             reachability_probability, rollout)
 from ltlrl.ltl import translate  # noqa: E402
-from ltlrl.product import compose, max_satisfaction  # noqa: E402
+from ltlrl.product import LabelledMDP, compose, max_satisfaction  # noqa: E402
 from ltlrl.shaping import critic_init  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -98,14 +108,39 @@ STORM_TASK = 'Pmax=? [ !"o" U (("r1" | "r2") & (!"o" U "r3")) ]'
 
 
 # ------------------------------------------------------------------------------- the world
-def world_json(world, horizon: int) -> dict:
+def world_json(world, mdp, horizon: int) -> dict:
+    """The grid for the peer worker: ``world``'s geometry with ``mdp``'s cell labels."""
     return {"width": world.width, "height": world.height,
             "start": list(world.position(world.start)), "slip": world.slip,
-            "labels": [sorted(lab) for lab in world.labels], "horizon": horizon,
-            "task": CHAPTER4_TASK, "semantics": "finite", "map": CHAPTER4_MAP,
+            "labels": [sorted(lab) for lab in mdp.labels], "horizon": horizon,
+            "task": CHAPTER4_TASK, "semantics": "finite",
             "coordinates": "cell (x, y), x from the left, y from the bottom, s = y*width + x; "
                            "actions 0 right, 1 up, 2 left, 3 down; a slip (probability slip) "
                            "replaces the action by one of the four uniformly"}
+
+
+def storm_policy_probability(product, policy: np.ndarray) -> float | None:
+    """Storm's probability of ``!fail U acc`` in the chain of ``policy`` on the product."""
+    try:
+        import stormpy
+        from stormpy import environments as en
+
+        from ltlrl.product.storm import to_stormpy_dtmc
+    except ImportError:
+        return None
+    S, A = product.n_states, product.n_actions
+    pi_op = sp.csr_matrix((policy.reshape(-1), (np.repeat(np.arange(S), A), np.arange(S * A))),
+                          shape=(S, S * A))
+    P_pi = (pi_op @ product.transitions).tocsr()
+    P_pi.eliminate_zeros()
+    model = to_stormpy_dtmc(P_pi, {"acc": product.accepting,
+                                   "fail": product.rejecting | product.violating},
+                            product.initial)
+    env = en.Environment()  # state elimination: a direct solver, no iteration tolerance
+    env.solver().set_linear_equation_solver_type(en.EquationSolverType.ELIMINATION)
+    prop = stormpy.parse_properties('P=? [ !"fail" U "acc" ]')[0]
+    result = stormpy.model_checking(model, prop, only_initial_states=True, environment=env)
+    return float(result.get_value(int(product.initial)))
 
 
 def storm_pmax_grid(mdp) -> float | None:
@@ -207,18 +242,21 @@ def run_ltlrl(product, *, runs: int, episodes: int, horizon: int, n_eval: int,
         for j, ss in enumerate(seeds):
             rng = np.random.default_rng(ss)
             agent = make(rng)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             hist = agent.train(iterations, progress=False)
-            secs = time.perf_counter() - t0
+            secs, cpu = time.perf_counter() - t0, time.process_time() - c0
             pi = hist.policy
             greedy = greedy_uniform(pi)
             ro = rollout(product, greedy, n=n_eval, horizon=horizon, terminal=terminal,
                          seed=rng)
             r = {"seed": j, "train_steps": int(hist.steps), "train_seconds": secs,
+                 "train_cpu_seconds": cpu,
+                 "train_successes": int(round(float(np.nansum(hist.success_rate)) * rollouts)),
                  "greedy_success_rate": monitor_success(product, ro),
                  "exact_greedy": exact_on_product(product, greedy)}
             if isinstance(agent, ActorCritic):
                 r["exact_policy"] = exact_on_product(product, pi)
+                r["storm_policy"] = storm_policy_probability(product, pi)
                 ro_s = rollout(product, pi, n=n_eval, horizon=horizon, terminal=terminal,
                                seed=rng)
                 r["policy_success_rate"] = monitor_success(product, ro_s)
@@ -235,15 +273,14 @@ def sampling_speed(product, policy: np.ndarray, *, n: int, horizon: int,
                    repeats: int = 5) -> dict:
     """Batched rollout sampling: best of ``repeats`` runs of ``n`` episodes."""
     terminal = product.accepting | product.rejecting | product.violating
-    best, steps = 0.0, 0
+    best, best_cpu, steps = 0.0, 0.0, 0
     for k in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ro = rollout(product, policy, n=n, horizon=horizon, terminal=terminal, seed=k)
-        dt = time.perf_counter() - t0
-        if ro.steps / dt > best:
-            best, steps = ro.steps / dt, ro.steps
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
+        best, best_cpu, steps = max(best, ro.steps / dt), max(best_cpu, ro.steps / dc), ro.steps
     return {"episodes": n, "horizon": horizon, "steps": steps, "steps_per_second": best,
-            "mean_length": steps / n}
+            "steps_per_cpu_second": best_cpu, "mean_length": steps / n}
 
 
 # ------------------------------------------------------------------------------- peers
@@ -288,7 +325,9 @@ def summarise(runs: list[dict]) -> dict:
     s = {"greedy_success_rate": _stat([r["greedy_success_rate"] for r in runs], ".3f"),
          "exact_greedy": _stat([r["exact_greedy"] for r in runs], ".3f"),
          "steps_per_second": _stat([r["train_steps"] / r["train_seconds"] for r in runs],
-                                   ",.0f")}
+                                   ",.0f"),
+         "steps_per_cpu_second": _stat([r["train_steps"] / r["train_cpu_seconds"]
+                                        for r in runs], ",.0f")}
     if "exact_policy" in runs[0]:
         s["exact_policy"] = _stat([r["exact_policy"] for r in runs], ".3f")
     return s
@@ -312,18 +351,24 @@ def machine() -> str:
 
 def table(results: dict) -> str:
     pmax = results["pmax"]
-    lines = ["| learner (2,000 episodes, horizon 100) | runs | greedy rollouts satisfying | "
-             "exact P(success) of final policy | / Pmax | runs >= 0.9 Pmax | training "
-             "steps/s |", "|---|---|---|---|---|---|---|"]
+    lines = [f"| learner | runs | successful training episodes (of {results['episodes']:,}) "
+             "| greedy rollouts "
+             "satisfying the task | exact P, greedy policy | exact P, final policy | final / "
+             "Pmax | runs >= 0.9 Pmax | training steps/s (wall) | training steps/s (CPU) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name, res in results["learners"].items():
         rs = res["runs"]
         key = "exact_policy" if "exact_policy" in rs[0] else "exact_greedy"
         ex = [r[key] for r in rs]
         good = sum(e >= 0.9 * pmax for e in ex)
-        label = name + (" (softmax policy)" if key == "exact_policy" else " (greedy)")
-        lines.append(f"| {label} | {len(rs)} | {_stat([r['greedy_success_rate'] for r in rs], '.3f')}"
-                     f" | {_stat(ex, '.3f')} | {np.mean(ex) / pmax:.2f} | {good}/{len(rs)} | "
-                     f"{_stat([r['train_steps'] / r['train_seconds'] for r in rs], ',.0f')} |")
+        final = _stat(ex, ".3f") + (" (softmax)" if key == "exact_policy" else " (greedy)")
+        lines.append(
+            f"| {name} | {len(rs)} | {_stat([r['train_successes'] for r in rs], '.0f')} | "
+            f"{_stat([r['greedy_success_rate'] for r in rs], '.3f')} | "
+            f"{_stat([r['exact_greedy'] for r in rs], '.3f')} | {final} | "
+            f"{np.mean(ex) / pmax:.2f} | {good}/{len(rs)} | "
+            f"{_stat([r['train_steps'] / r['train_seconds'] for r in rs], ',.0f')} | "
+            f"{_stat([r['train_steps'] / r['train_cpu_seconds'] for r in rs], ',.0f')} |")
     return "\n".join(lines)
 
 
@@ -341,20 +386,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--eval", type=int, default=1000, dest="n_eval")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--slip", type=float, default=0.1)
-    ap.add_argument("--out", type=Path, default=HERE / "results" / "peers_rl")
+    ap.add_argument("--no-obstacles", action="store_true",
+                    help="adapter check: the same map with every obstacle cell made free "
+                         "(the peers then learn, showing their set-ups are right)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="default benchmarks/results/peers_rl (or peers_rl_no_obstacles)")
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = HERE / "results" / ("peers_rl_no_obstacles" if args.no_obstacles
+                                       else "peers_rl")
     args.out.mkdir(parents=True, exist_ok=True)
 
     world = chapter4_world(slip=args.slip)
     mdp = world.to_mdp()
+    if args.no_obstacles:  # obstacles are ordinary cells labelled o: drop the label, keep o
+        mdp = LabelledMDP(mdp.transitions, [lab - {"o"} for lab in mdp.labels], mdp.initial,
+                          action_names=mdp.action_names, positions=mdp.positions,
+                          atoms=mdp.atoms)
     world_path = args.out / "world.json"
-    world_path.write_text(json.dumps(world_json(world, args.horizon)))
+    world_path.write_text(json.dumps(world_json(world, mdp, args.horizon)))
     product = compose(mdp, translate(CHAPTER4_TASK, semantics="finite"))
     pmax = float(max_satisfaction(mdp, CHAPTER4_TASK, semantics="finite").probability)
     pmax_storm = storm_pmax_grid(mdp)
     print(f"Pmax (finite semantics) = {pmax:.6f}; Storm: {pmax_storm}", file=sys.stderr)
     results = {"date": time.strftime("%Y-%m-%d", time.gmtime()), "machine": machine(),
                "task": CHAPTER4_TASK, "semantics": "finite", "slip": args.slip,
+               "obstacles": not args.no_obstacles,
                "horizon": args.horizon, "episodes": args.episodes, "pmax": pmax,
                "pmax_storm": pmax_storm, "learners": {}, "skipped": {}}
 
@@ -407,10 +464,17 @@ def main(argv: list[str] | None = None) -> int:
     print()
     for name, s in results["sampling"].items():
         print(f"batched rollout sampling ({name}, {s['episodes']} episodes, mean length "
-              f"{s['mean_length']:.1f}): {s['steps_per_second']:,.0f} steps/s")
+              f"{s['mean_length']:.1f}): {s['steps_per_second']:,.0f} steps/s wall, "
+              f"{s['steps_per_cpu_second']:,.0f} steps per CPU second")
     for name, res in results["learners"].items():
         if "raw_env_steps_per_second" in res:
             print(f"{name}: raw env {res['raw_env_steps_per_second']:,.0f} steps/s")
+    diffs = [abs(r["storm_policy"] - r["exact_policy"])
+             for res in results["learners"].values() for r in res["runs"]
+             if r.get("storm_policy") is not None]
+    if diffs:
+        print(f"Storm check of the actor-critic policies' exact P: {len(diffs)} policies, max "
+              f"|ltlrl - Storm| = {max(diffs):.2e}")
     for k, v in results["skipped"].items():
         print(f"skipped {k}: {v}")
     print(f"\nJSON: {args.out / 'peers_rl.json'}")

@@ -12,8 +12,8 @@ Times: ltlrl = translate + compose + max_satisfaction (solve); Storm = build (th
 sparse MDP from the same arrays) + check (``Pmax=? [...]``, topological value iteration,
 absolute precision 1e-12; Storm builds its own automaton and product inside the check). Best
 of ``--repeat`` runs, the two tools interleaved; ``ratio`` = ltlrl / Storm wall-clock time,
-``cpu r`` the same for process CPU time (less sensitive to a loaded machine). Peak memory of ltlrl with tracemalloc (a
-separate run). Both probabilities are printed; they must agree to 1e-6.
+``cpu r`` the same for process CPU time (less sensitive to a loaded machine). Peak memory of
+ltlrl with tracemalloc (a separate run). Both probabilities are printed; they must agree to 1e-6.
 
 Run: ``python benchmarks/bench_planning.py [--sizes 15 50 100 200] [--repeat 3]
 [--json out.json]``. Needs stormpy and spot.

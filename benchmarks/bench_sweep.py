@@ -48,7 +48,27 @@ def value_iteration_job(config: dict) -> dict:
     return {"values": v, "cpu_seconds": time.process_time() - start}
 
 
-def _cluster(n_workers: int, malloc_trim: bool):
+def _own_session() -> str:
+    """Run in a worker: make it the leader of a new session, hence its own scheduling group.
+
+    Linux with ``sched_autogroup_enabled = 1`` shares the CPU fairly between *sessions*, not
+    processes: on a machine shared with other users' sessions, two workers started from one
+    session get together the share one worker would get, and a 1-vs-2-worker comparison
+    measures nothing.  Each worker in a session of its own competes as a worker on its own
+    machine (or started by its own ``dask worker`` command) would.
+    """
+    try:
+        os.setsid()
+    except OSError:
+        pass  # already a session leader
+    try:
+        with open("/proc/self/autogroup") as f:
+            return f.read().strip()
+    except OSError:
+        return "no autogroup"
+
+
+def _cluster(n_workers: int, malloc_trim: bool, own_session: bool):
     import dask
     from dask.distributed import Client, LocalCluster
 
@@ -59,6 +79,10 @@ def _cluster(n_workers: int, malloc_trim: bool):
         cluster = LocalCluster(n_workers=n_workers, processes=True, threads_per_worker=1,
                                dashboard_address=":0")
     client = Client(cluster)
+    if own_session:
+        groups = sorted(client.run(_own_session).values())
+        print(f"   {n_workers}-worker cluster, worker scheduling groups: {', '.join(groups)}",
+              flush=True)
     return cluster, client
 
 
@@ -69,11 +93,11 @@ def _timed(client, configs: list[dict]) -> tuple[float, float, list[dict]]:
     return time.perf_counter() - start, load, results
 
 
-def measure(configs: list[dict], *, malloc_trim: bool) -> dict:
+def measure(configs: list[dict], *, malloc_trim: bool, own_session: bool) -> dict:
     """Both clusters alive at once; sweeps in the order 1, 2, 2, 1 workers (ABBA), so that a
     load change on the shared machine during the measurement affects both sides alike."""
-    c1, k1 = _cluster(1, malloc_trim)
-    c2, k2 = _cluster(2, malloc_trim)
+    c1, k1 = _cluster(1, malloc_trim, own_session)
+    c2, k2 = _cluster(2, malloc_trim, own_session)
     try:
         for k in (k1, k2):  # warm-up: import numpy/scipy in every worker
             k.gather(k.map(value_iteration_job, [{**configs[0], "iterations": 1}] * 2,
@@ -91,7 +115,9 @@ def measure(configs: list[dict], *, malloc_trim: bool) -> dict:
     t1 = [t for n, t, _, _ in runs if n == 1]
     t2 = [t for n, t, _, _ in runs if n == 2]
     cpu = np.array([r["cpu_seconds"] for _, _, _, res in runs for r in res])
-    return {"runs": [(n, t, load) for n, t, load, _ in runs], "t1": sum(t1) / 2,
+    share = [sum(r["cpu_seconds"] for r in res) / t for _, t, _, res in runs]
+    return {"runs": [(n, t, load, c) for (n, t, load, _), c in zip(runs, share)],
+            "t1": sum(t1) / 2,
             "t2": sum(t2) / 2, "speedup": sum(t1) / sum(t2), "cpu": cpu}
 
 
@@ -104,6 +130,8 @@ def main() -> None:
     parser.add_argument("--malloc-trim", choices=["dask", "off", "both"], default="dask",
                         help="keep Dask's MALLOC_TRIM_THRESHOLD_ worker setting (default), "
                              "drop it, or measure both")
+    parser.add_argument("--same-session", action="store_true",
+                        help="leave the workers in this session (see _own_session)")
     args = parser.parse_args()
     configs = [{"seed": s, "states": args.states, "iterations": args.iterations,
                 "gamma": 0.95} for s in job_seeds(args.seed, args.jobs)]
@@ -117,22 +145,23 @@ def main() -> None:
           f"{available_cpus()} usable CPUs, Python {platform.python_version()}, "
           f"dask {distributed.__version__}", flush=True)
     print(f"jobs: {args.jobs} x value iteration, {args.states} states x 4 actions, "
-          f"{args.iterations} sweeps", flush=True)
+          f"{args.iterations} sweeps; workers in "
+          f"{'this session' if args.same_session else 'a session each'}", flush=True)
     modes = [True, False] if args.malloc_trim == "both" else [args.malloc_trim == "dask"]
     for malloc_trim in modes:
-        m = measure(configs, malloc_trim=malloc_trim)
+        m = measure(configs, malloc_trim=malloc_trim, own_session=not args.same_session)
         label = ("Dask default worker env (MALLOC_TRIM_THRESHOLD_=65536)" if malloc_trim
                  else "without MALLOC_TRIM_THRESHOLD_ in the worker env")
         cpu = m["cpu"]
         print(f"-- {label}: CPU per job {cpu.mean():.2f} s "
               f"(min {cpu.min():.2f}, max {cpu.max():.2f})")
-        for n, t, load in m["runs"]:
-            print(f"   {n} worker{'s' if n > 1 else ' '}: {t:7.2f} s wall "
-                  f"(1-min load average at start {load:.2f})")
+        for n, t, load, share in m["runs"]:
+            print(f"   {n} worker{'s' if n > 1 else ' '}: {t:7.2f} s wall, job CPU / wall "
+                  f"{share:.2f} cores (1-min load average at start {load:.2f})")
         print(f"   mean 1 worker {m['t1']:.2f} s, 2 workers {m['t2']:.2f} s: "
               f"speed-up {m['speedup']:.2f}x (ideal 2.00x); results bit-identical",
               flush=True)
-    print(f"load average at the end (1/5/15 min): "
+    print("load average at the end (1/5/15 min): "
           + "/".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

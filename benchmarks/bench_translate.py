@@ -6,7 +6,9 @@ Times ``translate`` for the thesis task, ``F(a1 & F(a2 & ... F ak))`` and ``F p1
 F pk`` (k = 2..10), with both backends and both readings, beside raw Spot
 (``spot.translate`` with the options the Spot backend uses, from the text; for finite
 traces ``from_ltlf`` + ``translate`` + ``to_finite``). Each figure is the minimum wall time
-over ``--repeat`` runs (the machine is shared; the minimum is the least noisy estimate).
+over ``--repeat`` runs of the process CPU time (``--clock cpu``, default: the machine is
+shared, and CPU time is not inflated by waiting for a core) or of the wall time
+(``--clock wall``).
 The "spot/raw" column is the Spot backend's time over raw Spot (goal: at most 2 for
 automata with up to 1,000 edges); "+graph" also materialises ``Automaton.graph`` (the
 guards are built lazily on first use). The builtin backend is skipped for larger k once
@@ -35,12 +37,15 @@ def conjunction(k: int) -> str:
 THESIS = "(F(r1 & F r3) | F(r2 & F r3)) & G !o"
 
 
+CLOCK = time.process_time
+
+
 def best(fn, repeat: int) -> float:
     out = float("inf")
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = CLOCK()
         fn()
-        out = min(out, time.perf_counter() - t)
+        out = min(out, CLOCK() - t)
     return out
 
 
@@ -62,7 +67,10 @@ def main() -> None:
     ap.add_argument("--max-k", type=int, default=10)
     ap.add_argument("--builtin-budget", type=float, default=5.0)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--clock", choices=["cpu", "wall"], default="cpu")
     args = ap.parse_args()
+    global CLOCK
+    CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
 
     import spot
 
@@ -109,7 +117,7 @@ def main() -> None:
     worst = max(small, key=lambda r: r["spot_over_raw"])
     print(f"\nworst spot/raw ratio for automata with <= 1000 edges: "
           f"{worst['spot_over_raw']:.2f} ({worst['formula']}, {worst['semantics']})")
-    print(f"machine: {platform.processor() or platform.machine()}, python "
+    print(f"clock: {args.clock}; machine: {platform.processor() or platform.machine()}, python "
           f"{platform.python_version()}, spot {spot.version()}")
     if args.json:
         with open(args.json, "w") as fh:

@@ -59,6 +59,7 @@ def run_irl_maxent(path: str, steps: int, causal: bool) -> dict:
     p_initial = maxent.initial_probabilities_from_trajectories(S, trajs)
     theta = np.zeros(F.shape[1])
     times = []
+    c0 = time.process_time()
     for _ in range(steps):
         t0 = time.perf_counter()
         reward = F.dot(theta)
@@ -70,7 +71,9 @@ def run_irl_maxent(path: str, steps: int, causal: bool) -> dict:
         grad = e_features - F.T.dot(e_svf)
         theta = theta + 0.01 * grad
         times.append(time.perf_counter() - t0)
-    return {"seconds_per_step": float(np.median(times)), "steps": steps, "times": times}
+    cpu = (time.process_time() - c0) / steps
+    return {"seconds_per_step": float(np.median(times)), "cpu_per_step": cpu, "steps": steps,
+            "times": times}
 
 
 def run_imitation(path: str, steps: int) -> dict:
@@ -97,10 +100,10 @@ def run_imitation(path: str, steps: int) -> dict:
     algo = mce_irl.MCEIRL(om, env, net, rng=np.random.default_rng(0), discount=gamma,
                           linf_eps=0.0, grad_l2_eps=0.0, log_interval=None)
     algo.train(max_iter=1)                                 # warm-up (torch init)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     algo.train(max_iter=steps)
-    dt = time.perf_counter() - t0
-    return {"seconds_per_step": dt / steps, "steps": steps,
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"seconds_per_step": dt / steps, "cpu_per_step": cpu / steps, "steps": steps,
             "dense_tensor_mb": P.nbytes / 2 ** 20}
 
 

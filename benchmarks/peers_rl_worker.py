@@ -10,8 +10,9 @@ atoms of every cell, exported from ``ltlrl.envs.chapter4_world()``), rebuilds th
 each peer's own environment format, writes the chapter-4 task for each peer in the peer's own
 automaton format, trains the peer's tabular Q-learning and measures
 
-- training speed: environment steps per second of wall-clock time of the peer's own training
-  loop (``env.step`` calls / seconds), and the raw step rate of the peer's environment alone;
+- training speed: environment steps per second of the peer's own training loop (``env.step``
+  calls / wall-clock seconds, and / CPU seconds of the process, which is less sensitive to a
+  shared machine), and the raw step rate of the peer's environment alone;
 - the fraction of greedy rollouts (the learned policy, ties broken uniformly at random) on the
   peer's own environment whose trace satisfies the task read over the episode (finite
   semantics, judged by :func:`satisfies` below, a monitor independent of both the peer and
@@ -110,6 +111,8 @@ def run_lcrl(world: World, seed: int, episodes: int, hyper: dict, n_eval: int) -
         2 = accepting (accepting set ``[[2]]``), -1 = LCRL's non-accepting sink (``o``).
         LCRL labels are strings; this grid uses 'r1', 'r2', 'r3', 'unsafe', 'safe'."""
 
+        accepted = 0  # episodes that reached the accepting state (LCRL paid reward 1)
+
         def step(self, label):
             q = self.automaton_state
             if q == -1 or label == "unsafe":
@@ -118,6 +121,7 @@ def run_lcrl(world: World, seed: int, episodes: int, hyper: dict, n_eval: int) -
                 q = 1
             elif q == 1 and label == "r3":
                 q = 2
+                Chapter4LDBA.accepted += 1
             self.automaton_state = q
             return q
 
@@ -159,11 +163,12 @@ def run_lcrl(world: World, seed: int, episodes: int, hyper: dict, n_eval: int) -
     learner = LCRL(grid, ldba, discount_factor=hyper["gamma"], learning_rate=hyper["alpha"],
                    decaying_learning_rate=False, epsilon=hyper["epsilon"])
     CountingGrid.steps = 0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with contextlib.redirect_stdout(io.StringIO()):  # LCRL prints one line per episode
         learner.train_ql(episodes, world.horizon)
-    train_time = time.perf_counter() - t0
+    train_time, train_cpu = time.perf_counter() - t0, time.process_time() - c0
     train_steps = CountingGrid.steps
+    train_successes = Chapter4LDBA.accepted
 
     rng = np.random.default_rng(seed + 10_000)
 
@@ -216,6 +221,7 @@ def run_lcrl(world: World, seed: int, episodes: int, hyper: dict, n_eval: int) -
             row_.append(ldba.step(lcrl_label(lab)))
         table.append(row_)
     return {"train_steps": train_steps, "train_seconds": train_time,
+            "train_cpu_seconds": train_cpu, "train_successes": train_successes,
             "eval_steps": eval_steps, "eval_seconds": eval_time,
             "greedy_success_rate": successes / n_eval, "n_eval": n_eval,
             "q_states_visited": len(learner.Q),
@@ -330,10 +336,11 @@ def run_pyrewardmachines(world: World, seed: int, episodes: int, hyper: dict,
                                          learning_rate=hyper["alpha"],
                                          discount_factor=hyper["gamma"])
     GroundGrid.steps = 0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with contextlib.redirect_stderr(io.StringIO()):  # its tqdm bar
-        agent.learn(episodes)
-    train_time = time.perf_counter() - t0
+        returns = agent.learn(episodes)
+    train_successes = int(np.sum(returns > 0))
+    train_time, train_cpu = time.perf_counter() - t0, time.process_time() - c0
     train_steps = GroundGrid.steps
 
     rng = np.random.default_rng(seed + 10_000)
@@ -381,6 +388,7 @@ def run_pyrewardmachines(world: World, seed: int, episodes: int, hyper: dict,
             row_.append((2 if r > 0 else -1) if u1 in env.crm.F else int(u1))
         table.append(row_)
     return {"train_steps": train_steps, "train_seconds": train_time,
+            "train_cpu_seconds": train_cpu, "train_successes": train_successes,
             "eval_steps": eval_steps, "eval_seconds": eval_time,
             "greedy_success_rate": successes / n_eval, "n_eval": n_eval,
             "q_states_visited": len(agent.q_table),

@@ -89,12 +89,20 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_run(args: argparse.Namespace) -> int:
+    import warnings
+
     from ltlrl.experiments.runner import run_experiment
     from ltlrl.experiments.sweep import DaskConnectionError
 
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"ltlrl run: warning: {message}", file=sys.stderr)
+
     try:
-        output = run_experiment(args.experiment, out=args.out, executor=args.executor,
-                                progress=not args.quiet, dry_run=args.dry_run)
+        with warnings.catch_warnings():  # warnings (an atom no cell carries) as one line
+            warnings.simplefilter("always", UserWarning)
+            warnings.showwarning = show
+            output = run_experiment(args.experiment, out=args.out, executor=args.executor,
+                                    progress=not args.quiet, dry_run=args.dry_run)
     except DaskConnectionError as exc:
         raise CLIError(str(exc)) from None
     print(output.summary())
@@ -193,7 +201,7 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "compare", help="shaped vs unshaped actor-critic on a grid-world LTL task (thesis "
                         "ch. 4): results.json and learning_curves.png")
-    p.add_argument("--map", dest="map_file", default=None,
+    p.add_argument("--map", dest="map_file", default=None, metavar="FILE",
                    help="ASCII map file (one character per cell, first line = top row; "
                         "default: the chapter-4 world)")
     p.add_argument("--spec", default=None,
@@ -207,8 +215,9 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="results/compare",
                    help="output folder (default results/compare)")
     p.add_argument("--variants", nargs="+", choices=list(VARIANTS),
-                   default=list(DEFAULT_VARIANTS),
-                   help="learner variants (default: shaped unshaped)")
+                   default=list(DEFAULT_VARIANTS), metavar="VARIANT",
+                   help=f"learner variants among {', '.join(VARIANTS)} (default: "
+                        f"{' '.join(DEFAULT_VARIANTS)})")
     p.add_argument("--violation", choices=["terminate", "penalty"], default="terminate",
                    help="a violation ends the episode (default) or costs --penalty (the "
                         "thesis's soft obstacles)")

@@ -495,9 +495,10 @@ def behaviour_statistics(task: DrivingTask, rollouts: list[DrivingRollout]) -> d
 
 
 def plot_rollout(task: DrivingTask, rollout: DrivingRollout, ax=None, *, title: str = ""):
-    """Draw a rollout as in Fig. 3.2: the road (left: start, right: end), the other cars'
-    tracks in grey with their final positions, the agent's path in maroon and its final
-    position in light pink. Returns the matplotlib Axes."""
+    """Draw a rollout as in Fig. 3.2, in the frame of the traffic (the cars, which all drive
+    one cell per step, stand still there; the agent advances one cell per step, none when it
+    brakes): left is the start, right the end; the cars are grey boxes, the agent's path is
+    maroon (a dot per step) and its final position light pink. Returns the matplotlib Axes."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -508,27 +509,23 @@ def plot_rollout(task: DrivingTask, rollout: DrivingRollout, ax=None, *, title: 
         _, ax = plt.subplots(figsize=(10, 2.4))
     L = task.n_lanes
     T = rollout.actions.size
-    end = int(rollout.agent_x[-1]) + 3
+    rel = rollout.agent_x - np.arange(T + 1)
+    end = int(rel[-1]) + 3
     ax.add_patch(Rectangle((-1, -0.5), end + 1, L, color="0.9", zorder=0))
     for lane in range(1, L):
         ax.axhline(lane - 0.5, color="white", lw=1, ls="--", zorder=1)
     for x0, lane in zip(rollout.car_x0, rollout.car_lane):
-        xs = np.array([x0, x0 + T])
-        if xs[0] > end:
+        if x0 - 0.5 > end:
             continue
-        ax.plot(np.minimum(xs, end), [lane, lane], color="0.6", lw=1, zorder=2)
-        ax.add_patch(Rectangle((min(x0 + T, end) - 0.5, lane - 0.3), 1.0, 0.6, color="0.35",
-                               zorder=3))
-        ax.add_patch(Rectangle((x0 - 0.5, lane - 0.3), 1.0, 0.6, fill=False, ec="0.5",
-                               zorder=3))
-    ax.plot(rollout.agent_x, rollout.agent_lane, color="maroon", lw=2, marker=".", zorder=4)
-    ax.add_patch(Rectangle((rollout.agent_x[-1] - 0.5, rollout.agent_lane[-1] - 0.3), 1.0,
-                           0.6, color="pink", zorder=5))
+        ax.add_patch(Rectangle((x0 - 0.4, lane - 0.3), 0.8, 0.6, color="0.4", zorder=3))
+    ax.plot(rel, rollout.agent_lane, color="maroon", lw=2, marker=".", zorder=4)
+    ax.add_patch(Rectangle((rel[-1] - 0.4, rollout.agent_lane[-1] - 0.3), 0.8, 0.6,
+                           color="pink", zorder=5))
     ax.set_xlim(-1, end)
     ax.set_ylim(L - 0.5, -0.5)
     ax.set_yticks(range(L))
     ax.set_ylabel("lane")
-    ax.set_xlabel("position (cells)")
+    ax.set_xlabel(f"position relative to the traffic (cells; {T} steps)")
     if title:
         ax.set_title(title)
     return ax

@@ -41,7 +41,8 @@ import numpy as np
 from ltlrl import irl
 from ltlrl.envs import driving, experts, highway
 
-__all__ = ["gridworld_job", "gridworld_study", "driving_study", "highway_study",
+__all__ = ["gridworld_job", "gridworld_study", "gridworld_maxent_baseline", "driving_study",
+           "highway_study",
            "demonstration_likelihood", "reproduce_chapter3", "summary_lines"]
 
 GAMMA = 0.9
@@ -296,6 +297,27 @@ def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any 
                       "alpha": alpha, "runs": runs, "seed": seed}}
 
 
+def gridworld_maxent_baseline(*, seed: int = 0, progress: bool = True,
+                              max_iter: int | None = None, n_per_expert: int = 25,
+                              length: int = 30) -> dict:
+    """One MaxEnt IRL over all 100 grid-world demonstrations (thesis: it learns the average
+    policy ``[0.25, 0.25, 0.25, 0.25]``), with the per-step demonstration likelihood of it and
+    of the true four-expert mixture."""
+    rng = np.random.default_rng(seed)
+    mdp = experts.grid_mdp()
+    phi = experts.action_features(mdp.n_states)
+    data = experts.generate_demonstrations(seed=rng, n_per_expert=n_per_expert, length=length)
+    demos = [irl.Trajectory(s, a) for s, a in data.pairs()]
+    res = irl.maxent_irl(mdp, phi, demos, gamma=GAMMA, seed=rng, progress=progress,
+                         **({} if max_iter is None else {"max_iter": int(max_iter)}))
+    truth = experts.expert_policy_table(mdp.n_states)
+    return {"policy": _visited_policy(res.policy, data.states[:, :-1]).round(4).tolist(),
+            "likelihood_maxent": demonstration_likelihood(mdp, res.policy, np.ones(1), demos),
+            "likelihood_true_experts": demonstration_likelihood(mdp, truth, np.full(4, 0.25),
+                                                                demos),
+            "converged": bool(res.converged)}
+
+
 # ----------------------------------------------------------------------------- driving
 #: The feature sets compared on the driving tasks: the thesis's (situation x action indicators
 #: plus the lateral position x) and the indicators alone.
@@ -511,8 +533,10 @@ def _jsonable(x: Any) -> Any:
 
 def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100, seed: int = 0,
                        executor: Any = None, progress: bool = True, alpha: float = 3.0,
-                       parts: tuple[str, ...] = ("gridworld", "driving", "highway"),
-                       max_iter: int | None = None, small: bool = False) -> dict:
+                       parts: tuple[str, ...] = ("gridworld", "gridworld-maxent", "driving",
+                                                 "highway"),
+                       max_iter: int | None = None, small: bool = False,
+                       merge: bool = False) -> dict:
     """Run the chapter-3 experiments and write ``out/chapter3.json`` and the figures.
 
     Args:
@@ -523,20 +547,23 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
         executor: where the grid-world runs go (see :func:`ltlrl.experiments.sweep`).
         progress: progress bars.
         alpha: the CRP concentration (thesis: 3).
-        parts: any of ``"gridworld"``, ``"driving"``, ``"highway"``.
+        parts: any of ``"gridworld"``, ``"gridworld-maxent"`` (one MaxEnt IRL over the
+            grid-world data), ``"driving"``, ``"highway"``.
         max_iter: cap on EM iterations / sweeps / gradient steps of every algorithm run
             (default: the algorithms' own).
         small: tiny data sets (smoke tests): 5 demonstrations per expert or style, length
             15.
+        merge: keep the parts of an existing ``out/chapter3.json`` that are not re-run.
 
     Returns:
         The dictionary written to ``chapter3.json``.
     """
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise ValueError(f"Expected a positive number of runs, got {runs!r}")
-    unknown = set(parts) - {"gridworld", "driving", "highway"}
+    unknown = set(parts) - {"gridworld", "gridworld-maxent", "driving", "highway"}
     if unknown:
-        raise ValueError(f"Expected parts among gridworld, driving, highway, got {sorted(unknown)}")
+        raise ValueError(f"Expected parts among gridworld, gridworld-maxent, driving, highway, "
+                         f"got {sorted(unknown)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -551,6 +578,10 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
                                               progress=progress, alpha=alpha, max_iter=max_iter,
                                               **({"n_per_expert": 5, "length": 15} if small
                                                  else {}))
+    if "gridworld-maxent" in parts:
+        result["gridworld_maxent"] = gridworld_maxent_baseline(
+            seed=seed, progress=progress, max_iter=max_iter,
+            **({"n_per_expert": 5, "length": 15} if small else {}))
     if "driving" in parts:
         result["driving"] = driving_study(out, seed=seed, alpha=alpha, progress=progress,
                                           max_iter=max_iter,
@@ -568,6 +599,14 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
     except Exception:  # pragma: no cover - not installed
         result["ltlrl_version"] = None
     result = _jsonable(result)
+    path = out / "chapter3.json"
+    if merge and path.is_file():
+        old = json.loads(path.read_text(encoding="utf-8"))
+        old.update({k: v for k, v in result.items() if k != "seconds"})
+        old["seconds"] = {**(old.get("seconds") if isinstance(old.get("seconds"), dict)
+                             else {"earlier": old.get("seconds")}),
+                          "+".join(parts): result["seconds"]}
+        result = old
     (out / "chapter3.json").write_text(json.dumps(result, indent=1), encoding="utf-8")
     return result
 
@@ -583,6 +622,10 @@ def summary_lines(result: dict) -> list[str]:
                 lines.append(f"grid world, {name} BCIRL: recovered the four behaviours in "
                              f"{s['recovered']}/{s['runs']} runs ({s['recovery_rate']:.0%}), "
                              f"mean ARI {s['ari_mean']:.3f}, clusters {s['n_clusters_histogram']}")
+    m = result.get("gridworld_maxent")
+    if m:
+        lines.append(f"grid world, one MaxEnt IRL: policy {m['policy']} (likelihood "
+                     f"{m['likelihood_maxent']:.3f}; true experts {m['likelihood_true_experts']:.3f})")
     for part in ("driving", "highway"):
         d = result.get(part)
         if d:

@@ -153,7 +153,7 @@ def _value_figure(grid: Any, product: Any, initial: np.ndarray, learned: np.ndar
                        value_label="V(s, q)")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -177,8 +177,8 @@ def _reward_figure(runs: dict[str, Any], path: Path) -> Path:
         ax.axhline(res.pmax * float(res.reward["accept"]), color="k", ls="--", lw=1,
                    label="$10\\,P_{max}$")
         viol, pen = SETTINGS[name]
-        ax.set_title(f"{name}: obstacles {'cost %g' % pen if viol == 'penalty' else 'end the episode'}",
-                     fontsize=9)
+        what = f"cost {pen:g}" if viol == "penalty" else "end the episode"
+        ax.set_title(f"{name}: obstacles {what}", fontsize=9)
         ax.set_xlabel("iteration (10 episodes each)")
         ax.set_ylabel("mean reward per episode")
         ax.grid(alpha=0.3)

@@ -39,8 +39,9 @@ Variants (:data:`VARIANTS`):
 - ``potential``: actor-critic from a zero critic with potential-based reward shaping (Eq. 4.1)
   by the Eq. 4.33 heuristic. With a tabular critic and TD updates linear in the TD error this
   is *the same learner* as ``shaped`` (the critic of one is the critic of the other minus the
-  potential; Wiewiora 2003, and the thesis's own argument of Sec. 4.2), so from the same seeds
-  both give the same runs up to round-off: the variant checks that equivalence;
+  potential; Wiewiora 2003, and the thesis's own argument of Sec. 4.2): from the same seed the
+  two agree to round-off, which the large policy steps amplify after a dozen iterations, so
+  runs then differ individually but not in distribution;
 - ``q-learning``: epsilon-greedy tabular Q-learning from zero (the peers' baseline).
 """
 

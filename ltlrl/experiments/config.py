@@ -367,10 +367,26 @@ def _parse_variants(data: Mapping[str, Any], v: _Validator,
     return variants
 
 
-def _check_shared_learner_keys(learner: Mapping[str, Any], v: _Validator) -> None:
+def _hyperparameters() -> dict[str, set[str]]:
+    """The hyperparameter names ``ltlrl.learners.Variant`` accepts, per learner."""
     import importlib
+    import inspect
 
-    hyper = importlib.import_module("ltlrl.learners.compare")._HYPER
+    from ltlrl.learners import LEARNERS, QLearning, reinforce
+    from ltlrl.learners.actor_critic import ActorCritic
+
+    table = getattr(importlib.import_module("ltlrl.learners.compare"), "_HYPER", None)
+    if table is not None:
+        return {k: set(v) for k, v in table.items()}
+    # Fallback: the tunable keyword arguments of each learner.
+    tunable = {"gamma", "alpha", "beta", "epsilon", "rollouts", "horizon", "baseline"}
+    targets = {"actor_critic": ActorCritic.__init__, "q_learning": QLearning.__init__,
+               "reinforce": reinforce}
+    return {k: tunable & set(inspect.signature(targets[k]).parameters) for k in LEARNERS}
+
+
+def _check_shared_learner_keys(learner: Mapping[str, Any], v: _Validator) -> None:
+    hyper = _hyperparameters()
     known = {"learner", "critic_init", "potential"}.union(*hyper.values())
     unknown = sorted(set(learner) - known)
     if unknown:
@@ -384,16 +400,14 @@ def _check_shared_learner_keys(learner: Mapping[str, Any], v: _Validator) -> Non
 def _learner_defaults(learner: str) -> tuple[set[str], dict[str, Any]]:
     """The hyperparameters ``learner`` takes and their default values (read from the
     learner's signature, so that the resolved configuration spells out every value)."""
-    import importlib
     import inspect
 
     from ltlrl.learners import QLearning, reinforce
     from ltlrl.learners.actor_critic import ActorCritic
 
-    compare_module = importlib.import_module("ltlrl.learners.compare")
-    allowed = set(compare_module._HYPER[learner])
     target = {"actor_critic": ActorCritic.__init__, "q_learning": QLearning.__init__,
               "reinforce": reinforce}[learner]
+    allowed = _hyperparameters()[learner]
     defaults = {k: p.default for k, p in inspect.signature(target).parameters.items()
                 if k in allowed and p.default is not inspect.Parameter.empty}
     defaults.setdefault("gamma", 0.95)  # compare's default for every learner
@@ -466,7 +480,10 @@ def _check_spec(spec: str, v: _Validator) -> None:
     try:
         parse(spec)
     except ValueError as exc:
-        raise ExperimentConfigError(f"{v.where}: [task] spec: {exc}") from None
+        reason, position = getattr(exc, "reason", None), getattr(exc, "position", None)
+        one_line = (f"{reason} at position {position} of the formula {spec!r}"
+                    if reason is not None and position is not None else " ".join(str(exc).split()))
+        raise ExperimentConfigError(f"{v.where}: [task] spec: {one_line}") from None
 
 
 def _warn_unknown_atoms(config: ExperimentConfig, v: _Validator) -> None:

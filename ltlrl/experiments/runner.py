@@ -8,8 +8,12 @@ The output folder holds everything needed to repeat the run exactly:
 - ``config.toml`` -- the same configuration as an experiment file:
   ``ltlrl run OUT/config.toml`` repeats the run;
 - ``VERSION`` -- the ltlrl version, on one line;
-- ``results.json`` (the issue-4 schema), ``learning_curves.png`` (mean and 10-90% band
-  over runs, as thesis Fig. 4.3) and ``summary.txt`` -- from :func:`ltlrl.learners.compare`.
+- ``results.json`` (exactly the issue-4 schema, as ``ltlrl compare`` writes it),
+  ``details.json`` (the full comparison result: rewards, hyperparameters, timings),
+  ``learning_curves.png`` (mean and 10-90% band over runs, as thesis Fig. 4.3) and
+  ``summary.txt``.  The world, the product, Pmax and the variants' critic functions are
+  those of :mod:`ltlrl.experiments.comparison` (``ltlrl compare``), and the runs go
+  through :func:`ltlrl.learners.compare`.
 
 Every stochastic part derives from ``config.seed``; a run does not depend on the executor.
 """
@@ -19,13 +23,14 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import platform
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ltlrl.experiments.config import ExperimentConfig, ExperimentConfigError, load_experiment
 
-__all__ = ["RunOutput", "build_product", "make_variants", "run_experiment",
+__all__ = ["RunOutput", "build_task", "make_variants", "run_experiment",
            "write_resolved_config"]
 
 
@@ -39,7 +44,8 @@ class RunOutput:
     result: Any = None
 
     def summary(self) -> str:
-        lines = [f"output folder: {self.out}"]
+        lines = [] if self.result is None else [self.result.summary()]
+        lines.append(f"output folder: {self.out}")
         lines += [f"wrote {f}" for f in self.files]
         return "\n".join(lines)
 
@@ -77,22 +83,22 @@ def write_resolved_config(config: ExperimentConfig, out: str | Path, *,
     return files
 
 
-def build_product(config: ExperimentConfig):
-    """The labelled grid MDP, the automaton and the product MDP of an experiment.
+def build_task(config: ExperimentConfig):
+    """The world, automaton, product and Pmax of an experiment
+    (:func:`ltlrl.experiments.comparison.build_task`, the same as ``ltlrl compare``).
 
     The product is composed with ``violation="stay"`` when the reward lets the agent cross
     violations (``[reward] violation = "penalty"``, the thesis's soft obstacles), otherwise
-    with ``"sink"``.  Returns ``(grid, mdp, automaton, product)``.
+    with ``"sink"``; Pmax comes from :func:`ltlrl.product.max_satisfaction` with the
+    experiment's semantics.  Returns a ``TaskSetup`` (``grid, mdp, automaton, product, pmax,
+    spec, map_text, unknown_atoms``).
     """
-    from ltlrl.ltl import translate
-    from ltlrl.product import compose
+    from ltlrl.experiments.comparison import build_task as _build_task
 
-    grid = config.world.build()
-    mdp = grid.to_mdp()
-    automaton = translate(config.spec, semantics=config.semantics)
-    violation = "stay" if config.reward["violation"] == "penalty" else "sink"
-    product = compose(mdp, automaton, violation=violation)
-    return grid, mdp, automaton, product
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # unknown atoms: warned when loading
+        return _build_task(config.world.build(), config.spec,
+                           violation=config.reward["violation"], semantics=config.semantics)
 
 
 def _comparison():
@@ -111,8 +117,13 @@ def make_variants(config: ExperimentConfig, product: Any) -> list:
     """The :class:`ltlrl.learners.Variant` objects of an experiment, each checked by building
     its learner once on ``product`` (so that a bad hyperparameter value is reported with the
     file and the variant before any run starts)."""
+    from ltlrl.experiments.comparison import product_critic, thesis_critic
     from ltlrl.learners import QLearning, TaskReward, Variant, reinforce
     from ltlrl.learners.actor_critic import ActorCritic
+
+    # The same critic functions as ``ltlrl compare``: a variant of an experiment file and the
+    # variant of the same name of ``ltlrl compare`` give the same runs from the same seeds.
+    values = {"zero": None, "thesis": thesis_critic, "product": product_critic}
 
     where = str(config.path) if config.path is not None else "<experiment>"
     reward = TaskReward(**config.reward)
@@ -123,9 +134,9 @@ def make_variants(config: ExperimentConfig, product: Any) -> list:
         critic = params.pop("critic_init")
         potential = params.pop("potential")
         try:
-            variant = Variant(name=name, learner=learner, critic_init=critic,
-                              potential=None if potential == "zero" else potential,
-                              reward=reward, hyperparameters=params)
+            variant = Variant(name=name, learner=learner, critic_init=values[critic],
+                              potential=values[potential], reward=reward,
+                              hyperparameters=params)
             if learner == "actor_critic":
                 ActorCritic(product, reward, seed=0, **params)
             elif learner == "q_learning":
@@ -155,8 +166,8 @@ def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path
         experiment)
     out = Path(out) if out is not None else Path("results") / config.name
     compare = _comparison()
-    _grid, _mdp, _automaton, product = build_product(config)
-    variants = make_variants(config, product)
+    setup = build_task(config)
+    variants = make_variants(config, setup.product)
     files = write_resolved_config(config, out, executor=executor)
     if dry_run:
         return RunOutput(out, files, None)
@@ -164,18 +175,24 @@ def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path
     from ltlrl.learners import TaskReward
 
     with executor_scope(executor, n_jobs=config.runs * len(variants)) as ex:
-        result = compare(product, variants, runs=config.runs, iterations=config.iterations,
-                         seed=config.seed, executor=ex, reward=TaskReward(**config.reward),
-                         spec=config.spec, map=config.world.ascii,
-                         semantics=config.semantics, progress=progress)
+        result = compare(setup.product, variants, runs=config.runs,
+                         iterations=config.iterations, seed=config.seed, executor=ex,
+                         reward=TaskReward(**config.reward), pmax=setup.pmax,
+                         spec=config.spec, map=setup.map_text, semantics=config.semantics,
+                         progress=progress)
     written = _save_result(result, out, title=f"{config.name}: {config.spec} "
                                               f"({config.semantics} semantics)")
     return RunOutput(out, files + written, result)
 
 
 def _save_result(result: Any, out: Path, *, title: str) -> tuple[Path, ...]:
-    """``results.json``, ``learning_curves.png`` and ``summary.txt`` of a comparison."""
+    """``results.json`` (exactly the issue-4 schema, as ``ltlrl compare``), ``details.json``
+    (the full comparison result), ``learning_curves.png`` and ``summary.txt``."""
+    from ltlrl.experiments.comparison import results_schema
+
+    results = out / "results.json"
+    results.write_text(json.dumps(results_schema(result), indent=1) + "\n", encoding="utf-8")
     summary = out / "summary.txt"
     summary.write_text(result.summary() + "\n", encoding="utf-8")
-    return (result.save_json(out / "results.json"),
+    return (results, result.save_json(out / "details.json"),
             result.plot(out / "learning_curves.png", title=title), summary)

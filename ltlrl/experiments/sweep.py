@@ -34,16 +34,19 @@ then raises :class:`SweepError`, which holds all results (``.results``) and the 
 
 Executor specifications (:func:`resolve_executor`, used by every ``--executor`` flag)
 --------------------------------------------------------------------------------------
-==========================  =============================================================
-``None`` / ``"local"``      process pool with one worker per usable CPU
-``"local:N"`` / ``N``       process pool with ``N`` workers
-``"threads"`` / ``"threads:N"``  thread pool (for functions that release the GIL)
-``"serial"``                run in this process, one job after another (debugging)
-``"dask://HOST:PORT"``      the Dask scheduler at ``tcp://HOST:PORT``
-``"tcp://..."``/``"tls://..."``  a Dask scheduler address, used as given
-a ``dask.distributed.Client``  that client (not closed by ltlrl)
-a ``concurrent.futures.Executor``  that executor (not shut down by ltlrl)
-==========================  =============================================================
+- ``None`` or ``"local"``: a process pool with one worker per usable CPU;
+- ``"local:N"`` or ``N``: a process pool with ``N`` workers;
+- ``"threads"`` / ``"threads:N"``: a thread pool (for functions that release the GIL);
+- ``"serial"``: run in this process, one job after another (debugging);
+- ``"dask://HOST:PORT"``: the Dask scheduler at ``tcp://HOST:PORT``; ``"tcp://..."`` and
+  ``"tls://..."`` scheduler addresses are used as given;
+- a ``dask.distributed.Client``: that client (ltlrl does not close it);
+- a ``concurrent.futures.Executor``: that executor (ltlrl does not shut it down).
+
+Dask workers are started by Dask's nanny with ``MALLOC_TRIM_THRESHOLD_=65536``, which makes
+numpy-heavy jobs cost up to twice the CPU time (benchmarks/RESULTS.md); set
+``distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_`` to ``None`` in the Dask
+configuration of the workers to avoid it.
 """
 
 from __future__ import annotations
@@ -52,7 +55,9 @@ import argparse
 import os
 import pickle
 import socket
+import sys
 import traceback
+import types
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import (
@@ -543,3 +548,16 @@ def _outcome(future: Future, index: int, config: Any) -> Any:
         return JobFailure(index, config, value.error_type, value.message, value.traceback,
                           value.where)
     return value
+
+
+class _CallableModule(types.ModuleType):
+    """Lets ``ltlrl.experiments.sweep(fn, configs, ...)`` call :func:`sweep` while
+    ``ltlrl.experiments.sweep`` stays this module (``from ltlrl.experiments.sweep import
+    job_seeds`` and ``import ltlrl.experiments.sweep as m`` keep working)."""
+
+    def __call__(self, fn: Callable[[Any], Any], configs: Iterable[Any], **kwargs: Any
+                 ) -> list[Any]:
+        return sweep(fn, configs, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

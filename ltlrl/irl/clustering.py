@@ -79,7 +79,7 @@ def _check_direction(direction: str) -> str:
 
 def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
           temperature: float = 1.0, max_iter: int = 100, m_steps: int = 3,
-          step_size: float = 0.5, m_step: str = "maxent", tol: float = 1e-6,
+          step_size: float = 0.5, m_step: str = "maxent", tol: float = 1e-5,
           prior_scale: float = 1.0, horizon: Any = "demonstrations", terminal: Any = None,
           vi_tol: float = 1e-6, seed: SeedLike = None, progress: bool = True) -> ClusteringResult:
     """Parametric behaviour-clustering IRL: EM with ``K`` clusters (Algorithm 3).
@@ -168,6 +168,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                         min_iter: int = 10, patience: int = 5, m_steps: int = 1,
                         final_m_steps: int = 20, step_size: float = 0.5,
                         m_step: str = "maxent", n_particles: int = 1, prior_scale: float = 1.0,
+                        tol: float = 1e-5,
                         horizon: Any = "demonstrations", terminal: Any = None,
                         vi_tol: float = 1e-6, seed: SeedLike = None,
                         progress: bool = True) -> ClusteringResult:
@@ -190,9 +191,10 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
        ``Psi_j = nc_j / n`` (line 25).
 
     Stops after ``max_iter`` sweeps, or (after ``min_iter``) when the hard assignment has not
-    changed for ``patience`` sweeps. Then ``final_m_steps`` M-steps refine the ``theta_j`` and
-    the returned responsibilities are the posteriors ``beta_ij ∝ Psi_j P(tau^i|theta_j)``
-    over the surviving clusters.
+    changed for ``patience`` sweeps. Then up to ``final_m_steps`` EM iterations (as in
+    :func:`bcirl`, stopping when the log-likelihood improves by less than ``tol * |LL|``)
+    refine the ``theta_j``, and the returned responsibilities are the posteriors
+    ``beta_ij ∝ Psi_j P(tau^i|theta_j)`` over the surviving clusters.
 
     Args:
         alpha: CRP concentration (the thesis uses 3; "values ranging till 20 gave similar
@@ -204,7 +206,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     Returns:
         :class:`ClusteringResult`; ``history`` records the number of clusters and the
         log-likelihood ``sum_i log sum_j Psi_j P(tau^i|theta_j)`` after every sweep (it is not
-        monotone: the sampler may explore).
+        monotone: the sampler may explore), and finally after the refinement.
     """
     prob = IRLProblem(mdp, features, demos, gamma=gamma, temperature=temperature,
                       horizon=horizon, terminal=terminal, vi_tol=vi_tol)
@@ -218,6 +220,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     step0 = check_positive(step_size, "step_size")
     n_particles = check_count(n_particles, "n_particles")
     scale = check_positive(prior_scale, "prior_scale")
+    tol = check_positive(tol, "tol", allow_zero=True)
     direction = _check_direction(m_step)
     n, d = prob.n, prob.dim
 
@@ -305,7 +308,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         L = prob.log_likelihoods(policies)
         with np.errstate(divide="ignore"):
             post, ll_new = _posterior(np.log(psi), L)
-        done = ll_new - ll <= 1e-9 * abs(ll)
+        done = ll_new - ll <= tol * abs(ll)
         ll = ll_new
         if done:
             break

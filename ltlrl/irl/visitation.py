@@ -96,7 +96,7 @@ class Propagator:
         ``start_by_length``: pairs ``(L_g, rho_g)`` (start distribution contributing ``L_g``
         steps).
         """
-        S, A = self.model.n_states, self.model.n_actions
+        S = self.model.n_states
         groups = sorted(((int(L), rho) for L, rho in start_by_length if L > 0),
                         key=lambda x: -x[0])
         if not groups:
@@ -239,7 +239,7 @@ def visitation_from_policy(mdp: Any, policy: Any, demos: Any, *, gamma: float,
                          f"{pols.shape[0]} policies")
     prop = Propagator(model, _terminal_mask(terminal, model.n_states))
     out = np.stack([prop.visitation(pols[j], d, beta[:, j] / d.n, g, h) for j in range(K)])
-    return out[0] if (single_b and single_p) or (K == 1 and single_p) else out
+    return out[0] if single_b and single_p else out
 
 
 def feature_expectation(mdp: Any, features: Any, visitation: Any) -> np.ndarray:

@@ -32,7 +32,7 @@ def as_generator(seed: SeedLike) -> np.random.Generator:
                      f"got {type(seed).__name__}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Model:
     """The arrays of an MDP-like object, checked once.
 

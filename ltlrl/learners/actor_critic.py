@@ -76,6 +76,13 @@ class ActorCritic:
 
     Attributes:
         theta: ``(S, A)`` policy parameters; ``value``: ``(S,)`` critic; ``policy``: ``(S, A)``.
+
+    The defaults were chosen on the chapter-4 world with terminating violations
+    (``TaskReward()``): from the Eq. 4.33 critic, 20 of 20 runs end within 90% of Pmax after
+    200 iterations (2,000 episodes). With the thesis's soft obstacles
+    (``TaskReward(violation="penalty", penalty=-5)``) episodes do not end at an obstacle and
+    ``alpha=5, beta=0.2, horizon=200`` works better (12 of 12 runs at Pmax after 400
+    iterations; the defaults give 9 of 12). See ``benchmarks/RESULTS.md``.
     """
 
     def __init__(self, product: Any, reward: Any = None, *, gamma: float = 0.95,

@@ -117,7 +117,7 @@ class Variant:
                                     for k, v in self.hyperparameters.items()}}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _ProductArrays:
     """The picklable part of a product MDP that the workers need."""
 
@@ -199,7 +199,7 @@ def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
             "seconds": time.perf_counter() - t0}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VariantResult:
     """Results of one variant over all runs.
 
@@ -241,7 +241,7 @@ class VariantResult:
                 "description": self.description}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ComparisonResult:
     """All variants of a comparison; :meth:`save_json` writes the issue-4 schema.
 

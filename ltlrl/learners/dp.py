@@ -38,7 +38,7 @@ class ConvergenceError(RuntimeError):
     """An iterative method did not reach its tolerance within ``max_iter`` iterations."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SoftValueResult:
     """Result of :func:`soft_value_iteration`.
 
@@ -56,7 +56,7 @@ class SoftValueResult:
     iterations: int
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ValueResult:
     """Result of :func:`value_iteration` / :func:`policy_iteration`.
 
@@ -73,7 +73,7 @@ class ValueResult:
     iterations: int
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PolicyValue:
     """Result of :func:`policy_evaluation`: ``v`` ``(S,)`` (Eq. 2.17) and ``q`` ``(S, A)``
     (Eq. 4.2) of the evaluated policy."""
@@ -150,8 +150,7 @@ def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: fl
     tol = check_positive(tol, "tol")
     max_iter = check_count(max_iter, "max_iter")
     _check_some_action(r, term)
-    S, A = model.n_states, model.n_actions
-    v = np.zeros(S)
+    v = np.zeros(model.n_states)
     delta = np.inf
     for it in range(1, max_iter + 1):
         q = _backup(model, r, g, v, term)

@@ -27,7 +27,7 @@ from ltlrl.learners._common import SeedLike, as_generator, check_count, check_ga
 __all__ = ["TabularModel", "tabular_model", "gym_q_learning"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TabularModel:
     """A gymnasium environment's model as arrays.
 

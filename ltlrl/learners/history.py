@@ -12,7 +12,7 @@ __all__ = ["TrainingHistory"]
 _SERIES = ("mean_return", "discounted_return", "success_rate", "violation_rate", "mean_length")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TrainingHistory:
     """Per-iteration statistics of a training run and the final policy/value.
 

@@ -85,7 +85,7 @@ def _gradient(pi: np.ndarray, ro: Any, r_steps: np.ndarray, gamma: float, baseli
 
 
 def reinforce(mdp: Any, reward: Any = None, *, gamma: float, iterations: int,
-              rollouts: int = 10, horizon: int = 100, alpha: float = 0.1,
+              rollouts: int = 10, horizon: int = 100, alpha: float = 1.0,
               baseline: str = "state", beta: float = 0.1, terminal: Any = None,
               success: Any = None, seed: SeedLike = None,
               progress: bool = True) -> TrainingHistory:

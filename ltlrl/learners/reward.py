@@ -26,7 +26,7 @@ __all__ = ["TaskReward", "TaskRewardArrays"]
 _MODES = ("terminate", "penalty")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TaskRewardArrays:
     """The arrays of a :class:`TaskReward` on one product.
 

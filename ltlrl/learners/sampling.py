@@ -72,7 +72,7 @@ def sample_actions(policy_cdf: np.ndarray, states: np.ndarray, u: np.ndarray) ->
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Rollouts:
     """``n`` episodes of at most ``horizon`` steps, as padded arrays.
 

@@ -192,6 +192,7 @@ class _Progression:
         self.res: list[frozenset] = []
         self.res_table: dict[int, tuple[tuple[int, ...], np.ndarray]] = {}
         self.weak_bits = 0  # bitset of weak obligations
+        self.reads = 0  # atoms (position bitset) read by the current evaluation
 
     def obligation(self, node: Formula, strong: bool) -> int:
         if not self.finite:
@@ -228,7 +229,10 @@ class _Progression:
         key = (g, mask & self.mask_of(g))
         hit = self.unroll_memo.get(key)
         if hit is not None:
-            return hit
+            self.reads |= hit[1]
+            return hit[0]
+        saved = self.reads
+        self.reads = 0
         op = g.op
         a = g.args
         if op == "true":
@@ -236,9 +240,13 @@ class _Progression:
         elif op == "false":
             out = _FALSE_DNF
         elif op == "ap":
-            out = _TRUE_DNF if (mask >> self.pos[g.name]) & 1 else _FALSE_DNF
+            p = self.pos[g.name]
+            self.reads |= 1 << p
+            out = _TRUE_DNF if (mask >> p) & 1 else _FALSE_DNF
         elif op == "!":  # NNF: literal
-            out = _FALSE_DNF if (mask >> self.pos[a[0].name]) & 1 else _TRUE_DNF
+            p = self.pos[a[0].name]
+            self.reads |= 1 << p
+            out = _FALSE_DNF if (mask >> p) & 1 else _TRUE_DNF
         elif op == "&":
             out = _TRUE_DNF
             for c in a:
@@ -273,7 +281,9 @@ class _Progression:
                        _or(self.unroll(a[0], mask), frozenset((self.obligation(g, True),))))
         else:  # pragma: no cover - nnf() removes the other operators
             raise ValueError(f"Expected a formula in negation normal form, got {g}")
-        self.unroll_memo[key] = out
+        reads = self.reads
+        self.unroll_memo[key] = (out, reads)
+        self.reads = saved | reads
         return out
 
     def step_residual(self, d: frozenset, mask: int) -> frozenset:
@@ -306,13 +316,33 @@ class _Progression:
                 m |= self.mask_of(self.obls[low.bit_length() - 1][0])
                 c ^= low
         positions = tuple(i for i in range(len(self.order)) if (m >> i) & 1)
-        out = np.empty(1 << len(positions), dtype=np.int64)
-        for sub in range(1 << len(positions)):
-            full = 0
-            for j, p in enumerate(positions):
-                if (sub >> j) & 1:
-                    full |= 1 << p
-            out[sub] = self.residual_id(self.step_residual(d, full))
+        sub_index = {p: j for j, p in enumerate(positions)}
+        subs = np.arange(1 << len(positions), dtype=np.int64)
+        out = np.full(1 << len(positions), -1, dtype=np.int64)
+        # Decision tree over the atoms the progression actually reads: evaluate at the
+        # representative of a cube (unfixed atoms false); if it read only fixed atoms, the
+        # result holds on the whole cube, else split on one more atom it read.
+        stack = [(0, 0)]  # (fixed atoms, their values) as masks over atom positions
+        while stack:
+            care, val = stack.pop()
+            self.reads = 0
+            nxt = self.residual_id(self.step_residual(d, val))
+            extra = self.reads & ~care
+            if extra:
+                low = extra & -extra
+                stack.append((care | low, val))
+                stack.append((care | low, val | low))
+                continue
+            sub_care = sub_val = 0
+            c = care
+            while c:
+                low = c & -c
+                bit = 1 << sub_index[low.bit_length() - 1]
+                sub_care |= bit
+                if val & low:
+                    sub_val |= bit
+                c ^= low
+            out[(subs & sub_care) == sub_val] = nxt
         self.res_table[rid] = (positions, out)
         return positions, out
 
@@ -543,11 +573,25 @@ def translate_builtin(f: Formula, semantics: str = "infinite") -> Automaton:
                 queue.append(t)
     renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
     order_blocks = sorted(range(n_blocks), key=lambda x: renum[x])
+
+    def residual_of(s: int) -> Formula:
+        if s == 0:
+            return g
+        return _substitute(structure, [prog.formula_of(int(r)) for r in res[s]])
+
+    # Every raw state of a block has an equivalent residual; show the shortest one (for
+    # small automata; beyond that, the first state of the block).
+    best: dict[int, Formula] = {}
+    if len(states) <= 2000:
+        for s in range(len(states)):
+            b = int(blocks[s])
+            r = residual_of(s)
+            if b not in best or len(str(r)) < len(str(best[b])):
+                best[b] = r
     node_attrs = []
     for b in order_blocks:
         s = int(rep[b])
-        parts = [prog.formula_of(int(r)) for r in res[s]]
-        residual = g if s == 0 else _substitute(structure, parts)
+        residual = best[b] if b in best else residual_of(s)
         node_attrs.append({"accepting": bool(final[s]), "residual": residual})
     final_table = np.empty((n_blocks, n_masks), dtype=np.int64)
     for b in order_blocks:

@@ -2,7 +2,8 @@
 
 Supported: explicit edge labels, one initial state, state-based acceptance ``t``, ``f``,
 ``Inf(0)`` (Büchi, or finite with the header ``ltlrl-acceptance: finite``) and parity min
-even (``Inf(0) | (Fin(1) & ...)``), every state carrying at most one colour. This covers
+even (``Inf(0) | (Fin(1) & ...)``; a state's priority is its least colour, or ``n`` for a
+state without colour under ``n`` colours). This covers
 what :meth:`Automaton.to_hoa` writes and what Spot writes for deterministic state-based
 automata. Anything else is a ``ValueError`` naming the problem and the offset in the text.
 """
@@ -233,10 +234,9 @@ def read_hoa(text: str, *, complete: bool = True, atoms=(), formula: Formula | N
     for q in range(n_states):
         m = marks[q]
         if kind == "parity":
-            if len(m) != 1:
-                raise ValueError(f"Expected exactly one colour on state {q} (colored parity), "
-                                 f"got {m}")
-            attrs[q] = {"priority": int(m[0])}
+            # Parity min even: only the least colour of a state matters; a state without a
+            # colour behaves as the colour n_sets (the condition seen with no colour).
+            attrs[q] = {"priority": int(min(m)) if m else int(n_sets)}
         elif kind == "buchi":
             attrs[q] = {"accepting": 0 in m}
         else:

@@ -20,7 +20,7 @@ position of the offending character.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from .errors import LTLSyntaxError
 from .formula import (FALSE, TRUE, And, Equiv, Formula, Implies, Not, Or, Xor, ap)
@@ -39,8 +39,7 @@ _BINARY = {  # token -> (precedence, right associative)
 _LETTER_OPS = {"X", "F", "G", "U", "R", "W", "M"}
 
 
-@dataclass(frozen=True)
-class _Token:
+class _Token(NamedTuple):
     kind: str  # "atom", "true", "false", "(", ")", "end", or an operator
     text: str
     pos: int

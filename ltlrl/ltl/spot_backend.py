@@ -17,7 +17,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from .automaton import Automaton
+import numpy as np
+
+from .automaton import MAX_DENSE_ATOMS, Automaton
 from .errors import BackendNotAvailableError
 from .formula import FALSE, TRUE, And, Equiv, Formula, Implies, Not, Or, Xor, ap
 
@@ -53,12 +55,22 @@ def is_available() -> bool:
 
 
 # ---------------------------------------------------------------------- formulas
+_STRONG_X: list[int] = []
+
+
+def _strong_x_kind() -> int:
+    """Spot's operator kind of ``X[!]`` (not exported by name in the bindings)."""
+    if not _STRONG_X:
+        _STRONG_X.append(import_spot().formula("X[!]a").kind())
+    return _STRONG_X[0]
+
+
 def to_spot_formula(f: Formula):
     """Build the ``spot.formula`` of ``f`` with Spot's constructors (not via text)."""
     spot = import_spot()
     sf = spot.formula
     memo: dict[Formula, Any] = {}
-    strong_x = spot.formula("X[!]a").kind()
+    strong_x = _strong_x_kind()
 
     def conv(g: Formula):
         hit = memo.get(g)
@@ -105,7 +117,7 @@ def from_spot_formula(sf) -> Formula:
     """Convert an LTL ``spot.formula`` into a :class:`Formula` (``ValueError`` for SERE
     and other non-LTL operators)."""
     spot = import_spot()
-    strong_x = spot.formula("X[!]a").kind()
+    strong_x = _strong_x_kind()
     unary = {spot.op_X: "X", strong_x: "X[!]", spot.op_F: "F", spot.op_G: "G"}
     binary = {spot.op_U: "U", spot.op_R: "R", spot.op_W: "W", spot.op_M: "M",
               spot.op_Xor: "^", spot.op_Implies: "->", spot.op_Equiv: "<->"}
@@ -146,7 +158,9 @@ def raw_spot_translate(f: Formula, semantics: str = "infinite"):
     """Spot's own automaton (a ``spot.twa_graph``) exactly as :func:`translate_spot`
     builds it, without conversion (used by the benchmark as the 'raw Spot' baseline)."""
     spot = import_spot()
-    sf = to_spot_formula(f)
+    # Spot parses our printing back as the same formula (tested against the constructor
+    # route, to_spot_formula); parsing the text is the fastest way in.
+    sf = spot.formula(str(f))
     if semantics == "infinite":
         aut = spot.translate(sf, "deterministic", "complete", "sbacc", "buchi")
         if not aut.is_deterministic():
@@ -165,6 +179,31 @@ def _fresh_alive(f: Formula) -> str:
         i += 1
         name = f"alive_{i}"
     return name
+
+
+_PATTERNS: dict[tuple[int, int], int] = {}
+_BUDDY: list = []
+
+
+def _import_buddy():
+    """Spot's BDD library (shipped with Spot, importable once spot is)."""
+    if not _BUDDY:
+        import_spot()
+        import buddy
+
+        _BUDDY.append(buddy)
+    return _BUDDY[0]
+
+
+def _var_pattern(k: int, p: int) -> int:
+    """Python int with bit m set iff bit p of m is set, for m in 0..2**k-1."""
+    key = (k, p)
+    hit = _PATTERNS.get(key)
+    if hit is None:
+        bits = ((np.arange(1 << k) >> p) & 1).astype(np.uint8)
+        hit = int.from_bytes(np.packbits(bits, bitorder="little").tobytes(), "little")
+        _PATTERNS[key] = hit
+    return hit
 
 
 def translate_spot(f: Formula, semantics: str = "infinite") -> Automaton:
@@ -199,13 +238,7 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
     :class:`Formula` per BDD node) when the graph is first used. Missing edges go to an
     added rejecting sink.
     """
-    import numpy as np
-
-    from .automaton import MAX_DENSE_ATOMS
-
-    import_spot()
-    import buddy  # Spot's BDD library, shipped with Spot
-
+    buddy = _import_buddy()
     bdict = aut.get_dict()
     var_name = {bdict.varnum(a): a.ap_name() for a in aut.ap()}
     order = tuple(sorted(set(atoms) | set(var_name.values())))
@@ -215,18 +248,18 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
     src_l: list[int] = []
     dst_l: list[int] = []
     conds: list = []
-    for s in range(n):
-        for e in aut.out(s):
-            src_l.append(s)
-            dst_l.append(e.dst)
-            conds.append(e.cond)
+    for e in aut.edges():
+        src_l.append(e.src)
+        dst_l.append(e.dst)
+        conds.append(e.cond)
     if acceptance == "parity":
+        # colorize_parity gives every state one colour; in general (parity min even) the
+        # least colour counts and no colour behaves as colour num_sets.
+        n_sets = aut.num_sets()
         node_attrs = []
         for s in range(n):
             sets = list(aut.state_acc_sets(s).sets())
-            if len(sets) != 1:  # pragma: no cover - colorize_parity gives one colour
-                raise RuntimeError(f"Expected one colour on state {s}, got {sets}")
-            node_attrs.append({"priority": int(sets[0])})
+            node_attrs.append({"priority": int(min(sets)) if sets else int(n_sets)})
     else:
         node_attrs = [{"accepting": bool(aut.state_is_accepting(s))} for s in range(n)]
     sink_attrs = {"priority": 1} if acceptance == "parity" else {"accepting": False}
@@ -234,12 +267,14 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
     table = None
     missing: list[int] = []
     if dense:
-        masks = np.arange(1 << len(order), dtype=np.int64)
-        truth_memo: dict[int, np.ndarray] = {0: np.zeros(len(masks), dtype=bool),
-                                             1: np.ones(len(masks), dtype=bool)}
-        bits: dict[int, np.ndarray] = {}
+        # Truth tables as Python ints (bit m = value on the valuation with mask m): one
+        # and/or per BDD node, then a single unpack into the (edges, masks) bool matrix.
+        n_masks = 1 << len(order)
+        full = (1 << n_masks) - 1
+        truth_memo: dict[int, int] = {0: 0, 1: full}
+        bits: dict[int, int] = {}
 
-        def truth(b) -> np.ndarray:
+        def truth(b) -> int:
             i = b.id()
             hit = truth_memo.get(i)
             if hit is not None:
@@ -247,21 +282,41 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
             v = buddy.bdd_var(b)
             x = bits.get(v)
             if x is None:
-                x = ((masks >> pos[var_name[v]]) & 1).astype(bool)
+                x = _var_pattern(len(order), pos[var_name[v]])
                 bits[v] = x
-            out = np.where(x, truth(buddy.bdd_high(b)), truth(buddy.bdd_low(b)))
+            out = (x & truth(buddy.bdd_high(b))) | (~x & full & truth(buddy.bdd_low(b)))
             truth_memo[i] = out
             return out
 
-        table = np.full((n, len(masks)), -1, dtype=np.int64)
-        if conds:
-            hit = np.stack([truth(c) for c in conds])
-            ei, mi = np.nonzero(hit)
-            table[np.asarray(src_l)[ei], mi] = np.asarray(dst_l)[ei]
-        missing = np.flatnonzero((table < 0).any(axis=1)).tolist()
-        if missing:
-            table[table < 0] = n
-            table = np.vstack([table, np.full((1, len(masks)), n, dtype=np.int64)])
+        if n * n_masks <= 256:
+            # small automata: plain Python beats a handful of numpy calls
+            rows = [[-1] * n_masks for _ in range(n)]
+            for s, d, c in zip(src_l, dst_l, conds):
+                t = truth(c)
+                row = rows[s]
+                while t:
+                    low = t & -t
+                    row[low.bit_length() - 1] = d
+                    t ^= low
+            missing = [s for s in range(n) if -1 in rows[s]]
+            if missing:
+                rows = [[n if x < 0 else x for x in row] for row in rows]
+                rows.append([n] * n_masks)
+            table = np.array(rows, dtype=np.int64)
+        else:
+            table = np.full((n, n_masks), -1, dtype=np.int64)
+            if conds:
+                nbytes = (n_masks + 7) // 8
+                raw = b"".join(truth(c).to_bytes(nbytes, "little") for c in conds)
+                hit = np.unpackbits(np.frombuffer(raw, dtype=np.uint8)
+                                    .reshape(len(conds), nbytes),
+                                    axis=1, bitorder="little")[:, :n_masks]
+                ei, mi = np.nonzero(hit)
+                table[np.asarray(src_l)[ei], mi] = np.asarray(dst_l)[ei]
+            missing = np.flatnonzero((table < 0).any(axis=1)).tolist()
+            if missing:
+                table[table < 0] = n
+                table = np.vstack([table, np.full((1, n_masks), n, dtype=np.int64)])
     else:
         rests = {}
         for s, c in zip(src_l, conds):

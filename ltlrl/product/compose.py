@@ -1,7 +1,11 @@
 """Product of a labelled MDP with a deterministic automaton (the reachable part).
 
-Convention (Storm / PRISM, Baier & Katoen Def. 10.50 with the first label read): the automaton
-reads the label of every state the path visits, the first one included, so
+This is the augmented state space ``S x Q`` of thesis chapter 4 (Sec. 4.4: ``z = (s, q)``
+with the task automaton ``(Q, Sigma, delta, q0, F)`` of Sec. 4.3), restricted to the pairs a
+run can reach.
+
+Convention (Storm / PRISM; Baier & Katoen Ch. 10, with the first label read): the
+automaton reads the label of every state the path visits, the first one included, so
 
 - the initial product state is ``(s0, step(q0, L(s0)))``,
 - ``(s, q) --a--> (s', step(q, L(s')))`` with probability ``P(s' | s, a)``.
@@ -131,7 +135,7 @@ def _automaton_masks(automaton: Any) -> tuple[np.ndarray, np.ndarray]:
 #: ``violation="stay"``) are built over all pairs at once and pruned to the reachable part
 #: with one breadth-first search in C (scipy.sparse.csgraph); larger ones by the frontier
 #: search, which only ever touches reachable pairs.
-FULL_PRODUCT_LIMIT = 8_000_000
+FULL_PRODUCT_LIMIT = 6_000_000
 
 
 def _csr(data, indices, indptr, shape) -> sp.csr_matrix:
@@ -144,33 +148,48 @@ def _csr(data, indices, indptr, shape) -> sp.csr_matrix:
 
 
 def _reachable_full(T, A, S, Q, V, delta, viol, k0):
-    """All pairs at once, then the reachable part in breadth-first order from ``k0``."""
-    K = S * Q * V
-    keys_all = np.arange(K, dtype=np.int64)
-    s_of = keys_all // (Q * V)
-    q_of = (keys_all // V) % Q
-    rows = (s_of[:, None] * A + np.arange(A)[None, :]).ravel()
-    pos, owner = gather_rows(T.indptr, rows)
-    t = T.indices[pos].astype(np.int64)
-    qs = q_of[owner // A]
-    succ = (t * Q + delta[qs, t]) * V + viol[qs, t]
-    row_len = np.diff(T.indptr).astype(np.int64)[rows]
-    indptr_rows = np.zeros(rows.size + 1, dtype=np.int64)
-    np.cumsum(row_len, out=indptr_rows[1:])
-    G = sp.csr_matrix((np.ones(succ.size, dtype=np.int8), succ, indptr_rows[::A]),
-                      shape=(K, K))
-    order = breadth_first_order(G, k0, directed=True, return_predecessors=False)
-    order = np.asarray(order, dtype=np.int64)
-    pid = np.full(K, -1, dtype=np.int64)
-    pid[order] = np.arange(order.size)
-    prow = (order[:, None] * A + np.arange(A)[None, :]).ravel()
-    ppos, _ = gather_rows(indptr_rows, prow)
-    lens = row_len[prow]
-    indptr = np.zeros(prow.size + 1, dtype=np.int64)
-    np.cumsum(lens, out=indptr[1:])
+    """All pairs at once, then the reachable part in breadth-first order from ``k0``.
+
+    Internally pairs are numbered ``(q * V + v) * S + s`` so that the candidate entries are
+    ``|Q| * V`` plain copies of ``T``'s entries (no gather); the returned keys use the
+    ``(s * Q + q) * V + v`` numbering of :func:`compose`.
+    """
+    nnz = int(T.nnz)
+    QV = Q * V
+    K = S * QV
+    t = np.tile(T.indices.astype(np.int64), QV)               # successor MDP state
+    flat = np.repeat(np.arange(QV, dtype=np.int64) // V * S, nnz)
+    flat += t                                                  # q_src * S + t
+    succ = delta.ravel()[flat]                                 # successor automaton state
+    succ *= V
+    if V > 1:
+        succ += viol.ravel()[flat]
+    del flat
+    succ *= S
+    succ += t                                                  # successor pair, internal
+    del t
+    state_ptr = T.indptr[::A].astype(np.int64)                 # (S+1,) entries per MDP state
+    full_ptr = np.empty(K + 1, dtype=np.int64)
+    full_ptr[:-1] = (np.arange(QV, dtype=np.int64)[:, None] * nnz
+                     + state_ptr[None, :-1]).ravel()
+    full_ptr[-1] = QV * nnz
+    s0, rest = k0 // QV, k0 % QV
+    start = rest * S + s0
+    G = sp.csr_matrix((np.ones(succ.size, dtype=np.int8), succ, full_ptr), shape=(K, K))
+    order = np.asarray(breadth_first_order(G, start, directed=True,
+                                           return_predecessors=False), dtype=np.int64)
     n = order.size
-    P = _csr(T.data[pos[ppos]].astype(np.float64), pid[succ[ppos]], indptr, (n * A, n))
-    return order, P
+    pid = np.full(K, -1, dtype=np.int64)
+    pid[order] = np.arange(n)
+    pos, _ = gather_rows(full_ptr, order)
+    s_of = order % S
+    row_len = np.diff(T.indptr).astype(np.int64).reshape(S, A)
+    indptr = np.zeros(n * A + 1, dtype=np.int64)
+    np.cumsum(row_len[s_of].ravel(), out=indptr[1:])
+    P = _csr(T.data[pos % nnz].astype(np.float64), pid[succ[pos]], indptr, (n * A, n))
+    qv = order // S
+    keys = s_of * QV + qv
+    return keys, P
 
 
 def _reachable_frontier(T, A, S, Q, V, delta, viol, k0):

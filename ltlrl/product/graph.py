@@ -12,6 +12,7 @@ and no Python loop runs per transition:
 
 - :func:`attractor` -- the states that can reach a target with positive probability using only
   some allowed choices, with a witness choice that moves strictly closer (backward BFS);
+- :func:`closed_subset` -- the states that can stay inside a set (until they reach ``keep``);
 - :func:`prob0_max` / :func:`prob1_max` -- ``Pmax = 0`` and ``Pmax = 1`` for reachability
   (Prob0A and the nested fixpoint Prob1E), the latter with an almost-sure reaching strategy;
 - :func:`maximal_end_components` -- the MEC decomposition by repeated SCC refinement
@@ -53,6 +54,17 @@ def gather_rows(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.nd
     offsets = np.cumsum(lens) - lens  # start of each row's block in the output
     pos = np.arange(total, dtype=np.int64) - np.repeat(offsets - starts, lens)
     return pos, owner
+
+
+def _positions(indptr: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``gather_rows(indptr, rows)[0]`` without the owner array (cheaper)."""
+    starts = indptr[rows].astype(np.int64)
+    lens = indptr[rows + 1].astype(np.int64) - starts
+    total = int(lens.sum())
+    if total == 0:
+        return np.empty(0, np.int64)
+    offsets = np.cumsum(lens) - lens
+    return np.arange(total, dtype=np.int64) - np.repeat(offsets - starts, lens)
 
 
 @dataclass(frozen=True)
@@ -101,14 +113,6 @@ class SparseGraph:
         return ~bad
 
 
-def _as_graph(T: sp.spmatrix | SparseGraph, n_actions: int | None) -> SparseGraph:
-    if isinstance(T, SparseGraph):
-        return T
-    if n_actions is None:
-        raise ValueError("Expected n_actions with a raw transition matrix, got None")
-    return SparseGraph.from_transitions(T, n_actions)
-
-
 def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | None = None,
               states: np.ndarray | None = None, greedy: bool = False
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -132,11 +136,11 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
     distance[reach] = 0
     frontier = np.flatnonzero(reach)
     rev_ptr, rev_idx = graph.rev.indptr, graph.rev.indices
+    stamp = np.empty(S, dtype=np.int64)
     level = 0
     while frontier.size:
         level += 1
-        pos, _ = gather_rows(rev_ptr, frontier)
-        rows = rev_idx[pos].astype(np.int64)
+        rows = rev_idx[_positions(rev_ptr, frontier)].astype(np.int64)
         if allowed is not None:
             rows = rows[allowed[rows]]
         src = rows // A
@@ -154,8 +158,17 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
             mass = np.bincount(owner[hit], weights=graph.T.data[pos][hit], minlength=rows.size)
             order = np.lexsort((-mass, src))
             rows, src = rows[order], src[order]
-        new, first = np.unique(src, return_index=True)
-        action[new] = rows[first] % A
+            first = np.flatnonzero(np.concatenate(([True], src[1:] != src[:-1])))
+            new = src[first]
+            action[new] = rows[first] % A
+        else:
+            # one candidate per state without sorting: the last write to stamp[s] wins,
+            # and exactly one position of each state then holds its own index
+            k = np.arange(src.size)
+            stamp[src] = k
+            win = stamp[src] == k
+            new = src[win]
+            action[new] = rows[win] % A
         distance[new] = level
         reach[new] = True
         frontier = new
@@ -184,14 +197,21 @@ def closed_subset(graph: SparseGraph, states: np.ndarray, keep: np.ndarray | Non
     frontier = np.flatnonzero(W & (alive_count == 0))
     W[frontier] = False
     rev_ptr, rev_idx = graph.rev.indptr, graph.rev.indices
+    row_stamp = np.empty(S * A, dtype=np.int64)
+    state_stamp = np.empty(S, dtype=np.int64)
     while frontier.size:
-        pos, _ = gather_rows(rev_ptr, frontier)
-        rows = np.unique(rev_idx[pos])
+        rows = rev_idx[_positions(rev_ptr, frontier)].astype(np.int64)
         rows = rows[row_alive[rows]]
+        k = np.arange(rows.size)
+        row_stamp[rows] = k
+        rows = rows[row_stamp[rows] == k]          # each newly dead choice once
         row_alive[rows] = False
-        src, cnt = np.unique(rows // A, return_counts=True)
-        alive_count[src] -= cnt
+        src = rows // A
+        np.subtract.at(alive_count, src, 1)
         dead = src[(alive_count[src] == 0) & W[src]]
+        k = np.arange(dead.size)
+        state_stamp[dead] = k
+        dead = dead[state_stamp[dead] == k]        # each newly dead state once
         W[dead] = False
         frontier = dead
     return W
@@ -202,7 +222,7 @@ def prob1_max(graph: SparseGraph, target: np.ndarray, *, positive: np.ndarray | 
     """States with ``Pmax(F target) = 1`` and a memoryless strategy achieving it (Prob1E).
 
     Greatest fixpoint ``U`` of ``U = {s : s can reach target inside U using only choices whose
-    successors all lie in U}`` (Baier & Katoen Alg. 45). ``positive`` (optional): the states
+    successors all lie in U}`` (Baier & Katoen Sec. 10.6). ``positive`` (optional): the states
     with ``Pmax > 0`` if already known. Returns ``(prob1, action)``: ``action[s]`` for
     ``s`` in ``prob1 \\ target`` keeps the run inside ``prob1`` and moves it closer to the
     target with positive probability, hence reaches the target almost surely; ``-1``
@@ -230,7 +250,7 @@ def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
 
     An end component is a set of states ``C`` with, for each state, a non-empty set of
     choices whose successors all lie in ``C``, such that the graph they span is strongly
-    connected (de Alfaro 1997; Baier & Katoen Alg. 47). The decomposition repeats: compute the
+    connected (de Alfaro 1997; Baier & Katoen Sec. 10.6). The decomposition repeats: compute the
     SCCs of the graph of the remaining choices; drop every choice with a successor outside its
     state's SCC (or outside ``states``); drop states left without choices; until nothing
     changes.

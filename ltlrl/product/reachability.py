@@ -1,25 +1,33 @@
 """Maximal reachability probabilities on sparse MDPs, solved exactly by policy iteration.
 
 ``Pmax(F target)`` is the least fixpoint of the Bellman operator
-``v(s) = max_a sum_s' P(s'|s,a) v(s')`` with ``v = 1`` on the target (Baier & Katoen Thm.
-10.100; thesis Sec. 2.2 for value and policy iteration). The solver
+``v(s) = max_a sum_s' P(s'|s,a) v(s')`` with ``v = 1`` on the target (Baier & Katoen Ch. 10;
+thesis Sec. 2.2 for value and policy iteration). The solver
 
 1. precomputes the states with ``Pmax = 0`` (Prob0A: no path to the target) and
    ``Pmax = 1`` (Prob1E, with an almost-sure reaching strategy);
-2. on the remaining *maybe* states runs policy iteration (thesis Sec. 2.2, "Policy
-   Iteration"): policy evaluation is a sparse linear solve
-   ``(I - P_sigma) x = P_sigma 1_{prob1}`` (sparse LU, :func:`scipy.sparse.linalg.splu`), policy
-   improvement switches an action only on a strict improvement.
+2. cuts the remaining *maybe* states into strongly connected components, levelled
+   topologically, and solves them batch by batch (like Storm's topological solver), the
+   values of later batches being final;
+3. in each batch runs policy iteration (thesis Sec. 2.2, "Policy Iteration"): policy
+   evaluation is a sparse linear solve ``(I - P_sigma) x = b`` (sparse LU,
+   :func:`scipy.sparse.linalg.splu`; a Sherman-Morrison-Woodbury update of the last LU when
+   only a few actions changed); policy improvement switches an action only on a strict
+   improvement. A few rounds of monotone *modified* policy iteration (cheap approximate
+   evaluations by sweeps, Puterman Sec. 6.5) first bring the policy close to optimal, so that
+   usually a single factorisation per batch remains.
 
 Why this is sound and exact: the initial policy moves closer to the ``Pmax = 1`` states with
 positive probability from every maybe state (backward BFS witness), so it leaves the maybe
 states almost surely ("proper") and the linear system is non-singular. A strict-improvement
 step keeps a policy proper (a closed class of the new policy inside the maybe states would,
 averaged over its stationary distribution, contradict the strict improvement of one of its
-states). Policy values increase monotonically, so the loop terminates after finitely many
-steps at a policy whose value ``v`` is a fixpoint of the Bellman operator. Since ``v`` is
+states); the same argument holds for the modified rounds because their values ``x`` satisfy
+``x <= T_sigma x``. Policy values increase monotonically, so the loop terminates after finitely
+many steps at a policy whose value ``v`` is a fixpoint of the Bellman operator. Since ``v`` is
 achieved, ``v <= Pmax``; since the least fixpoint is ``Pmax``, ``v >= Pmax``. Hence ``v =
-Pmax`` and the final policy is optimal; there is no "iterate until the change is small".
+Pmax`` and the final policy is optimal; there is no "iterate until the change is small" (the
+modified rounds only choose the starting policy; the exact loop decides).
 """
 
 from __future__ import annotations
@@ -41,6 +49,15 @@ IMPROVEMENT_TOLERANCE = 1e-12
 #: A policy-iteration step whose values increase by no more than this anywhere is round-off
 #: (a genuine switch with improvement ``d`` raises the value of its state by at least ``d``).
 NOISE_LEVEL = 1e-11
+#: Policy-iteration steps that change at most this many actions of a batch reuse the last
+#: LU factorisation (Sherman-Morrison-Woodbury), see ``_BatchSolver``.
+WOODBURY_MAX_ROWS = 32
+#: Modified policy iteration before the exact loop (``_modified_policy_iteration``).
+#: ``MPI_ROUNDS`` rounds at most, each with ``max(MPI_SWEEPS, sqrt(batch size) / 2)``
+#: evaluation sweeps; stop when at most ``MPI_STOP_FRACTION`` of the batch switches.
+MPI_ROUNDS = 50
+MPI_SWEEPS = 20
+MPI_STOP_FRACTION = 0.002
 
 
 @dataclass(frozen=True)
@@ -60,6 +77,13 @@ def _policy_system(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
                    values: np.ndarray, local: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
     """``(I - P_sigma[B, B], P_sigma[B, not B] values)`` for the states ``B`` (``local`` maps
     them to ``0..m-1`` and everything else to ``-1``)."""
+    M, b = _policy_matrix(graph, states, policy, values, local)
+    return (sp.identity(states.size, format="csr") - M).tocsc(), b
+
+
+def _policy_matrix(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
+                   values: np.ndarray, local: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
+    """``(P_sigma[B, B], P_sigma[B, not B] values)`` as CSR and a vector."""
     T = graph.T
     A = graph.n_actions
     m = states.size
@@ -70,8 +94,12 @@ def _policy_system(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
     inner = local[cols] >= 0
     outer = ~inner
     b = np.bincount(owner[outer], weights=vals[outer] * values[cols[outer]], minlength=m)
-    M = sp.csr_matrix((vals[inner], (owner[inner], local[cols[inner]])), shape=(m, m))
-    return (sp.identity(m, format="csr") - M).tocsc(), b
+    counts = np.bincount(owner[inner], minlength=m)
+    indptr = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    # entries come row by row (owner is sorted), so CSR can be formed directly
+    M = sp.csr_matrix((vals[inner], local[cols[inner]], indptr), shape=(m, m))
+    return M, b
 
 
 def _factor(system: sp.csc_matrix):
@@ -95,6 +123,63 @@ def _solve_policy(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
     if not np.all(np.isfinite(x)):  # cannot happen for a proper policy
         raise RuntimeError("policy evaluation produced non-finite values (improper policy)")
     return np.clip(x, 0.0, 1.0)
+
+
+class _BatchSolver:
+    """Exact policy evaluation on one batch, reusing a factorisation when few rows change.
+
+    Policy iteration ends with steps that switch a handful of actions. The new system
+    ``A1 = A0 + U V^T`` then differs from the factorised ``A0`` in ``k`` rows only, and the
+    Sherman-Morrison-Woodbury identity solves it with ``k + 1`` solves of the old LU and a
+    ``k x k`` dense system. The answer is used only if its residual is at round-off level;
+    otherwise (or when more than ``WOODBURY_MAX_ROWS`` rows changed) the system is
+    factorised afresh.
+    """
+
+    def __init__(self, graph: SparseGraph, batch: np.ndarray, local: np.ndarray) -> None:
+        self.graph, self.batch, self.local = graph, batch, local
+        self.base = None  # (lu, A0 as CSR, the policy A0 belongs to)
+        self.factorisations = 0
+
+    def solve(self, policy: np.ndarray, values: np.ndarray) -> np.ndarray:
+        system, b = _policy_system(self.graph, self.batch, policy, values, self.local)
+        x = None
+        if self.base is not None:
+            lu, A0, pol0 = self.base
+            changed = np.flatnonzero(policy[self.batch] != pol0)
+            if changed.size == 0:
+                x = lu.solve(b)
+            elif changed.size <= WOODBURY_MAX_ROWS:
+                x = self._woodbury(lu, A0, system, b, changed)
+        if x is None:
+            lu = _factor(system)
+            self.factorisations += 1
+            self.base = (lu, system.tocsr(), policy[self.batch].copy())
+            x = lu.solve(b)
+        x = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        if not np.all(np.isfinite(x)):  # cannot happen for a proper policy
+            raise RuntimeError("policy evaluation produced non-finite values (improper policy)")
+        return np.clip(x, 0.0, 1.0)
+
+    @staticmethod
+    def _woodbury(lu, A0: sp.csr_matrix, system: sp.csc_matrix, b: np.ndarray,
+                  changed: np.ndarray) -> np.ndarray | None:
+        m, k = system.shape[0], changed.size
+        A1 = system.tocsr()
+        D = (A1[changed] - A0[changed]).toarray()          # V^T, (k, m)
+        U = np.zeros((m, k))
+        U[changed, np.arange(k)] = 1.0
+        Z = lu.solve(U)                                     # A0^{-1} U, (m, k)
+        y = lu.solve(b)
+        C = np.eye(k) + D @ Z
+        try:
+            x = y - Z @ np.linalg.solve(C, D @ y)
+        except np.linalg.LinAlgError:
+            return None
+        scale = max(1.0, float(np.abs(b).max(initial=0.0)))
+        if not np.all(np.isfinite(x)) or np.abs(A1 @ x - b).max() > 1e-14 * scale:
+            return None
+        return x
 
 
 def _topological_batches(graph: SparseGraph, maybe_states: np.ndarray, local: np.ndarray,
@@ -162,6 +247,42 @@ def _initial_policy(graph: SparseGraph, prob1: np.ndarray, positive: np.ndarray
     return np.where(reach1, act1, act2)
 
 
+def _modified_policy_iteration(graph: SparseGraph, batch: np.ndarray, T_batch: sp.csr_matrix,
+                               policy: np.ndarray, values: np.ndarray,
+                               local: np.ndarray) -> None:
+    """Cheap rounds before exact policy iteration (monotone modified policy iteration).
+
+    Each round evaluates the current policy approximately by a few sweeps
+    ``x <- P_sigma x + b`` started from the previous ``x`` and switches actions that are
+    strictly better for ``x``. Started from ``x = 0`` (so ``x <= T_sigma x``), the sweeps
+    increase ``x`` monotonically and ``x <= T_sigma' x`` holds after every switch, so, exactly
+    as for policy iteration, a closed class of a new policy inside the batch would contradict
+    a strict improvement: every policy stays proper. ``x`` stays a lower bound of the policy
+    values. Only the starting policy of the exact policy iteration changes (and its
+    optimality check decides); the rounds stop when few actions switch.
+    """
+    A = graph.n_actions
+    m = batch.size
+    idx = np.arange(m)
+    x = values[batch].copy()
+    full = values.copy()
+    sweeps = max(MPI_SWEEPS, int(np.sqrt(m) / 2))
+    for _ in range(MPI_ROUNDS):
+        M, b = _policy_matrix(graph, batch, policy, values, local)
+        for _ in range(sweeps):
+            y = M @ x
+            y += b
+            np.maximum(y, x, out=x)
+        full[batch] = x
+        q = (T_batch @ full).reshape(m, A)
+        best = q.argmax(axis=1)
+        better = q[idx, best] > q[idx, policy[batch]] + IMPROVEMENT_TOLERANCE
+        n_better = int(better.sum())
+        policy[batch[better]] = best[better]
+        if n_better <= MPI_STOP_FRACTION * m:
+            break
+
+
 def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 10_000,
                      min_batch: int = 2048) -> ReachabilityResult:
     """``Pmax(F target)`` and an optimal memoryless policy (see the module docstring).
@@ -196,19 +317,22 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
         local = np.full(S, -1, dtype=np.int64)
         local[maybe_states] = np.arange(maybe_states.size)
         batches = _topological_batches(graph, maybe_states, local, min_batch)
+        local[maybe_states] = -1
         T = graph.T
         for batch in batches:
-            local[:] = -1
             local[batch] = np.arange(batch.size)
             rows = (batch[:, None] * A + np.arange(A)[None, :]).ravel()
             T_batch = T[rows]
             idx = np.arange(batch.size)
+            if MPI_ROUNDS:
+                _modified_policy_iteration(graph, batch, T_batch, policy, values, local)
             steps = 0
             pure = False  # was the last switch a plain policy-iteration step?
+            solver = _BatchSolver(graph, batch, local)
             while True:
                 steps += 1
                 previous = values[batch]
-                values[batch] = _solve_policy(graph, batch, policy, values, local)
+                values[batch] = solver.solve(policy, values)
                 if pure and np.max(values[batch] - previous) <= NOISE_LEVEL:
                     break  # the last switches were round-off: values did not increase
                 q = (T_batch @ values).reshape(batch.size, A)
@@ -220,6 +344,7 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
                 policy[batch[better]] = best[better]
                 pure = True
             iterations = max(iterations, steps)
+            local[batch] = -1
     return ReachabilityResult(values=values, policy=policy, prob0=prob0, prob1=prob1,
                               iterations=iterations)
 

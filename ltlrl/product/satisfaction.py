@@ -2,7 +2,7 @@
 
 ``max_satisfaction(mdp, spec)`` translates ``spec`` into a deterministic automaton, builds the
 product (:func:`~ltlrl.product.compose`, Storm/PRISM convention) and reduces the objective to
-maximal reachability on the product (Baier & Katoen Sec. 10.6.4; de Alfaro 1997):
+maximal reachability on the product (Baier & Katoen Sec. 10.6; de Alfaro 1997):
 
 - ``semantics="finite"`` (LTLf, the thesis's episodic reading, chapter 4): reach a product
   state whose automaton state is accepting; the episode may stop there.
@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .compose import ProductMDP, compose
@@ -120,6 +119,9 @@ def winning_states(product: ProductMDP, graph: SparseGraph | None = None
         _, act, _ = attractor(graph, good, allowed=inside, states=in_win)
         stay = inside.reshape(S, A).argmax(axis=1)    # some action of the component
         act = np.where(good, stay, act)
+        if np.any(act[in_win] < 0):  # an end component is strongly connected: impossible
+            raise RuntimeError("internal error: a winning end component state has no "
+                               "strategy towards its good states")
         new = in_win & ~assigned
         policy[new] = act[new]
         assigned |= new
@@ -141,6 +143,9 @@ def solve_product(product: ProductMDP, *, semantics: str | None = None) -> Satis
     if (semantics == "finite") != (acceptance == "finite"):
         raise ValueError(f"Expected an automaton for {semantics} semantics, got acceptance "
                          f"{acceptance!r}")
+    if product.violation != "sink":
+        raise ValueError("Expected a product built with violation='sink' (a violation must "
+                         f"end the task to compute its probability), got {product.violation!r}")
     graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
     if semantics == "finite":
         target = np.asarray(product.accepting, dtype=bool)

@@ -7,7 +7,8 @@ needed by the rest of ltlrl. ``stormpy`` is imported lazily.
   per state, one row per action), labelled with the atoms and ``init``.
 - :func:`storm_formula` prints an LTL formula fully parenthesised in Storm's syntax (Storm's
   parser binds the unary temporal operators more loosely than ``&``: ``F a & b`` would be read
-  ``F (a & b)``); ``->``, ``<->``, ``R``, ``W``, ``M``, ``^`` are rewritten into ``U``, ``G``, ``!``, ``&``, ``|``.
+  ``F (a & b)``); ``->``, ``<->``, ``R``, ``W``, ``M``, ``^`` are rewritten into ``U``,
+  ``G``, ``!``, ``&``, ``|``.
 - :func:`storm_pmax` checks ``Pmax=? [ phi ]`` with topological value iteration at absolute
   precision ``1e-12`` (Storm's default solver can stall on LTL products).
 
@@ -41,7 +42,7 @@ def to_stormpy(mdp: Any, labels: Any = None) -> Any:
     given, ``labels``). Atom names become Storm labels (an atom named ``init`` or
     ``deadlock`` is refused since Storm reserves them).
     """
-    stormpy = _stormpy()
+    _stormpy()
     from stormpy import datastructures as ds, models as md
 
     S, A = int(mdp.n_states), int(mdp.n_actions)

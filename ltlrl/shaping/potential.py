@@ -89,7 +89,10 @@ class PotentialShapingWrapper(gym.Wrapper):
     ``potential`` is either a callable ``observation -> float``, or, with ``product`` given,
     an array ``(product.n_states,)`` over the states of a :class:`~ltlrl.product.ProductMDP`
     (e.g. :func:`~ltlrl.shaping.critic_init`); observations ``(s, q)`` (as produced by
-    :class:`~ltlrl.product.ProductEnv`) are then looked up with ``product.index(s, q)``.
+    :class:`~ltlrl.product.ProductEnv`, built with the product's own automaton so that the
+    automaton states agree) are then looked up with ``product.index(s, q)`` (for a product
+    composed with ``violation="stay"``, a cell only ever entered by a violating step is looked
+    up in its violating copy).
     The potential after a terminating step is 0 (a truncated step keeps it). The unshaped
     reward is in ``info["unshaped_reward"]``.
     """
@@ -104,9 +107,13 @@ class PotentialShapingWrapper(gym.Wrapper):
                 raise ValueError(f"Expected a potential of shape ({product.n_states},) over "
                                  f"the product states, got {table.shape}")
 
-            def lookup(obs, _t=table, _p=product):
+            stay = getattr(product, "violation", "sink") == "stay"
+
+            def lookup(obs, _t=table, _p=product, _stay=stay):
                 s, q = int(obs[0]), int(obs[1])
                 i = _p.index(s, q)
+                if i < 0 and _stay:  # only entered by a violating step: its violating copy
+                    i = _p.index(s, q, violated=True)
                 if i < 0:
                     raise ValueError(f"Expected an observation (s, q) reachable in the "
                                      f"product, got ({s}, {q})")

@@ -56,14 +56,22 @@ def test_same_seed_same_result(tmp_path):
 
 
 def test_potential_shaping_is_the_critic_initialisation():
-    """Eq. 4.1 shaping by phi from a zero critic = the critic started at phi (Sec. 4.2): same
-    seeds give the same runs up to round-off."""
-    r = run_comparison(runs=2, iterations=30, seed=0, out=None, executor="serial",
-                       variants=["shaped", "potential"], progress=False).result
-    s, p = r.variants["shaped"], r.variants["potential"]
-    np.testing.assert_allclose(s.mean_return, p.mean_return, atol=1e-9)
-    np.testing.assert_allclose(s.final_success_probability, p.final_success_probability,
-                               atol=1e-6)
+    """Eq. 4.1 shaping by phi from a zero critic is the critic started at phi (Sec. 4.2): with
+    the same seed the critics differ by exactly phi and the policies agree (until round-off,
+    amplified by the large policy steps, separates them after a dozen iterations)."""
+    from ltlrl.experiments.comparison import thesis_critic
+    from ltlrl.learners import ActorCritic, TaskReward
+
+    p = build_task().product
+    phi = thesis_critic(p, 0.95)
+    a = ActorCritic(p, TaskReward(), critic_init=phi, seed=0)
+    b = ActorCritic(p, TaskReward(), potential=phi, seed=0)
+    for _ in range(6):
+        ra, rb = a.iterate(), b.iterate()
+        assert ra == rb
+        np.testing.assert_allclose(a.value, b.value + b.potential, atol=1e-12)
+        np.testing.assert_allclose(a.theta, b.theta, atol=1e-9)
+    assert np.abs(a.theta).max() > 0.1  # the runs did learn something
 
 
 def test_chapter4_learning_claim_with_automatic_decomposition():

@@ -122,7 +122,7 @@ def test_resolved_configuration_round_trips_through_toml_and_json(tmp_path):
     ("iteratons = 3\nvariants = ['shaped']", r"Unknown key\(s\) 'iteratons'.*did you mean 'iterations'"),
     ("variants = ['shaped']\n[task]\nsemantics = 'finte'",
      r'\[task\] semantics: Expected "finite" or "infinite", got a string \'finte\''),
-    ("variants = ['shaped']\n[task]\nspec = 'F (r1 &'", r"\[task\] spec: .*"),
+    ("variants = ['shaped']\n[task]\nspec = 'F (r1 &'", r"\[task\] spec: Expected a formula after '&', got the end of the formula at position 7 of the formula 'F \(r1 &'$"),
     ("variants = ['shaped']\n[world]\nbuiltin = 'chapter5'", r"\[world\] builtin: Expected \"chapter4\""),
     ("variants = ['shaped']\n[world]\nbuiltin = 'chapter4'\nascii = 'S.'",
      r"\[world\]: Expected exactly one of builtin, map or ascii, got builtin, ascii"),

@@ -10,7 +10,7 @@ import pytest
 import ltlrl
 from ltlrl.cli import main
 from ltlrl.experiments.config import load_experiment
-from ltlrl.experiments.runner import build_product, run_experiment
+from ltlrl.experiments.runner import build_task, run_experiment
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -29,17 +29,21 @@ def test_dry_run_writes_a_resolved_configuration_that_reloads_equal(tmp_path):
     assert load_experiment(out / "config.toml") == original  # repeatable from the folder
 
 
-def test_build_product_follows_the_reward_setting(tmp_path):
+def test_build_task_follows_the_reward_setting(tmp_path):
+    from ltlrl.envs import CHAPTER4_TASK, chapter4_world
+    from ltlrl.product import max_satisfaction
+
     config = load_experiment(EXAMPLES / "chapter4.toml")
-    grid, mdp, automaton, product = build_product(config)
-    assert (mdp.n_states, product.n_actions) == (150, 4)
-    assert product.violation == "sink" and automaton.acceptance == "finite"
+    setup = build_task(config)
+    assert (setup.mdp.n_states, setup.product.n_actions) == (150, 4)
+    assert setup.product.violation == "sink" and setup.automaton.acceptance == "finite"
+    exact = max_satisfaction(chapter4_world().to_mdp(), CHAPTER4_TASK, semantics="finite")
+    assert setup.pmax == pytest.approx(exact.probability, abs=1e-12)
     soft = tmp_path / "soft.toml"
     soft.write_text((EXAMPLES / "chapter4.toml").read_text().replace(
         'violation = "terminate"', 'violation = "penalty"').replace(
         "penalty = 0.0", "penalty = -5.0"))
-    *_, soft_product = build_product(load_experiment(soft))
-    assert soft_product.violation == "stay"
+    assert build_task(load_experiment(soft)).product.violation == "stay"
 
 
 def test_cli_dry_run_and_errors(tmp_path, capsys):
@@ -74,22 +78,43 @@ def test_tiny_run_writes_results_and_does_not_depend_on_the_executor(tmp_path):
     path = tmp_path / "tiny.toml"
     path.write_text(TINY)
     a = run_experiment(path, out=tmp_path / "a", executor="serial", progress=False)
-    b = run_experiment(path, out=tmp_path / "b", executor="local:2", progress=False)
+    run_experiment(path, out=tmp_path / "b", executor="local:2", progress=False)
     names = {p.name for p in a.files}
-    assert {"results.json", "learning_curves.png", "summary.txt", "config.toml"} <= names
+    assert {"results.json", "details.json", "learning_curves.png", "summary.txt",
+            "config.toml"} <= names
     ra = json.loads((tmp_path / "a" / "results.json").read_text())
     rb = json.loads((tmp_path / "b" / "results.json").read_text())
-    assert ra["runs"] == 2 and ra["iterations"] == 4 and ra["semantics"] == "finite"
+    # exactly the issue-4 schema
+    assert set(ra) == {"spec", "map", "pmax", "runs", "iterations", "variants"}
+    assert set(ra["variants"]["shaped"]) == {"mean_return", "success_rate", "first_success",
+                                             "final_success_probability"}
+    assert ra["runs"] == 2 and ra["iterations"] == 4
     assert 0.9 < ra["pmax"] <= 1.0  # the chapter-4 task over the episode
-    for name in ("shaped", "unshaped"):
-        va, vb = ra["variants"][name], rb["variants"][name]
-        assert len(va["mean_return"]) == 2 and len(va["mean_return"][0]) == 4
-        for key in ("mean_return", "success_rate", "final_success_probability",
-                    "first_success"):
-            assert va[key] == vb[key], key  # same seeds, same numbers, wherever it ran
-    assert ra["variants"]["shaped"]["description"]["critic_init"] == "thesis"
+    assert ra == rb  # same seeds, same numbers, wherever the runs ran
+    # the output folder alone repeats the run exactly
+    run_experiment(tmp_path / "a" / "config.toml", out=tmp_path / "c", executor="serial",
+                   progress=False)
+    assert json.loads((tmp_path / "c" / "results.json").read_text()) == ra
+    assert len(ra["variants"]["shaped"]["mean_return"]) == 2
+    assert len(ra["variants"]["shaped"]["mean_return"][0]) == 4
+    details = json.loads((tmp_path / "a" / "details.json").read_text())
+    assert details["semantics"] == "finite"
+    assert details["variants"]["shaped"]["description"]["critic_init"] == "thesis_critic"
     png = (tmp_path / "a" / "learning_curves.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_run_and_compare_are_the_same_machinery(tmp_path):
+    """An experiment file with the compare defaults gives what ``ltlrl compare`` gives."""
+    from ltlrl.experiments.comparison import run_comparison
+
+    path = tmp_path / "same.toml"
+    path.write_text("runs = 2\niterations = 3\nseed = 9\nvariants = ['shaped', 'unshaped']\n")
+    run_experiment(path, out=tmp_path / "run", executor="serial", progress=False)
+    run_comparison(runs=2, iterations=3, seed=9, out=tmp_path / "cmp", executor="serial",
+                   progress=False)
+    assert (json.loads((tmp_path / "run" / "results.json").read_text())
+            == json.loads((tmp_path / "cmp" / "results.json").read_text()))
 
 
 def test_bad_hyperparameter_value_is_reported_before_any_run(tmp_path):
@@ -98,3 +123,12 @@ def test_bad_hyperparameter_value_is_reported_before_any_run(tmp_path):
     with pytest.raises(ValueError, match=r"bad.toml: \[variants.shaped\]: .*rollouts"):
         run_experiment(path, out=tmp_path / "o", dry_run=True)
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_warns_in_one_line_about_an_atom_no_cell_carries(tmp_path, capsys):
+    path = tmp_path / "r9.toml"
+    path.write_text('variants = ["shaped"]\n[task]\nspec = "F r9 & G !o"\n')
+    assert main(["run", str(path), "--dry-run", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert err == (f"ltlrl run: warning: {path}: [task] spec: atom(s) r9 label no cell of "
+                   "the world (builtin:chapter4)\n")

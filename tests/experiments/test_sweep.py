@@ -94,7 +94,7 @@ def test_serial_threads_and_process_pool_agree(process_pool_results):
     _assert_same(threads, process_pool_results)
 
 
-def test_dask_local_cluster_matches_process_pool(process_pool_results):
+def test_dask_local_cluster_matches_process_pool(process_pool_results, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                   dashboard_address=":0") as cluster, \
@@ -111,6 +111,17 @@ def test_dask_local_cluster_matches_process_pool(process_pool_results):
         configs = [{"x": i, "fail": i == 2} for i in range(4)]
         with pytest.warns(SweepWarning, match="1 of 4 jobs failed"):
             mixed = sweep(sometimes_failing_job, configs, executor=client, progress=False)
+        # A real learning experiment through the same cluster gives the numbers of a serial
+        # run (the learners' jobs pickle and are seeded by their configs).
+        from ltlrl.experiments.runner import run_experiment
+
+        experiment = tmp_path / "tiny.toml"
+        experiment.write_text("runs = 2\niterations = 2\nseed = 4\n"
+                              "variants = ['shaped', 'unshaped']\n[learner]\nrollouts = 2\n")
+        on_dask = run_experiment(experiment, out=tmp_path / "dask", executor=client,
+                                 progress=False).result
+        serial = run_experiment(experiment, out=tmp_path / "serial", executor="serial",
+                                progress=False).result
         # The client we passed in is still usable.
         assert client.submit(sum, [1, 2]).result() == 3
     _assert_same(on_client, process_pool_results)
@@ -118,6 +129,10 @@ def test_dask_local_cluster_matches_process_pool(process_pool_results):
     assert isinstance(mixed[2], JobFailure) and mixed[2].config == configs[2]
     assert "bad parameter 2" in mixed[2].traceback
     assert mixed[3] == sometimes_failing_job(configs[3])
+    for name in ("shaped", "unshaped"):
+        a, b = on_dask.variants[name], serial.variants[name]
+        np.testing.assert_array_equal(a.mean_return, b.mean_return)
+        np.testing.assert_array_equal(a.final_success_probability, b.final_success_probability)
 
 
 @pytest.mark.parametrize("executor", ["local:2", "serial"])
@@ -224,3 +239,10 @@ def test_a_job_that_kills_its_worker_does_not_take_the_others_with_it():
     assert results[1].error_type == "BrokenProcessPool" and "died" in results[1].message
     for i in (0, 2, 3, 4, 5):
         assert results[i] == crashing_job(configs[i])
+
+
+def test_the_module_is_callable_as_in_the_issue():
+    import ltlrl.experiments
+
+    assert ltlrl.experiments.sweep(abs, [-3, 4], executor="serial", progress=False) == [3, 4]
+    assert ltlrl.experiments.sweep.job_seeds(1, 2) == job_seeds(1, 2)

@@ -45,7 +45,7 @@ def rollout(mdp, policy: np.ndarray, starts, length: int, rng: np.random.Generat
             stop: np.ndarray | None = None) -> list[Trajectory]:
     """Sample trajectories of a policy ``(S, A)`` from the given start states, all at once
     (inverse-CDF sampling on the CSR rows); ``stop`` ends a trajectory on entering it."""
-    S, A = mdp.n_states, mdp.n_actions
+    A = mdp.n_actions
     P = mdp.transitions.tocsr()
     cum = np.cumsum(P.data)
     before = np.concatenate(([0.0], cum))

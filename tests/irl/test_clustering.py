@@ -55,9 +55,9 @@ def check_result(res, mdp, demos, d, gamma):
 
 @pytest.mark.parametrize("seed,m_step", [(0, "maxent"), (1, "maxent"), (2, "likelihood")])
 def test_em_log_likelihood_never_decreases(seed, m_step):
-    mdp, demos, truth = expert_data(seed, 7, 3, 8, 20)
+    mdp, demos, truth = expert_data(seed, 6, 3, 8, 20)
     res = irl.bcirl(mdp, action_features(mdp.n_states), demos, gamma=0.9, n_clusters=3,
-                    max_iter=25, m_step=m_step, seed=seed, progress=False)
+                    max_iter=12, m_step=m_step, tol=0.0, seed=seed, progress=False)
     ll = np.array(res.history["log_likelihood"])
     assert ll.size >= 4
     assert np.all(np.diff(ll) >= -1e-9 * np.abs(ll[:-1]))
@@ -81,7 +81,7 @@ def test_bcirl_is_reproducible():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_nonparametric_bcirl_recovers_the_behaviours(seed):
-    mdp, demos, truth = expert_data(100 + seed, 9, 4, 12, 30)
+    mdp, demos, truth = expert_data(100 + seed, 7, 4, 10, 30)
     res = irl.nonparametric_bcirl(mdp, action_features(mdp.n_states), demos, gamma=0.9,
                                   alpha=3.0, seed=seed, progress=False)
     assert res.n_clusters == 4

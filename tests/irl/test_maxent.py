@@ -84,3 +84,40 @@ def test_maxent_is_reproducible_and_validates():
         irl.maxent_irl(mdp, phi, demos, gamma=0.9, theta0=[1.0], progress=False)
     with pytest.raises(ValueError, match="gamma"):
         irl.maxent_irl(mdp, phi, demos, gamma=1.5, progress=False)
+
+
+def test_gradients_against_finite_differences():
+    """Eq. 3.11 is the gradient of the MCE dual theta^T phi_D - E_s0 V_theta(s0) (infinite
+    horizon); the exact likelihood gradient used by m_step="likelihood" matches finite
+    differences of sum_i w_i log P(tau^i | theta)."""
+    from ltlrl.irl.maxent import IRLProblem
+
+    mdp, phi, theta_true, expert, demos = _problem(7, n_demos=12, length=6, d=3)
+    rng = np.random.default_rng(0)
+    w = rng.random(len(demos))
+    theta = rng.normal(size=3)
+    for temperature in (1.0, 0.5):
+        prob = IRLProblem(mdp, phi, demos, gamma=0.8, temperature=temperature, horizon=None,
+                          vi_tol=1e-13)
+        starts = np.array([d.states[0] for d in demos])
+
+        def dual(t):
+            v = soft_value_iteration(mdp, phi @ t, gamma=0.8, temperature=temperature,
+                                     tol=1e-13).v
+            return t @ prob.expert_features(w) - (w @ v[starts]) / len(demos)
+
+        def loglik(t):
+            return prob.weighted_log_likelihood(prob.policy(t), w)
+
+        pol = prob.policy(theta)
+        g_maxent = prob.expert_features(w) - prob.policy_features(pol, w)
+        g_exact = prob.likelihood_gradient(pol, w)
+        h = 1e-5
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = h
+            fd_dual = (dual(theta + e) - dual(theta - e)) / (2 * h)
+            fd_ll = (loglik(theta + e) - loglik(theta - e)) / (2 * h)
+            if temperature == 1.0:
+                assert g_maxent[k] == pytest.approx(fd_dual, rel=1e-5, abs=1e-7)
+            assert g_exact[k] == pytest.approx(fd_ll, rel=1e-5, abs=1e-6)

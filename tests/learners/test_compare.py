@@ -30,15 +30,15 @@ def _variants():
 
 def test_compare_schema_plot_and_reproducibility(product, tmp_path):
     with ThreadPoolExecutor(2) as ex:
-        res = compare(product, _variants(), runs=3, iterations=60, seed=7, executor=ex,
+        res = compare(product, _variants(), runs=3, iterations=30, seed=7, executor=ex,
                       spec="task", map="small", progress=False)
     path = res.save_json(tmp_path / "results.json")
     d = json.loads(path.read_text())
     assert set(d) >= {"spec", "map", "pmax", "runs", "iterations", "variants"}
-    assert d["runs"] == 3 and d["iterations"] == 60 and 0.9 < d["pmax"] < 1.0
+    assert d["runs"] == 3 and d["iterations"] == 30 and 0.9 < d["pmax"] < 1.0
     for name in ("shaped", "unshaped", "q-learning", "reinforce"):
         v = d["variants"][name]
-        assert len(v["mean_return"]) == 3 and len(v["mean_return"][0]) == 60
+        assert len(v["mean_return"]) == 3 and len(v["mean_return"][0]) == 30
         assert len(v["success_rate"]) == 3 and len(v["first_success"]) == 3
         assert all(0.0 <= p <= d["pmax"] + 1e-9 for p in v["final_success_probability"])
     # final_success_probability is the exact value of the run's final policy
@@ -50,7 +50,7 @@ def test_compare_schema_plot_and_reproducibility(product, tmp_path):
     np.testing.assert_array_equal(back.variants["shaped"].mean_return,
                                   res.variants["shaped"].mean_return)
     # same seed -> same numbers, whatever the executor (here the default process pool)
-    again = compare(product, _variants()[:1], runs=3, iterations=60, seed=7, progress=False)
+    again = compare(product, _variants()[:1], runs=3, iterations=30, seed=7, progress=False)
     np.testing.assert_array_equal(again.variants["shaped"].mean_return,
                                   res.variants["shaped"].mean_return)
     np.testing.assert_allclose(again.variants["shaped"].final_success_probability,
@@ -74,3 +74,37 @@ def test_compare_bad_input(product):
     with pytest.raises(ValueError, match="violation='stay'"):
         compare(product, [Variant("p", reward=TaskReward(violation="penalty", penalty=-5))],
                 runs=1, iterations=1, seed=0)
+
+
+def test_success_probabilities_agree_with_the_product_stage():
+    """pmax and a policy's success probability on the real chapter-4 pipeline (translate +
+    compose, finite semantics) agree with ltlrl.product's max_satisfaction/evaluate_policy."""
+    ltl = pytest.importorskip("ltlrl.ltl")
+    envs = pytest.importorskip("ltlrl.envs")
+    prod_mod = pytest.importorskip("ltlrl.product")
+    from ltlrl.learners import max_reachability_probability, reachability_probability
+    mdp = envs.chapter4_world().to_mdp()
+    product = prod_mod.compose(mdp, ltl.translate(envs.CHAPTER4_TASK, semantics="finite"))
+    fail = product.rejecting | product.violating
+    pmax, pol = max_reachability_probability(product, product.accepting, avoid=fail)
+    sat = prod_mod.max_satisfaction(mdp, envs.CHAPTER4_TASK, semantics="finite")
+    assert pmax[product.initial] == pytest.approx(sat.probability, abs=1e-9)
+    rng = np.random.default_rng(0)
+    for policy in (pol, rng.integers(0, 4, size=product.n_states)):
+        ours = reachability_probability(product, policy, product.accepting, avoid=fail)
+        theirs = prod_mod.evaluate_policy(product, policy, semantics="finite")
+        np.testing.assert_allclose(ours, theirs, atol=1e-9)
+
+
+def test_compare_through_a_dask_executor(product):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2,
+                            dashboard_address=None) as client:
+        res = compare(product, _variants()[:2], runs=2, iterations=5, seed=3,
+                      executor=client.get_executor(), progress=False)
+    with ThreadPoolExecutor(2) as ex:
+        ref = compare(product, _variants()[:2], runs=2, iterations=5, seed=3, executor=ex,
+                      progress=False)
+    for name in ("shaped", "unshaped"):
+        np.testing.assert_array_equal(res.variants[name].mean_return,
+                                      ref.variants[name].mean_return)

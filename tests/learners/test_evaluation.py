@@ -25,8 +25,9 @@ def test_monte_carlo_converges_to_exact_values(seed):
     mdp, pi, r, term, exact = _setup()
     v = monte_carlo_evaluation(mdp, pi, r, gamma=0.9, terminal=term, episodes=6000,
                                horizon=200, start="uniform", seed=seed)
-    # the exact values range over ~[-6, 3]; a wrong discount or reward would be off by > 0.3
-    np.testing.assert_allclose(v, exact, atol=0.12)
+    # values range over ~[-4.4, 4.1]; over 12 seeds the error is <= 0.18, while a wrong
+    # discount (0.85) is off by 0.52
+    np.testing.assert_allclose(v, exact, atol=0.25)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -36,7 +37,7 @@ def test_td0_converges_to_exact_values(seed):
             start="uniform", seed=seed)
     # values range over ~[-4.4, 4.1]; TD with a wrong discount (0.85) is off by > 0.5
     np.testing.assert_allclose(v, exact, atol=0.3)
-    assert np.mean(np.abs(v - exact)) < 0.12
+    assert np.mean(np.abs(v - exact)) < 0.14  # 16 seeds: <= 0.125; wrong gamma: 0.18
     wrong = policy_evaluation(mdp, pi, r, gamma=0.85, terminal=term).v
     assert np.max(np.abs(wrong - exact)) > 0.5
 

@@ -4,7 +4,6 @@ baseline reduces the variance as the thesis argues."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from ltlrl.learners import policy_evaluation, softmax
 from ltlrl.learners._task import make_task

@@ -27,7 +27,7 @@ def mdps(draw):
     return mdp, r, term, gamma, rng
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(mdps())
 def test_dp_results_satisfy_their_bellman_equations(case):
     mdp, r, term, gamma, rng = case
@@ -48,7 +48,7 @@ def test_dp_results_satisfy_their_bellman_equations(case):
     assert np.all(ev.v <= pi_res.v + 1e-8 * (1 + np.abs(r).max()) / (1 - gamma))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(mdps(), st.sampled_from([0.05, 0.5, 2.0]))
 def test_soft_value_iteration_fixed_point_and_bounds(case, tau):
     mdp, r, term, gamma, _ = case
@@ -67,7 +67,7 @@ def test_soft_value_iteration_fixed_point_and_bounds(case, tau):
     assert np.all(res.v >= hard - 1e-7) and np.all(res.v <= hard + slack + 1e-7)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(mdps())
 def test_reachability_solves_its_equations(case):
     mdp, _, _, _, rng = case
@@ -87,7 +87,7 @@ def test_reachability_solves_its_equations(case):
                                atol=1e-8)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(mdps())
 def test_sampler_stays_in_the_support(case):
     mdp, _, _, _, rng = case

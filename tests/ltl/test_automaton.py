@@ -209,3 +209,20 @@ def test_backend_guards_agree_with_their_successor_table(spec, semantics, backen
                         acceptance=aut.acceptance)
     assert np.array_equal(rebuilt.valuation_table(), aut.valuation_table())
     assert rebuilt.n_edges == aut.n_edges == aut.graph.number_of_edges()
+
+
+def test_more_than_16_atoms_steps_by_guards():
+    spot = pytest.importorskip("spot")
+    spec = " & ".join(f"F a{i}" for i in range(3)) + " & G(" + " | ".join(
+        f"b{i}" for i in range(15)) + ")"
+    aut = translate(spec, backend="spot")
+    assert len(aut.atoms) == 18
+    sp = spot.automaton(aut.to_hoa())
+    rng = np.random.default_rng(1)
+    names = sorted(aut.atoms)
+    labels = [{n for n in names if rng.random() < 0.15} for _ in range(40)]
+    table = aut.transition_table(labels)
+    for q in range(aut.n_states):
+        for j, label in enumerate(labels):
+            assert _spot_successor(spot, sp, q, label, aut.atom_order) == [table[q, j]]
+    assert spot.are_equivalent(sp, spot.translate(spec))

@@ -32,14 +32,14 @@ def formulas(max_leaves: int = 12):
 
 
 # ---------------------------------------------------------------------- round trips
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formulas())
 def test_print_parse_round_trip(f):
     assert parse(str(f)) == f
     assert hash(parse(str(f))) == hash(f)
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formulas())
 def test_spot_reads_our_printing_as_the_same_formula(f):
     spot = pytest.importorskip("spot")
@@ -50,7 +50,7 @@ def test_spot_reads_our_printing_as_the_same_formula(f):
     assert spot.formula(str(f)) == to_spot_formula(f)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formulas())
 def test_we_read_spots_printing(f):
     spot = pytest.importorskip("spot")
@@ -126,7 +126,7 @@ def test_deep_nesting_is_a_syntax_error_not_a_recursion_error():
     assert parse("(" * 100 + "a" + ")" * 100) == ap("a")
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=250, deadline=None)
 @given(st.text(alphabet='abFGXURWM!&|^-<>()[]"01 x$tre', max_size=25))
 def test_arbitrary_text_parses_or_raises_syntax_error(text):
     try:

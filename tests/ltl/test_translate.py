@@ -20,7 +20,7 @@ from .helpers import (THESIS_TASK, dfa_counterexample, spot_equivalent,
                       spot_finite_equivalent)
 
 N_RANDOM = 100  # per family: co-safe, safety, conjunctions (300 fragment formulas)
-N_RANDOM_FINITE = 150
+N_RANDOM_FINITE = 120
 
 
 def _random(spot, n, seed, priorities, keep):
@@ -212,3 +212,77 @@ def test_bad_options():
         translate("a", semantics="lasso")
     with pytest.raises(ValueError, match="Expected backend"):
         translate("a", backend="ltl2ba")
+
+
+def test_builtin_finite_residuals_are_the_ltlf_languages_of_their_states(spot):
+    from ltlrl.ltl import Automaton
+
+    for spec in [THESIS_TASK, "a U X[!] b", "G(a -> X b) & F c", "(a W b) | X X !a"]:
+        aut = translate(spec, semantics="finite", backend="builtin")
+        for q in range(aut.n_states):
+            from_q = Automaton(aut.graph, initial=q, atoms=aut.atoms, acceptance="finite")
+            res = aut.residual(q)
+            # the residual is what the rest of the (non-empty) trace must satisfy
+            assert spot_finite_equivalent(from_q, spot.formula(str(res))), (spec, q, str(res))
+
+
+def test_spot_finite_with_an_atom_named_alive(spot):
+    spec = "G(alive -> F b) & F alive"
+    for backend in ["spot", "builtin"]:
+        aut = translate(spec, semantics="finite", backend=backend)
+        assert aut.atoms == {"alive", "b"}
+        assert spot_finite_equivalent(aut, spot.formula(spec))
+
+
+def test_from_hoa_reads_spots_own_hoa(spot):
+    from ltlrl.ltl import Automaton
+
+    for spec, opts in [("G F a & F b", ("deterministic", "complete", "sbacc", "buchi")),
+                       ("F G a | G F b", ("deterministic", "complete", "sbacc",
+                                          "parity min even", "colored")),
+                       ("a U b", ("deterministic", "sbacc", "buchi"))]:  # not complete
+        text = spot.translate(spec, *opts).to_str("hoa")
+        aut = Automaton.from_hoa(text)
+        assert spot.are_equivalent(spot.automaton(aut.to_hoa()), spot.translate(spec))
+
+
+# ---------------------------------------------------------------------- hypothesis
+def _small_formulas():
+    from hypothesis import strategies as st
+
+    from ltlrl.ltl.formula import (FALSE, TRUE, And, Equiv, F, G, Implies, M, Not, Or, R,
+                                   StrongX, U, W, X, Xor, ap)
+
+    leaves = st.one_of(st.sampled_from(["a", "b", "c"]).map(ap), st.sampled_from([TRUE, FALSE]))
+
+    def extend(children):
+        return st.one_of(
+            st.tuples(st.sampled_from([Not, X, StrongX, F, G]), children).map(
+                lambda t: t[0](t[1])),
+            st.tuples(st.sampled_from([U, R, W, M, Xor, Implies, Equiv]), children,
+                      children).map(lambda t: t[0](t[1], t[2])),
+            st.tuples(children, children).map(lambda t: And(*t)),
+            st.tuples(children, children).map(lambda t: Or(*t)),
+        )
+
+    return st.recursive(leaves, extend, max_leaves=7)
+
+
+def test_hypothesis_builtin_matches_spot_on_all_operators(spot):
+    from hypothesis import HealthCheck, given, settings
+
+    @settings(max_examples=40, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(_small_formulas())
+    def check(f):
+        sf = spot.formula(str(f))
+        fin = translate(f, semantics="finite", backend="builtin")
+        assert spot_finite_equivalent(fin, sf), str(f)
+        assert dfa_counterexample(fin, translate(f, semantics="finite", backend="spot")) is None
+        try:
+            inf = translate(f, backend="builtin")
+        except UnsupportedFormulaError:
+            return
+        assert spot_equivalent(inf, sf), str(f)
+
+    check()

@@ -11,6 +11,18 @@ from ltlrl.ltl import translate
 from ltlrl.product import LabelledMDP, ProductMDP, compose
 
 
+#: Büchi/parity automata need Spot (the builtin backend covers co-safe, safety and LTLf).
+def _has_spot() -> bool:
+    try:
+        import spot  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+requires_spot = pytest.mark.skipif(not _has_spot(), reason="needs Spot for Büchi/parity automata")
+
+
 def random_mdp(rng, n_states, n_actions, atoms="ab", p_label=0.35):
     P = np.zeros((n_states, n_actions, n_states))
     for s in range(n_states):
@@ -82,7 +94,8 @@ def check_against_reference(prod: ProductMDP, mdp, aut, violation):
 
 @pytest.mark.parametrize("method", ["full", "frontier"])
 @pytest.mark.parametrize("formula,semantics", [
-    ("F(a & F b)", "infinite"), ("G F a", "infinite"), ("F G a", "infinite"),
+    ("F(a & F b)", "infinite"), pytest.param("G F a", "infinite", marks=requires_spot),
+    pytest.param("F G a", "infinite", marks=requires_spot),
     ("a U b", "infinite"), ("G(a -> X !a)", "infinite"), ("F(a & F b) & G !c", "finite"),
     ("G a", "finite"), ("X[!] b", "finite"),
 ])

@@ -173,3 +173,63 @@ def test_large_chain_is_solved_exactly():
     i = np.arange(S)
     exact = (1 - r ** i) / (1 - r ** n)
     assert np.allclose(res.values, exact, atol=1e-10)
+
+
+def test_woodbury_update_equals_a_fresh_factorisation():
+    """The low-rank re-solve of policy iteration gives the same values as a new LU."""
+    from ltlrl.product.reachability import _BatchSolver
+
+    rng = np.random.default_rng(9)
+    S, A = 300, 3
+    T = random_csr(rng, S, A, k=4)
+    g = SparseGraph.from_transitions(T, A)
+    target = np.zeros(S, dtype=bool)
+    target[:10] = True
+    batch = np.arange(10, S)
+    local = np.full(S, -1)
+    local[batch] = np.arange(batch.size)
+    values = target.astype(float)
+    # a proper policy: every row leaves the batch with probability 0.05
+    T = (T * 0.95).tolil()
+    for r in range(S * A):
+        T[r, r % 10] += 0.05
+    g = SparseGraph.from_transitions(T.tocsr(), A)
+    policy = rng.integers(0, A, size=S)
+    solver = _BatchSolver(g, batch, local)
+    solver.solve(policy, values)
+    policy2 = policy.copy()
+    policy2[batch[[3, 50, 200]]] = (policy2[batch[[3, 50, 200]]] + 1) % A
+    x = solver.solve(policy2, values)
+    assert solver.factorisations == 1  # reused
+    fresh = _BatchSolver(g, batch, local).solve(policy2, values)
+    np.testing.assert_allclose(x, fresh, atol=1e-13)
+
+
+@pytest.mark.parametrize("min_batch", [1, 64, 100_000])
+def test_batched_policy_iteration_on_a_larger_sparse_mdp(min_batch):
+    """Several hundred states with end components, self-loops and many SCCs: topological
+    batches (of any size), the modified-policy-iteration warm-up and Woodbury re-solves must
+    all give the value-iteration fixpoint and a policy that achieves it."""
+    rng = np.random.default_rng(77)
+    S, A = 400, 3
+    rows, cols, vals = [], [], []
+    for r in range(S * A):
+        s = r // A
+        # mostly local moves (many SCCs along the index), a few long jumps and self-loops
+        cand = np.unique(np.clip(s + rng.integers(-3, 6, size=3), 0, S - 1))
+        if rng.random() < 0.1:
+            cand = np.array([s])
+        p = rng.dirichlet(np.ones(cand.size))
+        rows += [r] * cand.size
+        cols += cand.tolist()
+        vals += p.tolist()
+    T = sp.csr_matrix((vals, (rows, cols)), shape=(S * A, S))
+    g = SparseGraph.from_transitions(T, A)
+    target = np.zeros(S, dtype=bool)
+    target[-5:] = True
+    target[rng.choice(S, 8, replace=False)] = True
+    res = max_reachability(g, target, min_batch=min_batch)
+    vi = value_iteration(T, A, target, n=200_000)
+    np.testing.assert_allclose(res.values, vi, atol=1e-8)
+    np.testing.assert_allclose(evaluate_reachability(g, res.policy, target), res.values,
+                               atol=1e-9)

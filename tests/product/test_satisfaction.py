@@ -10,6 +10,18 @@ from ltlrl.product import LabelledMDP, compose, evaluate_policy, max_satisfactio
 from ltlrl.product.satisfaction import Satisfaction, solve_product, winning_states
 
 
+#: Büchi/parity automata need Spot (the builtin backend covers co-safe, safety and LTLf).
+def _has_spot() -> bool:
+    try:
+        import spot  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+requires_spot = pytest.mark.skipif(not _has_spot(), reason="needs Spot for Büchi/parity automata")
+
+
 def mdp_from(transitions, labels, initial=0):
     """``transitions[s][a] = {s': p}``."""
     S = len(transitions)
@@ -51,6 +63,7 @@ def test_retrying_reaches_the_goal_surely():
         assert sat.semantics == semantics
 
 
+@requires_spot
 def test_fractional_value_between_two_risky_actions():
     # s0 {}: a0 -> s1 {a} (absorbing) 0.5 / s2 {} (absorbing) 0.5
     #        a1 -> s3 {a} (absorbing) 0.2 / s2 0.3 / s0 0.5   (value 0.2 / 0.5 = 0.4)
@@ -67,6 +80,7 @@ def test_fractional_value_between_two_risky_actions():
     assert sat.probability == pytest.approx(0.4, abs=1e-12)
 
 
+@requires_spot
 def test_buchi_needs_the_right_action_inside_the_end_component():
     """{s0, s1} is one end component (s0 loops with a0, goes to s1 with a1; s1 returns).
     ``G F a`` has probability 1, but the action a0 of the component never visits ``a``:
@@ -83,6 +97,7 @@ def test_buchi_needs_the_right_action_inside_the_end_component():
     assert np.all((prod.mdp_state[visits[:, 20:]] == 1).sum(axis=1) >= 5)
 
 
+@requires_spot
 def test_parity_end_component_analysis():
     """``F G a`` (parity): states s0 {a} and s1 {} form an end component; only the
     sub-component {s0} with its self-loop a1 stays in ``a``."""
@@ -110,6 +125,7 @@ def test_finite_and_infinite_readings_differ():
     assert evaluate_policy(fin.product, fin.policy)[fin.product.initial] == pytest.approx(1.0)
 
 
+@requires_spot
 def test_random_policies_never_beat_the_optimum():
     rng = np.random.default_rng(4)
     for spec in ("F(a & F b)", "G F a", "F G a", "G(a -> F b)"):
@@ -138,3 +154,29 @@ def test_arguments_are_checked():
     sat = max_satisfaction(mdp, "G a")
     assert sat.probability == 1.0 and "infinite" in repr(sat)
     assert not sat.values.flags.writeable
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@requires_spot
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_states=st.integers(1, 7), n_actions=st.integers(1, 3),
+       spec=st.sampled_from(["F(a & F b)", "G F a", "F G a", "G(a -> F b)", "a U b", "G !b"]))
+def test_policy_achieves_the_value_and_beats_random_policies(seed, n_states, n_actions, spec):
+    rng = np.random.default_rng(seed)
+    P = rng.dirichlet(np.ones(n_states) * 0.4, size=(n_states, n_actions))
+    P[P < 0.05] = 0.0
+    P /= P.sum(axis=2, keepdims=True)
+    labels = [{x for x in "ab" if rng.random() < 0.4} for _ in range(n_states)]
+    mdp = LabelledMDP.from_dense(P, labels, 0, atoms={"a", "b"})
+    sat = max_satisfaction(mdp, spec)
+    np.testing.assert_allclose(evaluate_policy(sat.product, sat.policy), sat.values, atol=1e-9)
+    pi = rng.integers(0, n_actions, size=sat.product.n_states)
+    assert np.all(evaluate_policy(sat.product, pi) <= sat.values + 1e-9)
+
+
+def test_soft_violation_products_are_refused():
+    mdp = mdp_from([[{0: 1.0}]], [{"a"}])
+    with pytest.raises(ValueError, match="violation='sink'"):
+        solve_product(compose(mdp, translate("G !a"), violation="stay"))

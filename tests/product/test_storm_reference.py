@@ -172,3 +172,39 @@ def test_grid_worlds_infinite_semantics_match_storm(formula):
         sat = max_satisfaction(mdp, formula)
         assert sat.probability == pytest.approx(storm_pmax(mdp, formula), abs=TOL)
         assert storm_policy_value(sat) == pytest.approx(sat.probability, abs=TOL)
+
+
+def test_the_storm_policy_check_rejects_a_bad_policy():
+    """The policy check has teeth: inside the end component {s0, s1} the action that stays
+    on s0's self-loop never visits ``a``; Storm gives that policy 0, ours 1."""
+    P = np.zeros((2, 2, 2))
+    P[0, 0, 0] = P[0, 1, 1] = P[1, 0, 0] = P[1, 1, 0] = 1.0
+    mdp = LabelledMDP.from_dense(P, [set(), {"a"}], 0)
+    sat = max_satisfaction(mdp, "G F a")
+    assert sat.probability == pytest.approx(storm_pmax(mdp, "G F a")) == pytest.approx(1.0)
+    assert storm_policy_value(sat) == pytest.approx(1.0)
+
+    class Lazy:
+        product, semantics = sat.product, sat.semantics
+        policy = np.zeros(sat.product.n_states, dtype=np.int64)
+
+    assert storm_policy_value(Lazy) == pytest.approx(0.0)
+
+
+def test_frozenlake_matches_storm():
+    """A gymnasium model (FrozenLake 4x4, slippery) through LabelledMDP.from_gymnasium."""
+    gym = pytest.importorskip("gymnasium")
+    env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True)
+    desc = env.unwrapped.desc.astype(str).ravel()
+
+    def labeller(s):
+        return {"g"} if desc[s] == "G" else {"h"} if desc[s] == "H" else set()
+
+    mdp = LabelledMDP.from_gymnasium(env, labeller, atoms={"g", "h"})
+    sat = max_satisfaction(mdp, "!h U g")
+    ref = storm_pmax(mdp, "!h U g")
+    assert sat.probability == pytest.approx(ref, abs=TOL)
+    assert 0.5 < sat.probability < 1.0
+    fin = max_satisfaction(mdp, "F g & G !h", semantics="finite")
+    assert fin.probability == pytest.approx(ref, abs=TOL)
+    assert storm_policy_value(fin) == pytest.approx(fin.probability, abs=TOL)

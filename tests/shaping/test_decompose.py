@@ -235,3 +235,36 @@ def test_quoted_atom_names_round_trip():
     cubes = minimal_dnf(np.array([False, True]), ["door open"])
     assert cubes == ['"door open"']
     assert parse(cubes[0]).atoms == frozenset({"door open"})
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(min_value=1, max_value=4).flatmap(
+    lambda k: st.tuples(st.just(k), st.lists(st.booleans(), min_size=1 << k,
+                                             max_size=1 << k))))
+def test_minimal_dnf_is_a_cover_by_prime_implicants(case):
+    k, bits = case
+    atoms = [f"p{i}" for i in range(k)]
+    truth = np.array(bits, dtype=bool)
+    cubes = minimal_dnf(truth, atoms)
+
+    def holds(cube, m):
+        if cube == "true":
+            return True
+        for lit in cube.split(" & "):
+            neg = lit.startswith("!")
+            i = int(lit.lstrip("!")[1:])
+            if bool(m >> i & 1) == neg:
+                return False
+        return True
+
+    got = np.array([any(holds(c, m) for c in cubes) for m in range(1 << k)])
+    assert np.array_equal(got, truth)
+    for c in cubes:  # prime: dropping any literal covers a false point
+        lits = [] if c == "true" else c.split(" & ")
+        for j in range(len(lits)):
+            wider = " & ".join(lits[:j] + lits[j + 1:]) or "true"
+            assert any(holds(wider, m) and not truth[m] for m in range(1 << k))

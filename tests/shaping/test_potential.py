@@ -115,3 +115,38 @@ def test_wrapper_over_a_product_table():
         PotentialShapingWrapper(Chain(), np.zeros(3), gamma=0.9, product=FakeProduct())
     with pytest.raises(ValueError, match="Expected a callable potential"):
         PotentialShapingWrapper(Chain(), np.zeros(5), gamma=0.9)
+
+
+@pytest.mark.parametrize("violation", ["terminate", "penalty"])
+def test_wrapper_over_product_env_on_the_chapter4_world(violation):
+    """Over ProductEnv (same automaton as the product) the wrapper adds exactly
+    gamma * phi(s', q') - phi(s, q) with phi = critic_init, and the shaped returns telescope."""
+    from ltlrl.envs import GridWorldEnv, chapter4_world
+    from ltlrl.envs.chapter4 import CHAPTER4_TASK
+    from ltlrl.ltl import translate
+    from ltlrl.product import ProductEnv
+    from ltlrl.product.compose import compose
+    from ltlrl.shaping import critic_init
+
+    grid = chapter4_world()
+    aut = translate(CHAPTER4_TASK, semantics="finite")
+    product = compose(grid.to_mdp(), aut, violation="sink" if violation == "terminate"
+                      else "stay")
+    phi = critic_init(product, gamma=0.9)
+    kw = {"penalty": -5.0} if violation == "penalty" else {}
+    base = ProductEnv(GridWorldEnv(grid=grid), aut, violation=violation, accept_reward=10.0,
+                      **kw)
+    env = PotentialShapingWrapper(base, phi, gamma=0.9, product=product)
+    rng = np.random.default_rng(1)
+    for episode in range(3):
+        obs, _ = env.reset(seed=episode)
+        assert env._last == phi[product.index(*obs)]
+        total = raw = 0.0
+        for t in range(200):
+            obs, r, term, trunc, info = env.step(int(rng.integers(4)))
+            total += 0.9 ** t * r
+            raw += 0.9 ** t * info["unshaped_reward"]
+            if term or trunc:
+                break
+        tail = 0.0 if term else 0.9 ** (t + 1) * env._last
+        assert total == pytest.approx(raw - phi[product.initial] + tail)
