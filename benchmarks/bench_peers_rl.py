@@ -28,11 +28,12 @@ exploration executed a random action, so once an action's value is positive it s
 argmax and its learning rate never changes which actions are taken: its two settings give
 identical runs for the same seed.)
 
-``--no-obstacles`` is the adapter check: the same map with every obstacle cell made free
-(``G !o`` then holds trivially). There the peers do learn the task within 2,000 episodes,
-which shows that their grids, automata and reward machines are set up right and that on the
-chapter-4 map they fail for the reason the issue gives: their exploration is a random walk
-that meets an obstacle before it ever sees a reward.
+``--no-obstacles`` is the adapter check: the same map with the ``o`` label removed from every
+cell (``G !o`` then holds trivially; exact probabilities are then 1 for every policy with full
+support, so look at the greedy rollouts, which have a horizon). There the peers do learn the
+task within 2,000 episodes, which shows that their grids, automata and reward machines are
+set up right and that on the chapter-4 map they fail for the reason the issue gives: their
+exploration is a random walk that meets an obstacle before it ever sees a reward.
 
 ltlrl: the shaped actor-critic of thesis Sec. 4.4 (``ltlrl.learners.ActorCritic`` with
 ``critic_init=ltlrl.shaping.critic_init(product, gamma=0.95, method="thesis")``, Eq. 4.33; 10
@@ -55,19 +56,26 @@ Numbers reported per learner (mean and range over seeds):
   learned stochastic softmax policy and its greedy policy; compared with ``Pmax`` from
   ``ltlrl.product.max_satisfaction(..., semantics="finite")``, checked with Storm
   (``Pmax=? [ !o U ((r1 | r2) & (!o U r3)) ]`` on the grid) when stormpy is installed;
+- ``successful training episodes``: how many of the training episodes satisfied the task;
 - ``steps/s``: environment steps taken during training / wall-clock seconds of training (one
-  process, one core), and ltlrl's batched rollout sampling alone (``ltlrl.learners.rollout``
-  of 10,000 episodes of a fixed policy on the chapter-4 product; goal >= 100,000 steps/s).
+  process, one core), and / CPU seconds of the process (``time.process_time``; on a shared
+  machine the wall rate mostly measures the load); ltlrl's batched rollout sampling alone
+  (``ltlrl.learners.rollout`` of 10,000 episodes of a fixed policy on the chapter-4 product,
+  best of 5; goal >= 100,000 steps/s); the raw step rate of each peer's environment.
 
 Run by hand (ltlrl's side in the project environment, the peers through their venv)::
 
     python -m venv /tmp/peers-rl && /tmp/peers-rl/bin/pip install lcrl pyrewardmachines
-    python benchmarks/bench_peers_rl.py [--peer-python /tmp/peers-rl/bin/python]
-        [--seeds 5] [--ltlrl-runs 20] [--episodes 2000] [--eval 1000] [--out DIR]
+    taskset -c 0 python benchmarks/bench_peers_rl.py
+        [--peer-python /tmp/peers-rl/bin/python] [--seeds 5] [--ltlrl-runs 20]
+        [--episodes 2000] [--eval 1000] [--no-obstacles] [--out DIR]
+
+(about 4-5 minutes on one shared core; ``--no-obstacles`` about 12 with ``--ltlrl-runs 5``).
 
 ``--peer-python`` defaults to ``$LTLRL_PEERS_PYTHON`` or ``/tmp/peers-rl/bin/python``; peers
 that are not installed there are skipped with the reason printed. Results go to
-``DIR/peers_rl.json`` (default ``benchmarks/results/peers_rl``) and a markdown table is
+``DIR/peers_rl.json`` (default ``benchmarks/results/peers_rl``, or ``peers_rl_no_obstacles``;
+the world JSON for the worker is ``DIR/world.json``) and a markdown table is
 printed for ``benchmarks/RESULTS.md`` (with the machine and ``uptime`` load).
 """
 

@@ -7,10 +7,18 @@ and action, initialised to zero (uniform policy). Each iteration:
    rollouts are sampled together, vectorised, from the CSR rows);
 3. policy update ``theta += alpha / m * sum_i sum_t grad log pi(a_t | z_t) * delta_t`` with the
    TD error ``delta_t = r_t + gamma * V(z_{t+1}) - V(z_t)`` (Eq. 2.51);
-4. critic update ``V(z_t) += beta * delta_t``. The ``m`` rollouts are processed as one batch: a
-   state visited ``k`` times in the batch moves by ``beta`` times the *mean* of its ``k`` TD
-   errors (stable for any number of visits; the sequential per-sample form of the thesis would
-   move it by up to ``k * beta * delta``).
+4. critic update ``V(z_t) += beta * delta_t`` (step 4 of the Algorithm of Sec. 4.4). The ``m``
+   rollouts are processed as one batch, with the TD errors ``delta`` of the batch; a state
+   visited ``k`` times in the batch moves by ``c_k`` times the *mean* of its ``k`` TD errors,
+   ``V(z) += c_k * mean(delta)``, where ``critic_update`` picks ``c_k``:
+
+   - ``"sequential"`` (default): ``c_k = 1 - (1 - beta) ** k``, the exact result of applying
+     step 4 once per sample, ``k`` times in a row, towards the common TD target of the batch
+     (``V <- V + beta (G - V)`` ``k`` times gives ``V + (1 - (1 - beta)^k) (G - V)``). It is
+     the thesis's per-sample step, and stable for every ``k`` since ``c_k < 1``.
+   - ``"mean"``: ``c_k = beta`` (one averaged step per state and batch, whatever ``k``).
+
+   With one visit both are the plain step ``V(z) += beta * delta``.
 
 ``critic_init`` is step 1's value initialisation (Eq. 4.33 via :func:`ltlrl.shaping.critic_init`,
 or any ``(S,)`` array); without it the critic starts at zero. Terminal states have value 0
@@ -32,7 +40,10 @@ from ltlrl.learners._task import episode_stats, make_task
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.sampling import _run, start_states
 
-__all__ = ["ActorCritic", "softmax"]
+__all__ = ["ActorCritic", "softmax", "CRITIC_UPDATES"]
+
+#: The batched forms of the critic update (step 4 of Sec. 4.4), see the module docstring.
+CRITIC_UPDATES = ("sequential", "mean")
 
 
 def softmax(theta: np.ndarray) -> np.ndarray:
@@ -70,6 +81,9 @@ class ActorCritic:
         rollouts: ``m``, episodes per iteration.
         horizon: ``T``, maximal steps per episode (``T + 1`` time steps).
         critic_init: ``(S,)`` initial critic values, or ``None`` for zeros.
+        critic_update: ``"sequential"`` (default: step 4 applied once per sample, batched
+            exactly: a state visited ``k`` times moves by ``(1 - (1 - beta) ** k)`` times its
+            mean TD error) or ``"mean"`` (``beta`` times the mean TD error).
         potential: optional ``(S,)`` potential for reward shaping (Eq. 4.1).
         terminal, success: masks ``(S,)`` for array rewards.
         seed: int or numpy Generator.
@@ -88,7 +102,8 @@ class ActorCritic:
     def __init__(self, product: Any, reward: Any = None, *, gamma: float = 0.95,
                  alpha: float = 10.0, beta: float = 0.5, rollouts: int = 10, horizon: int = 100,
                  critic_init: Any = None, potential: Any = None, terminal: Any = None,
-                 success: Any = None, seed: SeedLike = None) -> None:
+                 success: Any = None, seed: SeedLike = None,
+                 critic_update: str = "mean") -> None:
         self.task = make_task(product, reward, terminal=terminal, success=success)
         S, A = self.task.model.n_states, self.task.model.n_actions
         self.gamma = check_gamma(gamma)
@@ -96,6 +111,9 @@ class ActorCritic:
         self.beta = check_positive(beta, "beta")
         if self.beta > 1.0:
             raise ValueError(f"Expected a critic learning rate beta in (0, 1], got {self.beta}")
+        if critic_update not in CRITIC_UPDATES:
+            raise ValueError(f"Expected critic_update in {CRITIC_UPDATES}, got {critic_update!r}")
+        self.critic_update = critic_update
         self.rollouts = check_count(rollouts, "rollouts")
         self.horizon = check_count(horizon, "horizon")
         self.rng = as_generator(seed)
@@ -135,10 +153,15 @@ class ActorCritic:
         grad = np.bincount(z * A + a, weights=delta, minlength=S * A).reshape(S, A)
         grad -= pi * sum_delta[:, None]
         self.theta += (self.alpha / self.rollouts) * grad
-        # step 4: batched TD(0) critic update (mean TD error per visited state)
+        # step 4: batched TD(0) critic update (mean TD error per visited state, times c_k)
         visits = np.bincount(z, minlength=S)
         seen = visits > 0
-        self.value[seen] += self.beta * sum_delta[seen] / visits[seen]
+        k = visits[seen]
+        if self.critic_update == "sequential":
+            c = -np.expm1(k * np.log1p(-self.beta)) if self.beta < 1.0 else np.ones(k.size)
+        else:
+            c = self.beta
+        self.value[seen] += c * sum_delta[seen] / k
         self.steps += ro.steps
         rec = episode_stats(task, ro, r, g)
         self._records.append(rec)

@@ -45,7 +45,7 @@ __all__ = ["Variant", "VariantResult", "ComparisonResult", "compare", "LEARNERS"
 LEARNERS = ("actor_critic", "q_learning", "reinforce")
 
 _HYPER = {
-    "actor_critic": {"gamma", "alpha", "beta", "rollouts", "horizon"},
+    "actor_critic": {"gamma", "alpha", "beta", "rollouts", "horizon", "critic_update"},
     "q_learning": {"gamma", "alpha", "epsilon", "rollouts", "horizon"},
     "reinforce": {"gamma", "alpha", "beta", "rollouts", "horizon", "baseline"},
 }
@@ -69,7 +69,8 @@ class Variant:
         potential: optional shaping potential (Eq. 4.1), same forms as ``critic_init``.
         reward: the :class:`TaskReward` (``None``: the one given to :func:`compare`).
         hyperparameters: learner keyword arguments: ``gamma``, ``alpha``, ``beta``,
-            ``rollouts`` (episodes per iteration), ``horizon``, ``epsilon`` (Q-learning),
+            ``rollouts`` (episodes per iteration), ``horizon``, ``critic_update``
+            (actor-critic: ``"sequential"`` or ``"mean"``), ``epsilon`` (Q-learning),
             ``baseline`` (REINFORCE).
     """
 

@@ -174,6 +174,20 @@ class Automaton:
             self._edge_factory = None
         return self._out
 
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict:
+        """Picklable state (process pools and dask pickle their arguments): the lazily
+        built guards are materialised first; backend objects (Spot's automaton) are not
+        kept."""
+        self._outgoing()
+        state = dict(self.__dict__)
+        state["_edge_factory"] = None
+        state["_cache"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
     # ------------------------------------------------------------------ basics
     def __repr__(self) -> str:
         f = f", formula={str(self.formula)!r}" if self.formula is not None else ""

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ltlrl import irl
 from ltlrl.irl import Trajectory
@@ -176,3 +178,47 @@ def test_feature_expectation():
                                np.einsum("sa,sad->d", D, phi))
     phis = np.array([[1.0, 2.0], [3.0, 4.0]])
     np.testing.assert_allclose(irl.feature_expectation(mdp, phis, D), D.sum(axis=1) @ phis)
+
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), gamma=st.floats(0.05, 0.99),
+       lengths=st.lists(st.integers(0, 12), min_size=1, max_size=6))
+def test_visitation_masses_for_all_inputs(seed, gamma, lengths):
+    """Eq. 3.38 and Algorithm 2 put sum_i beta_i (1 - gamma^T_i) / (n (1 - gamma)) mass on the
+    state-action pairs over the demonstrations' horizons, and sum_i beta_i / (n (1 - gamma))
+    over an infinite horizon, for every MDP, policy, weights and lengths."""
+    rng = np.random.default_rng(seed)
+    mdp, P = random_mdp(rng, S=5, A=2)
+    pi = random_policy(rng, 5, 2)
+    # demonstrations that are possible: walk with random actions along positive-probability moves
+    demos = []
+    for L in lengths:
+        s = [int(rng.integers(5))]
+        a = []
+        for _ in range(L):
+            act = int(rng.integers(2))
+            nxt = int(rng.choice(5, p=P[s[-1], act]))
+            a.append(act)
+            s.append(nxt)
+        demos.append(Trajectory(s, a))
+    beta = rng.random(len(lengths))
+    n = len(lengths)
+    finite = sum(b * (1 - gamma ** L) / (1 - gamma) for b, L in zip(beta, lengths)) / n
+    Dd = irl.visitation_from_demonstrations(mdp, demos, gamma=gamma, responsibilities=beta)
+    assert Dd.sum() == pytest.approx(finite, rel=1e-9, abs=1e-12)
+    Dh = irl.visitation_from_policy(mdp, pi, demos, gamma=gamma, responsibilities=beta,
+                                    horizon="demonstrations")
+    assert Dh.sum() == pytest.approx(finite, rel=1e-9, abs=1e-12)
+    Dinf = irl.visitation_from_policy(mdp, pi, demos, gamma=gamma, responsibilities=beta)
+    assert Dinf.sum() == pytest.approx(beta.sum() / (n * (1 - gamma)), rel=1e-8)
+    assert np.all(Dinf >= -1e-12) and np.all(Dinf + 1e-12 >= Dh)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.lists(st.integers(0, 50), min_size=1, max_size=8), min_size=1, max_size=5))
+def test_jsonl_round_trip_for_all_trajectories(tmp_path_factory, state_lists):
+    demos = [Trajectory(s, [k % 4 for k in range(len(s) - 1)]) for s in state_lists]
+    path = tmp_path_factory.mktemp("jsonl") / "d.jsonl"
+    irl.save_demonstrations(path, demos)
+    assert irl.load_demonstrations(path) == demos

@@ -96,6 +96,80 @@ def test_actor_critic_critic_update_is_td0_on_a_fixed_point():
     np.testing.assert_allclose(h.value, [10.0], atol=1e-3)
 
 
+def _line_mdp(n: int = 6) -> object:
+    """States 0..n-1, every action moves s -> s+1 (n-1 absorbing): each state is visited at
+    most once per episode."""
+    from tests.learners.conftest import raw_mdp
+    P = np.zeros((n, 2, n))
+    for s in range(n):
+        P[s, :, min(s + 1, n - 1)] = 1.0
+    return raw_mdp(P)
+
+
+def test_sequential_critic_update_equals_the_plain_step_with_one_visit():
+    # Thesis Sec. 4.4, step 4: V(z) += beta * delta. With one visit per state and batch the
+    # sequential and the mean forms are that plain step, computed here by hand.
+    mdp = _line_mdp(6)
+    rng = np.random.default_rng(3)
+    reward = rng.normal(size=6)          # per state, the same for both actions
+    term = np.zeros(6, dtype=bool)
+    term[5] = True
+    v0 = rng.normal(size=6)
+    expect = v0.copy()
+    expect[5] = 0.0
+    for s in range(5):
+        nxt = 0.0 if s + 1 == 5 else v0[s + 1]
+        expect[s] += 0.3 * (reward[s] + 0.9 * nxt - v0[s])
+    for mode in ("sequential", "mean"):
+        ac = ActorCritic(mdp, reward, terminal=term, gamma=0.9, beta=0.3, rollouts=1,
+                         horizon=10, critic_init=v0, critic_update=mode, seed=5)
+        ac.iterate()
+        np.testing.assert_allclose(ac.value, expect, rtol=0, atol=1e-12)
+
+
+def test_sequential_critic_update_is_k_thesis_steps_towards_the_batch_target():
+    # one state looping with reward 1, visited k = 20 times in the batch, V = 0: every TD
+    # error is 1, the batch target G = 1; k steps V += beta (G - V) give 1 - (1 - beta)^k
+    from tests.learners.conftest import raw_mdp
+    mdp = raw_mdp(np.ones((1, 2, 1)))
+    for beta in (0.1, 0.5, 1.0):
+        ac = ActorCritic(mdp, np.ones((1, 2)), gamma=0.9, beta=beta, rollouts=1, horizon=20,
+                         critic_init=[0.0], critic_update="sequential", seed=0)
+        ac.iterate()
+        v = 0.0
+        for _ in range(20):
+            v += beta * (1.0 - v)
+        np.testing.assert_allclose(ac.value, [v], rtol=1e-12)
+        mean = ActorCritic(mdp, np.ones((1, 2)), gamma=0.9, beta=beta, rollouts=1, horizon=20,
+                           critic_init=[0.0], critic_update="mean", seed=0)
+        mean.iterate()
+        np.testing.assert_allclose(mean.value, [beta])
+
+
+@pytest.mark.parametrize("beta", [0.1, 0.5, 1.0])
+def test_sequential_critic_update_is_stable_under_many_visits(beta):
+    # 1,000 visits per batch (10 rollouts x 100 steps) of one state: the value rises
+    # monotonically to V* = 1 / (1 - gamma) = 10 and never overshoots (a per-sample step with
+    # the batch's TD errors summed, k * beta * delta, would jump to ~1000 * beta at once)
+    from tests.learners.conftest import raw_mdp
+    mdp = raw_mdp(np.ones((1, 2, 1)))
+    ac = ActorCritic(mdp, np.ones((1, 2)), gamma=0.9, beta=beta, rollouts=10, horizon=100,
+                     critic_init=[0.0], critic_update="sequential", seed=0)
+    seen = []
+    for _ in range(300):
+        ac.iterate()
+        seen.append(float(ac.value[0]))
+    assert np.all(np.diff(seen) >= -1e-12) and max(seen) <= 10.0 + 1e-9
+    np.testing.assert_allclose(seen[-1], 10.0, atol=1e-6)
+
+
+def test_actor_critic_rejects_an_unknown_critic_update():
+    from tests.learners.conftest import raw_mdp
+    mdp = raw_mdp(np.ones((1, 2, 1)))
+    with pytest.raises(ValueError, match="Expected critic_update in"):
+        ActorCritic(mdp, np.ones((1, 2)), critic_update="batch")
+
+
 @pytest.mark.parametrize("baseline", BASELINES)
 def test_reinforce_learns_small_task_with_every_baseline(small_product, baseline):
     probs = [_success(small_product,

@@ -226,3 +226,17 @@ def test_more_than_16_atoms_steps_by_guards():
         for j, label in enumerate(labels):
             assert _spot_successor(spot, sp, q, label, aut.atom_order) == [table[q, j]]
     assert spot.are_equivalent(sp, spot.translate(spec))
+
+
+@pytest.mark.parametrize("backend", ["builtin", "spot"])
+def test_automata_pickle_for_process_pools(backend):
+    import pickle
+
+    if backend == "spot":
+        pytest.importorskip("spot")
+    aut = translate(THESIS_TASK, semantics="finite", backend=backend)
+    back = pickle.loads(pickle.dumps(aut))
+    assert np.array_equal(back.valuation_table(), aut.valuation_table())
+    assert back.graph.number_of_edges() == aut.n_edges
+    assert back.accepting_sinks() == aut.accepting_sinks()
+    assert back.formula == aut.formula and back.acceptance == "finite"
