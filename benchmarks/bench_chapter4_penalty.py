@@ -54,6 +54,13 @@ CANDIDATES: dict[str, dict] = {
     "seq beta0.05 gamma0.9": {**SEQ, "beta": 0.05, "gamma": 0.9},
     "seq beta0.05 alpha20": {**SEQ, "beta": 0.05, "alpha": 20.0},
     "mean beta0.05": {**SEQ, "beta": 0.05, "critic_update": "mean"},
+    "seq beta0.05 T200": {**SEQ, "beta": 0.05, "horizon": 200},
+    "seq beta0.05 alpha5": {**SEQ, "beta": 0.05, "alpha": 5.0},
+    "seq beta0.03 alpha5": {**SEQ, "beta": 0.03, "alpha": 5.0},
+    "seq beta0.05 alpha3": {**SEQ, "beta": 0.05, "alpha": 3.0},
+    "seq beta0.05 alpha5 gamma0.9": {**SEQ, "beta": 0.05, "alpha": 5.0, "gamma": 0.9},
+    "seq beta0.05 alpha2": {**SEQ, "beta": 0.05, "alpha": 2.0},
+    "seq beta0.1 alpha3": {**SEQ, "beta": 0.1, "alpha": 3.0},
 }
 
 _TASKS: dict[str, tuple] = {}

@@ -90,7 +90,9 @@ def spot_equivalent(aut: Automaton, spot_formula) -> bool:
     import spot
 
     ours = spot.automaton(aut.to_hoa())
-    return spot.are_equivalent(ours, spot.translate(spot_formula))
+    # spot.translate simplifies the formula object it is given *in place* (for infinite
+    # words), so hand it a copy: the caller may still need the formula as written.
+    return spot.are_equivalent(ours, spot.translate(spot.formula(str(spot_formula))))
 
 
 def spot_finite_equivalent(aut: Automaton, spot_formula) -> bool:
@@ -102,5 +104,5 @@ def spot_finite_equivalent(aut: Automaton, spot_formula) -> bool:
     while alive in aut.atoms:
         alive += "_"
     ours = spot.automaton(lift_finite_to_buchi_hoa(aut, alive))
-    ref = spot.translate(spot.from_ltlf(spot_formula, alive))
+    ref = spot.translate(spot.from_ltlf(spot.formula(str(spot_formula)), alive))
     return spot.are_equivalent(ours, ref)
