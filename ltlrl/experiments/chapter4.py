@@ -151,7 +151,13 @@ def _value_figure(grid: Any, product: Any, initial: np.ndarray, learned: np.ndar
         plot_gridworld(grid, values=_cell_values(product, learned, q), ax=axes[0, 1],
                        title="(b) learned value (mean over the shaped runs)",
                        value_label="V(s, q)")
+    for ax in axes[0]:
+        ax.set_xlabel("x")
     fig.suptitle(title, fontsize=10)
+    fig.text(0.5, -0.05, "Cells: x column from the left, y row from the bottom. Blank cells have "
+             "no product state (s, q) for this automaton state: obstacles (entered only as "
+             "violating copies or not at all) and the cells that complete the subtask.",
+             ha="center", va="top", fontsize=8, wrap=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)

@@ -65,10 +65,13 @@ VARIANTS = ("shaped", "unshaped", "product", "potential", "q-learning")
 DEFAULT_VARIANTS = ("shaped", "unshaped")
 #: Iterations of 10 episodes: 2,000 episodes per run.
 DEFAULT_ITERATIONS = 200
-#: Actor-critic hyperparameters of every actor-critic variant (tuned on the chapter-4 world:
-#: see docs/chapter4.md; these are ltlrl.learners.ActorCritic's defaults, spelled out so that
-#: results.json / details.json record them).
-AC_HYPERPARAMETERS = {"gamma": 0.95, "alpha": 10.0, "beta": 0.5, "rollouts": 10, "horizon": 100}
+#: Actor-critic hyperparameters of every actor-critic variant, in both reward settings (chosen
+#: on the chapter-4 world with seed 0 and confirmed on seed 1000: see docs/chapter4.md,
+#: section 6; these are ltlrl.learners.ActorCritic's defaults, spelled out so that
+#: results.json / details.json record them). ``critic_update="sequential"`` is step 4 of
+#: Sec. 4.4 applied once per sample (batched exactly).
+AC_HYPERPARAMETERS = {"gamma": 0.95, "alpha": 3.0, "beta": 0.05, "rollouts": 10, "horizon": 100,
+                      "critic_update": "sequential"}
 #: Q-learning hyperparameters (epsilon-greedy, same budget and discount).
 QL_HYPERPARAMETERS = {"gamma": 0.95, "alpha": 0.5, "epsilon": 0.1, "rollouts": 10,
                       "horizon": 100}

@@ -17,84 +17,26 @@ import numpy as np
 import scipy.sparse as sp
 
 from ltlrl.irl.trajectories import Trajectory, as_trajectories
+from ltlrl.learners._common import (Model, SeedLike, as_generator, check_count, check_mdp,
+                                    check_positive)
+from ltlrl.learners._common import check_gamma as _check_gamma
 
-SeedLike = int | np.random.Generator | np.random.SeedSequence | None
+__all__ = ["LOG_FLOOR", "Model", "SeedLike", "as_generator", "check_count", "check_gamma",
+           "check_mdp", "check_positive", "Features", "Demos", "pack_demos",
+           "discounted_counts", "check_responsibilities", "log_policy"]
 
 #: Probabilities below this are treated as 0 when taking logs of policies.
 LOG_FLOOR = 1e-300
 
-
-def as_generator(seed: SeedLike) -> np.random.Generator:
-    """``np.random.default_rng(seed)`` with a clear error for anything else."""
-    if isinstance(seed, (bool, np.bool_)):
-        raise ValueError(f"Expected an int, a numpy Generator or None as seed, got {seed!r}")
-    if seed is None or isinstance(seed, (int, np.integer, np.random.Generator,
-                                         np.random.SeedSequence)):
-        return np.random.default_rng(seed)
-    raise ValueError(f"Expected an int, a numpy Generator or None as seed, got "
-                     f"{type(seed).__name__}")
+# The MDP-shape validation (``check_mdp``: attributes, CSR shape ``(S*A, S)``, rows that are
+# distributions, the initial state), seeds and number checks are those of
+# ``ltlrl.learners._common``: the IRL algorithms hand the checked ``Model`` straight to
+# ``ltlrl.learners.soft_value_iteration``, which then does not validate it again.
 
 
 def check_gamma(gamma: Any, *, allow_one: bool = True) -> float:
-    if isinstance(gamma, (bool, np.bool_)) or not isinstance(gamma, (int, float, np.integer,
-                                                                      np.floating)):
-        raise ValueError(f"Expected a discount factor gamma in (0, 1], got {gamma!r}")
-    g = float(gamma)
-    if not (0.0 < g <= 1.0) or (not allow_one and g == 1.0):
-        rng = "(0, 1]" if allow_one else "(0, 1)"
-        raise ValueError(f"Expected a discount factor gamma in {rng}, got {g}")
-    return g
-
-
-def check_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                      np.floating)):
-        raise ValueError(f"Expected a {'non-negative' if allow_zero else 'positive'} number for "
-                         f"{name}, got {value!r}")
-    v = float(value)
-    ok = (v >= 0 if allow_zero else v > 0) and np.isfinite(v)
-    if not ok:
-        raise ValueError(f"Expected a {'non-negative' if allow_zero else 'positive'} number for "
-                         f"{name}, got {v}")
-    return v
-
-
-def check_count(value: Any, name: str, *, minimum: int = 1) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"Expected an integer {name} >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"Expected an integer {name} >= {minimum}, got {value}")
-    return int(value)
-
-
-@dataclass(frozen=True)
-class Model:
-    """Arrays of an MDP-like object: ``S``, ``A``, CSR ``P`` ``(S*A, S)``."""
-
-    n_states: int
-    n_actions: int
-    P: sp.csr_matrix
-
-
-def check_mdp(mdp: Any) -> Model:
-    """Check the attributes of an MDP-like object (the full validation is the MDP's own)."""
-    for attr in ("n_states", "n_actions", "transitions"):
-        if not hasattr(mdp, attr):
-            raise ValueError(f"Expected an MDP-like object with n_states, n_actions, transitions "
-                             f"and initial (a LabelledMDP or ProductMDP), got "
-                             f"{type(mdp).__name__} without {attr!r}")
-    S, A = mdp.n_states, mdp.n_actions
-    for name, v in (("n_states", S), ("n_actions", A)):
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise ValueError(f"Expected a positive integer mdp.{name}, got {v!r}")
-    S, A = int(S), int(A)
-    T = mdp.transitions
-    if not sp.issparse(T) or T.shape != (S * A, S):
-        raise ValueError(f"Expected mdp.transitions as a scipy.sparse matrix of shape "
-                         f"(S*A, S) = ({S * A}, {S}), got "
-                         f"{getattr(T, 'shape', type(T).__name__)}")
-    P = T if (sp.isspmatrix_csr(T) and T.dtype == np.float64) else sp.csr_matrix(T, dtype=np.float64)
-    return Model(S, A, P)
+    """A discount factor in ``(0, 1]`` (the IRL discounts are positive)."""
+    return _check_gamma(gamma, allow_one=allow_one, allow_zero=False)
 
 
 class Features:
@@ -274,12 +216,3 @@ def check_responsibilities(responsibilities: Any, n: int) -> tuple[np.ndarray, b
 def log_policy(policy: np.ndarray) -> np.ndarray:
     """``log pi`` with zeros mapped to ``log(1e-300)`` (finite)."""
     return np.log(np.maximum(policy, LOG_FLOOR))
-
-
-def soft_vi():
-    """``ltlrl.learners.soft_value_iteration`` (imported lazily)."""
-    try:
-        from ltlrl.learners import soft_value_iteration
-    except ImportError:  # pragma: no cover - until the learners package exports it
-        from ltlrl.learners.dp import soft_value_iteration
-    return soft_value_iteration

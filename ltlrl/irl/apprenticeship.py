@@ -116,7 +116,8 @@ def _max_margin(points: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, flo
 def apprenticeship(mdp: Any, features: Any, demos: Any, *, gamma: float,
                    method: str = "projection", epsilon: float | None = None,
                    max_iter: int = 100, horizon: Any = None, terminal: Any = None,
-                   seed: SeedLike = None, progress: bool = True) -> ApprenticeshipResult:
+                   seed: SeedLike = None, progress: bool = True,
+                   warm_start: bool = True) -> ApprenticeshipResult:
     """Apprenticeship learning (Abbeel and Ng; thesis Sec. 2.4, Eqs. 2.57-2.63).
 
     Args:
@@ -135,6 +136,8 @@ def apprenticeship(mdp: Any, features: Any, demos: Any, *, gamma: float,
         terminal: optional terminal-state mask.
         seed: for the random ``w^(0)``.
         progress: tqdm progress bar.
+        warm_start: start each value iteration from the previous RL step's values (default;
+            the values are within the tolerance ``1e-10`` of ``V*`` either way).
 
     Returns:
         :class:`ApprenticeshipResult`.
@@ -152,10 +155,14 @@ def apprenticeship(mdp: Any, features: Any, demos: Any, *, gamma: float,
     eps = (1e-3 * max(1.0, float(np.linalg.norm(mu_e))) if epsilon is None
            else check_positive(epsilon, "epsilon"))
 
+    warm: list[np.ndarray] = []            # values of the previous RL step (warm start)
+
     def rl(w: np.ndarray) -> np.ndarray:
         nrm = float(np.linalg.norm(w))
         r = prob.features.reward(w / nrm if nrm > 0 else w)
-        res = value_iteration(mdp, r, gamma=prob.gamma, terminal=prob._terminal_arg, tol=1e-10)
+        res = value_iteration(prob.model, r, gamma=prob.gamma, terminal=prob._terminal_arg,
+                              tol=1e-10, v0=warm[-1] if warm and warm_start else None)
+        warm[:] = [res.v]
         pol = np.zeros((S, A))
         pol[np.arange(S), res.policy] = 1.0
         return pol

@@ -31,6 +31,8 @@ from tqdm.auto import tqdm
 
 from ltlrl.irl._common import (SeedLike, as_generator, check_count, check_positive)
 from ltlrl.irl.maxent import IRLProblem
+from ltlrl.irl.proposals import (MERGE_GRACE, check_new_cluster, dissolve_clusters,
+                                 propose_new_cluster)
 
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
@@ -81,7 +83,8 @@ def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
           temperature: float = 1.0, max_iter: int = 100, m_steps: int = 3,
           step_size: float = 0.5, m_step: str = "maxent", tol: float = 1e-5,
           prior_scale: float = 1.0, horizon: Any = "demonstrations", terminal: Any = None,
-          vi_tol: float = 1e-6, seed: SeedLike = None, progress: bool = True) -> ClusteringResult:
+          vi_tol: float = 1e-6, seed: SeedLike = None, progress: bool = True,
+          warm_start: bool = True) -> ClusteringResult:
     """Parametric behaviour-clustering IRL: EM with ``K`` clusters (Algorithm 3).
 
     Initialisation: ``theta_j ~ N(0, prior_scale^2 I)`` (line 3), ``Psi = 1/K`` (line 4).
@@ -106,12 +109,15 @@ def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
         prior_scale: standard deviation of the random initial ``theta_j``.
         seed: int or Generator.
         progress: tqdm progress bar.
+        warm_start: start each soft VI from the soft values of the nearest ``theta`` solved
+            before (the same cluster's previous one; default). The result agrees with
+            ``warm_start=False`` to within ``vi_tol``, with fewer sweeps.
 
     Returns:
         :class:`ClusteringResult` (``history["log_likelihood"]`` is non-decreasing).
     """
     prob = IRLProblem(mdp, features, demos, gamma=gamma, temperature=temperature,
-                      horizon=horizon, terminal=terminal, vi_tol=vi_tol)
+                      horizon=horizon, terminal=terminal, vi_tol=vi_tol, warm_start=warm_start)
     rng = as_generator(seed)
     K = check_count(n_clusters, "n_clusters")
     max_iter = check_count(max_iter, "max_iter")
@@ -171,7 +177,8 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                         tol: float = 1e-5,
                         horizon: Any = "demonstrations", terminal: Any = None,
                         vi_tol: float = 1e-6, seed: SeedLike = None,
-                        progress: bool = True) -> ClusteringResult:
+                        progress: bool = True, new_cluster: str = "prior",
+                        proposal_steps: int = 10, warm_start: bool = True) -> ClusteringResult:
     """Non-parametric behaviour-clustering IRL with a CRP prior (Algorithm 4).
 
     Starts with no clusters (``beta_i = 0``, line 4). Each sweep:
@@ -201,6 +208,14 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             results").
         n_particles: draws of the weighted re-sampling (1: a hard CRP seat, as in a
             Gibbs sampler for a Dirichlet-process mixture).
+        new_cluster: how step 1 makes the new cluster: ``"prior"`` (default; Algorithm 4 as
+            printed, a draw from ``N(0, prior_scale^2 I)``) or ``"fit"`` (data-driven: a
+            uniformly chosen demonstration's current cluster reward, refined by
+            ``proposal_steps`` line-searched ascent steps on that demonstration alone; an
+            approximation of Neal's Algorithm 8 with a data-driven auxiliary component, see
+            :mod:`ltlrl.irl.proposals`). Use ``"fit"`` with many features (the driving tasks),
+            where a prior draw never explains a demonstration well enough to be taken.
+        proposal_steps: ascent steps of the ``"fit"`` proposal.
         others: as in :func:`bcirl`.
 
     Returns:
@@ -209,7 +224,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         monotone: the sampler may explore), and finally after the refinement.
     """
     prob = IRLProblem(mdp, features, demos, gamma=gamma, temperature=temperature,
-                      horizon=horizon, terminal=terminal, vi_tol=vi_tol)
+                      horizon=horizon, terminal=terminal, vi_tol=vi_tol, warm_start=warm_start)
     rng = as_generator(seed)
     alpha = check_positive(alpha, "alpha")
     max_iter = check_count(max_iter, "max_iter")
@@ -222,6 +237,8 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     scale = check_positive(prior_scale, "prior_scale")
     tol = check_positive(tol, "tol", allow_zero=True)
     direction = _check_direction(m_step)
+    new_cluster = check_new_cluster(new_cluster)
+    proposal_steps = check_count(proposal_steps, "proposal_steps", minimum=0)
     n, d = prob.n, prob.dim
 
     thetas = np.zeros((0, d))
@@ -233,12 +250,14 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     labels_prev = None
     stable = 0
     frozen = np.zeros(0, dtype=bool)
+    age = np.zeros(0, dtype=np.int64)
     beta_seen = np.zeros((n, 0))
     bar = tqdm(range(max_iter), desc="non-parametric BCIRL", disable=not progress, leave=False)
     for sweep in bar:
-        # line 8: a new cluster from the prior
-        th_new = rng.normal(0.0, scale, d)
-        pol_new = prob.policy(th_new)
+        # line 8: a new cluster from the prior (or a data-driven one, ltlrl.irl.proposals)
+        th_new, pol_new, _info = propose_new_cluster(
+            prob, rng, method=new_cluster, thetas=thetas, policies=policies, beta=beta,
+            prior_scale=scale, n_steps=proposal_steps, step_size=step0, direction=direction)
         thetas = np.vstack([thetas, th_new[None]])
         policies = np.concatenate([policies, pol_new[None]])
         steps = np.append(steps, step0)
@@ -263,6 +282,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         thetas, policies, steps = thetas[keep], policies[keep], steps[keep]
         L, beta, nc = L[:, keep], beta[:, keep], nc[keep]
         frozen = np.append(frozen, False)[keep]
+        age = np.append(age + 1, 0)[keep]     # sweeps each cluster has survived
         beta_seen = np.hstack([beta_seen, np.zeros((n, 1))])[:, keep]
         K = thetas.shape[0]
         # lines 19-25: M-step per cluster (skipped for a cluster whose members did not change
@@ -277,6 +297,14 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             frozen[j] = acc == 0
             beta_seen[:, j] = w
         L = prob.log_likelihoods(policies)
+        if new_cluster == "fit" and K > 1:    # merge moves (ltlrl.irl.proposals)
+            keep, beta = dissolve_clusters(L, beta, thetas, alpha=alpha, prior_scale=scale,
+                                           protect=age < MERGE_GRACE)
+            thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
+            beta, frozen, beta_seen = beta[:, keep], frozen[keep], beta_seen[:, keep]
+            age = age[keep]
+            nc = beta.sum(axis=0)
+            K = thetas.shape[0]
         psi = nc / n
         with np.errstate(divide="ignore"):
             _, ll = _posterior(np.log(psi), L)
@@ -294,6 +322,10 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         if sweep + 1 >= min_iter and stable >= patience:
             break
     bar.close()
+    if new_cluster == "fit" and thetas.shape[0] > 1:  # last merge test, no cluster protected
+        keep, beta = dissolve_clusters(L, beta, thetas, alpha=alpha, prior_scale=scale)
+        thetas, policies, steps = thetas[keep], policies[keep], steps[keep]
+        L, beta = L[:, keep], beta[:, keep]
     # final refinement: EM steps on the surviving clusters (monotone, as in bcirl)
     psi = beta.sum(axis=0) / n
     with np.errstate(divide="ignore"):

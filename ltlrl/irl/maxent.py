@@ -18,6 +18,15 @@ demonstrations. By default it uses the demonstrations' own horizons
 soft VI for a ``theta``, the weighted feature-expectation gradient (Eq. 3.27), the weighted
 trajectory log-likelihood and its exact gradient, and an M-step with a line search that never
 decreases the weighted log-likelihood (used by EM, Algorithm 3).
+
+Warm starts. Consecutive soft-VI calls of one optimisation (gradient steps of MaxEnt IRL, the
+line-search candidates and M-steps of one cluster) solve for nearby rewards.
+:meth:`IRLProblem.solve` keeps the soft values of the last few ``theta`` it solved and starts
+each soft VI from those of the nearest one (``soft_value_iteration(..., v0=...)``): in MaxEnt
+IRL the previous gradient step, in the clustering the same cluster's previous ``theta`` (the
+clusters' rewards are far apart). The soft Bellman operator is a contraction, so the start
+changes only the number of sweeps: the values are within ``vi_tol`` of the fixed point either
+way (``warm_start=False`` starts every call from zero, for comparison).
 """
 
 from __future__ import annotations
@@ -30,9 +39,9 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from ltlrl.irl._common import (Features, SeedLike, as_generator, check_count, check_gamma,
-                               check_mdp, check_positive, discounted_counts, pack_demos,
-                               soft_vi)
+                               check_mdp, check_positive, discounted_counts, pack_demos)
 from ltlrl.irl.visitation import Propagator, _check_horizon, _terminal_mask, log_likelihoods
+from ltlrl.learners.dp import SoftValueResult, soft_value_iteration
 
 __all__ = ["IRLResult", "maxent_irl", "IRLProblem"]
 
@@ -71,7 +80,8 @@ class IRLProblem:
 
     def __init__(self, mdp: Any, features: Any, demos: Any, *, gamma: float,
                  temperature: float = 1.0, horizon: Any = "demonstrations",
-                 terminal: Any = None, vi_tol: float = 1e-6, vi_max_iter: int = 100_000) -> None:
+                 terminal: Any = None, vi_tol: float = 1e-6, vi_max_iter: int = 100_000,
+                 warm_start: bool = True) -> None:
         self.mdp = mdp
         self.model = check_mdp(mdp)
         self.gamma = check_gamma(gamma)
@@ -88,8 +98,12 @@ class IRLProblem:
         Cd = discounted_counts(self.demos, self.gamma, S * A, A)
         #: ``(n, d)``: discounted feature counts phi(tau^i) = sum_t gamma^t phi(s_t, a_t).
         self.demo_features = self._count_features(Cd)
-        self._soft_vi = soft_vi()
+        self.warm_start = bool(warm_start)
+        self._warm_thetas: list[np.ndarray] = []     # last solved thetas and their soft values
+        self._warm_values: list[np.ndarray] = []
+        #: number of soft-VI calls and of their sweeps (for benchmarks)
         self.n_soft_vi = 0
+        self.n_sweeps = 0
 
     # ----------------------------------------------------------------- pieces
     def _count_features(self, C: sp.csr_matrix) -> np.ndarray:
@@ -110,13 +124,33 @@ class IRLProblem:
     def dim(self) -> int:
         return self.features.dim
 
+    #: how many recent ``(theta, soft values)`` pairs :meth:`solve` keeps for warm starts
+    WARM_CACHE = 32
+
+    def solve(self, theta: np.ndarray) -> SoftValueResult:
+        """Soft VI for ``r = Phi theta`` (Eqs. 3.1-3.4); ``v`` within ``vi_tol`` of the fixed
+        point. With warm starts on, it starts from the soft values of the nearest (Euclidean
+        in ``theta``) of the last :attr:`WARM_CACHE` solved ``theta``."""
+        theta = np.asarray(theta, dtype=np.float64)
+        v0 = None
+        if self.warm_start and self._warm_thetas:
+            dist = np.linalg.norm(np.asarray(self._warm_thetas) - theta[None], axis=1)
+            v0 = self._warm_values[int(np.argmin(dist))]
+        self.n_soft_vi += 1
+        res = soft_value_iteration(self.model, self.features.reward(theta), gamma=self.gamma,
+                                   temperature=self.temperature, terminal=self._terminal_arg,
+                                   tol=self.vi_tol, max_iter=self.vi_max_iter, v0=v0)
+        self.n_sweeps += res.iterations
+        if self.warm_start:
+            self._warm_thetas.append(theta.copy())
+            self._warm_values.append(res.v)
+            if len(self._warm_thetas) > self.WARM_CACHE:
+                del self._warm_thetas[0], self._warm_values[0]
+        return res
+
     def policy(self, theta: np.ndarray) -> np.ndarray:
         """Maximum-entropy policy ``(S, A)`` of ``theta`` (soft VI, Eqs. 3.1-3.4)."""
-        self.n_soft_vi += 1
-        res = self._soft_vi(self.mdp, self.features.reward(theta), gamma=self.gamma,
-                            temperature=self.temperature, terminal=self._terminal_arg,
-                            tol=self.vi_tol, max_iter=self.vi_max_iter)
-        return res.policy
+        return self.solve(theta).policy
 
     def expert_features(self, weights: np.ndarray) -> np.ndarray:
         """``phi_bar_D`` of Eq. 3.38 with weights ``beta_ij`` (``(1/n) sum_i w_i phi(tau^i)``)."""
@@ -204,7 +238,7 @@ def maxent_irl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                theta0: Any = None, init_scale: float = 0.01,
                horizon: Any = "demonstrations", terminal: Any = None,
                vi_tol: float = 1e-8, seed: SeedLike = None,
-               progress: bool = True) -> IRLResult:
+               progress: bool = True, warm_start: bool = True) -> IRLResult:
     """Maximum-entropy IRL (Ziebart et al.; thesis Sec. 3.4, Eqs. 3.4-3.11).
 
     Repeats: soft value iteration for ``r = Phi theta`` (Eqs. 3.1-3.4), the gradient
@@ -229,9 +263,11 @@ def maxent_irl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         theta0: initial ``theta`` ``(d,)``; default ``N(0, init_scale^2)`` from ``seed``.
         horizon: policy-visitation horizon (``"demonstrations"``, ``None`` or an int).
         terminal: optional terminal-state mask (no reward, no action after entering).
-        vi_tol: soft-VI tolerance.
+        vi_tol: soft-VI tolerance (a bound on the sup-norm error of the soft values).
         seed: int or ``numpy.random.Generator``.
         progress: show a tqdm progress bar.
+        warm_start: start each soft VI from the previous step's soft values (default; the
+            result agrees with ``warm_start=False`` to within the tolerances, only faster).
 
     Returns:
         :class:`IRLResult`.
@@ -243,7 +279,8 @@ def maxent_irl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     if optimizer not in ("adam", "gradient"):
         raise ValueError(f"Expected optimizer 'adam' or 'gradient', got {optimizer!r}")
     prob = IRLProblem(mdp, features, demos, gamma=gamma, temperature=temperature,
-                      horizon=horizon, terminal=terminal, vi_tol=vi_tol)
+                      horizon=horizon, terminal=terminal, vi_tol=vi_tol,
+                      warm_start=warm_start)
     rng = as_generator(seed)
     max_iter = check_count(max_iter, "max_iter")
     tol = check_positive(tol, "tol")

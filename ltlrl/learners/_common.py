@@ -163,25 +163,47 @@ def terminal_mask(terminal: Any, model: Model) -> np.ndarray:
                      f"indices, got {terminal!r}")
 
 
-def check_gamma(gamma: Any, *, allow_one: bool = True) -> float:
+def state_array(x: Any, model: Model, name: str) -> np.ndarray:
+    """One finite float per state: ``x`` as a new ``(S,)`` array (e.g. initial values)."""
+    S = model.n_states
+    try:
+        arr = np.array(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected {name} as a float array of shape ({S},), "
+                         f"got {type(x).__name__}") from None
+    if arr.shape != (S,):
+        raise ValueError(f"Expected {name} of shape ({S},) (one value per state), "
+                         f"got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        s = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise ValueError(f"Expected finite {name}, got {arr[s]} at state {s}")
+    return arr
+
+
+def check_gamma(gamma: Any, *, allow_one: bool = True, allow_zero: bool = True) -> float:
+    """A discount factor in ``[0, 1]`` (``allow_one=False``: ``< 1``; ``allow_zero=False``: ``> 0``)."""
+    lo, hi = ("[" if allow_zero else "("), ("]" if allow_one else ")")
+    rng = f"{lo}0, 1{hi}"
     if isinstance(gamma, (bool, np.bool_)) or not isinstance(gamma, (int, float, np.floating,
                                                                       np.integer)):
-        raise ValueError(f"Expected a discount factor gamma in (0, 1], got {gamma!r}")
+        raise ValueError(f"Expected a discount factor gamma in {rng}, got {gamma!r}")
     g = float(gamma)
+    lower_ok = 0.0 <= g if allow_zero else 0.0 < g
     upper_ok = g <= 1.0 if allow_one else g < 1.0
-    if not (0.0 <= g and upper_ok):
-        rng = "[0, 1]" if allow_one else "[0, 1)"
+    if not (lower_ok and upper_ok):
         raise ValueError(f"Expected a discount factor gamma in {rng}, got {g}")
     return g
 
 
-def check_positive(value: Any, name: str) -> float:
+def check_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
+    """A finite number ``> 0`` (``allow_zero=True``: ``>= 0``)."""
+    kind = "non-negative" if allow_zero else "positive"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.floating,
                                                                       np.integer)):
-        raise ValueError(f"Expected a positive number for {name}, got {value!r}")
+        raise ValueError(f"Expected a {kind} number for {name}, got {value!r}")
     v = float(value)
-    if not (v > 0 and np.isfinite(v)):
-        raise ValueError(f"Expected a positive number for {name}, got {v}")
+    if not ((v >= 0 if allow_zero else v > 0) and np.isfinite(v)):
+        raise ValueError(f"Expected a {kind} number for {name}, got {v}")
     return v
 
 

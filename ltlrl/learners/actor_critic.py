@@ -91,19 +91,23 @@ class ActorCritic:
     Attributes:
         theta: ``(S, A)`` policy parameters; ``value``: ``(S,)`` critic; ``policy``: ``(S, A)``.
 
-    The defaults were chosen on the chapter-4 world with terminating violations
-    (``TaskReward()``): from the Eq. 4.33 critic, 20 of 20 runs end within 90% of Pmax after
-    200 iterations (2,000 episodes). With the thesis's soft obstacles
-    (``TaskReward(violation="penalty", penalty=-5)``) episodes do not end at an obstacle and
-    ``alpha=5, beta=0.2, horizon=200`` works better (12 of 12 runs at Pmax after 400
-    iterations; the defaults give 9 of 12). See ``benchmarks/RESULTS.md``.
+    Defaults (``alpha=3, beta=0.05, critic_update="sequential"``, gamma 0.95, m = 10, T = 100)
+    were chosen on the chapter-4 world (seeds ``SeedSequence(0).spawn(20)``) and confirmed on
+    fresh seeds (``SeedSequence(1000)``): from the Eq. 4.33 critic the final policy is within
+    90% of Pmax after 200 iterations (2,000 episodes) in 20/20 runs with terminating
+    violations (``TaskReward()``) and with the thesis's soft obstacles
+    (``TaskReward(violation="penalty", penalty=-5)``); the former defaults (``alpha=10,
+    beta=0.5, critic_update="mean"``) reached 20/20 and 12/20. A small ``beta`` keeps the
+    initialised critic (the shaping) at rarely visited states long enough for the policy to
+    follow it, a small ``alpha`` keeps the policy from collapsing onto obstacle avoidance near
+    the start. See ``docs/chapter4.md`` (tuning table) and ``benchmarks/RESULTS.md``.
     """
 
     def __init__(self, product: Any, reward: Any = None, *, gamma: float = 0.95,
-                 alpha: float = 10.0, beta: float = 0.5, rollouts: int = 10, horizon: int = 100,
+                 alpha: float = 3.0, beta: float = 0.05, rollouts: int = 10, horizon: int = 100,
                  critic_init: Any = None, potential: Any = None, terminal: Any = None,
                  success: Any = None, seed: SeedLike = None,
-                 critic_update: str = "mean") -> None:
+                 critic_update: str = "sequential") -> None:
         self.task = make_task(product, reward, terminal=terminal, success=success)
         S, A = self.task.model.n_states, self.task.model.n_actions
         self.gamma = check_gamma(gamma)

@@ -27,7 +27,8 @@ import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import breadth_first_order
 
 from ltlrl.learners._common import (Model, check_count, check_gamma, check_mdp, check_positive,
-                                    policy_matrix, policy_operator, reward_array, terminal_mask)
+                                    policy_matrix, policy_operator, reward_array, state_array,
+                                    terminal_mask)
 
 __all__ = ["SoftValueResult", "ValueResult", "PolicyValue", "ConvergenceError",
            "soft_value_iteration", "value_iteration", "policy_evaluation", "policy_iteration",
@@ -116,9 +117,66 @@ def _check_some_action(r: np.ndarray, terminal: np.ndarray) -> None:
                          f"non-terminal state, got reward -inf for every action at state {s}")
 
 
+@dataclass(frozen=True)
+class _Problem:
+    """Checked inputs of :func:`soft_value_iteration` / :func:`value_iteration`."""
+
+    model: Model
+    r: np.ndarray
+    terminal: np.ndarray
+    gamma: float
+    tol: float
+    max_iter: int
+    v0: np.ndarray
+
+
+def _check_problem(mdp: Any, reward: Any, gamma: Any, terminal: Any, tol: Any, max_iter: Any,
+                   v0: Any) -> _Problem:
+    model = check_mdp(mdp)
+    r = reward_array(reward, model)
+    term = terminal_mask(terminal, model)
+    _check_some_action(r, term)
+    if v0 is None:
+        v = np.zeros(model.n_states)
+    else:
+        v = state_array(v0, model, "initial values v0")
+        v[term] = 0.0
+    return _Problem(model, r, term, check_gamma(gamma), check_positive(tol, "tol"),
+                    check_count(max_iter, "max_iter"), v)
+
+
+def _fixed_point(sweep: Any, v: np.ndarray, gamma: float, tol: float, max_iter: int,
+                 what: str) -> tuple[np.ndarray, int]:
+    """Iterate ``v <- sweep(v)`` from ``v`` until the values are within ``tol`` of the fixed point.
+
+    ``sweep`` is a Bellman operator (hard or soft), a ``gamma``-contraction in the sup norm, so
+    ``||v_n - v*|| <= gamma / (1 - gamma) * ||v_n - v_{n-1}||``: stopping when the right-hand
+    side is below ``tol`` bounds the error of the returned ``v_n`` by ``tol`` (one subtraction and
+    one reduction per sweep). With ``gamma = 1`` there is no such bound and the rule is
+    ``||v_n - v_{n-1}|| < tol``. A non-finite change (diverging values) raises
+    :class:`ConvergenceError` naming the state.
+    """
+    factor = gamma / (1.0 - gamma) if gamma < 1.0 else 1.0
+    delta = np.inf
+    for it in range(1, max_iter + 1):
+        v_new = sweep(v)
+        delta = float(np.max(np.abs(v_new - v)))
+        if not np.isfinite(delta):
+            bad = ~np.isfinite(v_new)
+            s = int(np.flatnonzero(bad)[0]) if bad.any() else 0
+            raise ConvergenceError(f"Expected finite values in {what}, got {v_new[s]} at state {s} "
+                                   f"after {it} sweeps (gamma={gamma}: the values diverge)")
+        v = v_new
+        if factor * delta < tol:
+            return v, it
+    raise ConvergenceError(f"Expected {what} to converge to tol={tol:g} within "
+                           f"max_iter={max_iter} sweeps, got a last change of {delta:.3g} "
+                           f"(gamma={gamma})")
+
+
 def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: float = 1.0,
                          terminal: Any = None, tol: float = 1e-10,
-                         max_iter: int = 100_000) -> SoftValueResult:
+                         max_iter: int = 100_000, v0: Any = None) -> SoftValueResult:
     """Soft (maximum-entropy) value iteration, thesis Eqs. 3.1-3.3, with a temperature.
 
     Iterates ``V(s) <- tau * log sum_a exp(Q(s, a) / tau)`` with
@@ -126,7 +184,14 @@ def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: fl
     ``transitions @ V`` reshaped to ``(S, A)``), in log-sum-exp form (the row maximum is
     subtracted before exponentiating, so large rewards do not overflow). ``temperature=1`` is
     Eq. 3.1 exactly; as ``temperature -> 0`` the result tends to :func:`value_iteration`.
-    A reward of ``-inf`` forbids an action. Stops when ``max |V_{n+1} - V_n| < tol``.
+    A reward of ``-inf`` forbids an action.
+
+    The soft Bellman operator is a ``gamma``-contraction in the sup norm, so iteration converges
+    from any start: ``v0`` warm-starts it (e.g. with the values of a nearby reward, as the IRL
+    algorithms do between gradient steps), which only changes the number of sweeps. It stops
+    when ``gamma / (1 - gamma) * max |V_{n+1} - V_n| < tol``, which guarantees
+    ``max |V - V*| < tol`` for the returned ``V`` (so a warm and a cold start agree to
+    ``2 * tol``); with ``gamma = 1`` (terminal states needed) when ``max |V_{n+1} - V_n| < tol``.
 
     Args:
         mdp: MDP-like object (``n_states``, ``n_actions``, ``transitions``, ``initial``).
@@ -135,39 +200,40 @@ def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: fl
             and rewards that make the soft values finite).
         temperature: ``tau > 0``.
         terminal: optional boolean mask ``(S,)``; ``V = Q = 0`` there.
-        tol: stopping tolerance on the sup-norm change of ``V``.
+        tol: bound on the sup-norm error of ``V`` (see above).
         max_iter: maximal number of sweeps; :class:`ConvergenceError` if exceeded.
+        v0: optional ``(S,)`` finite initial values (default zeros; ignored on terminal states).
 
     Returns:
         :class:`SoftValueResult` with ``q (S, A)``, ``v (S,)``, ``policy (S, A)``
-        (``pi(a|s) = exp((Q(s, a) - V(s)) / tau)``, rows sum to 1).
+        (``pi(a|s) = exp((Q(s, a) - V(s)) / tau)``, rows sum to 1) and the number of sweeps.
     """
-    model = check_mdp(mdp)
-    r = reward_array(reward, model)
-    term = terminal_mask(terminal, model)
-    g = check_gamma(gamma)
+    pb = _check_problem(mdp, reward, gamma, terminal, tol, max_iter, v0)
     tau = check_positive(temperature, "temperature")
-    tol = check_positive(tol, "tol")
-    max_iter = check_count(max_iter, "max_iter")
-    _check_some_action(r, term)
-    v = np.zeros(model.n_states)
-    delta = np.inf
-    for it in range(1, max_iter + 1):
-        q = _backup(model, r, g, v, term)
-        v_new = tau * _logsumexp_rows(q / tau)
-        v_new[term] = 0.0
-        if not np.all(np.isfinite(v_new)):
-            s = int(np.flatnonzero(~np.isfinite(v_new))[0])
-            raise ConvergenceError(f"Expected finite soft values, got {v_new[s]} at state {s} "
-                                   f"after {it} sweeps (gamma={g}: the values diverge)")
-        delta = float(np.max(np.abs(v_new - v)))
-        v = v_new
-        if delta < tol:
-            break
-    else:
-        raise ConvergenceError(f"Expected soft value iteration to converge to tol={tol:g} within "
-                               f"max_iter={max_iter} sweeps, got a last change of {delta:.3g} "
-                               f"(gamma={g}, temperature={tau})")
+    model, r, term, g = pb.model, pb.r, pb.terminal, pb.gamma
+    S, A, P = model.n_states, model.n_actions, model.P
+    r_tau = r / tau
+    g_tau = g / tau
+    live = ~term
+    any_term = bool(term.any())
+
+    def sweep(v: np.ndarray) -> np.ndarray:
+        # logits Q / tau; every non-terminal row has a finite entry, so the row maximum is
+        # finite and no guard is needed (terminal rows are overwritten below)
+        z = r_tau + g_tau * (P @ v).reshape(S, A)
+        m = z.max(axis=1)
+        z -= m[:, None]
+        np.exp(z, out=z)
+        out = tau * (m + np.log(z.sum(axis=1)))
+        if any_term:
+            out[term] = 0.0
+        return out
+
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if any_term:
+            r_tau = np.where(live[:, None], r_tau, 0.0)
+        v, it = _fixed_point(sweep, pb.v0, g, pb.tol, pb.max_iter,
+                             f"soft value iteration (temperature={tau})")
     q = _backup(model, r, g, v, term)
     logits = q / tau
     logits[term] = 0.0
@@ -178,35 +244,24 @@ def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: fl
 
 
 def value_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = None,
-                    tol: float = 1e-10, max_iter: int = 100_000) -> ValueResult:
+                    tol: float = 1e-10, max_iter: int = 100_000,
+                    v0: Any = None) -> ValueResult:
     """Value iteration, Eq. 2.20: ``V <- max_a [r(s, a) + gamma * sum_s' P(s'|s, a) V(s')]``.
 
-    Starts from ``V = 0`` and stops when ``max |V_{n+1} - V_n| < tol`` (the values are then
-    within ``tol * gamma / (1 - gamma)`` of ``V*``). Shapes and arguments as in
-    :func:`soft_value_iteration`; the policy is greedy w.r.t. the final Q (Eq. 2.19).
+    Starts from ``v0`` (default ``V = 0``; any finite start converges, the Bellman operator
+    being a ``gamma``-contraction) and stops when
+    ``gamma / (1 - gamma) * max |V_{n+1} - V_n| < tol``, so the returned values are within
+    ``tol`` of ``V*`` (``gamma = 1``: when ``max |V_{n+1} - V_n| < tol``). Shapes and
+    arguments as in :func:`soft_value_iteration`; the policy is greedy w.r.t. the final Q
+    (Eq. 2.19).
     """
-    model = check_mdp(mdp)
-    r = reward_array(reward, model)
-    term = terminal_mask(terminal, model)
-    g = check_gamma(gamma)
-    tol = check_positive(tol, "tol")
-    max_iter = check_count(max_iter, "max_iter")
-    _check_some_action(r, term)
-    v = np.zeros(model.n_states)
-    delta = np.inf
-    for it in range(1, max_iter + 1):
-        v_new = _backup(model, r, g, v, term).max(axis=1)
-        if not np.all(np.isfinite(v_new)):
-            s = int(np.flatnonzero(~np.isfinite(v_new))[0])
-            raise ConvergenceError(f"Expected finite values, got {v_new[s]} at state {s}")
-        delta = float(np.max(np.abs(v_new - v)))
-        v = v_new
-        if delta < tol:
-            break
-    else:
-        raise ConvergenceError(f"Expected value iteration to converge to tol={tol:g} within "
-                               f"max_iter={max_iter} sweeps, got a last change of {delta:.3g} "
-                               f"(gamma={g})")
+    pb = _check_problem(mdp, reward, gamma, terminal, tol, max_iter, v0)
+    model, r, term, g = pb.model, pb.r, pb.terminal, pb.gamma
+
+    def sweep(v: np.ndarray) -> np.ndarray:
+        return _backup(model, r, g, v, term).max(axis=1)
+
+    v, it = _fixed_point(sweep, pb.v0, g, pb.tol, pb.max_iter, "value iteration")
     q = _backup(model, r, g, v, term)
     return ValueResult(q=q, v=v, policy=q.argmax(axis=1), iterations=it)
 

@@ -80,9 +80,9 @@ def _tokenize(text: str) -> list[_Token]:
             if not word.isascii():
                 raise LTLSyntaxError(f"Expected an atom of ASCII letters, digits and '_' "
                                      f"(or a quoted name), got {word!r}", text, i)
-            if word == "true":
+            if word in ("true", "True", "TRUE"):  # Spot's spellings of the constants
                 toks.append(_Token("true", word, i))
-            elif word == "false":
+            elif word in ("false", "False", "FALSE"):
                 toks.append(_Token("false", word, i))
             elif word == "xor":
                 toks.append(_Token("^", word, i))

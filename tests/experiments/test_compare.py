@@ -84,6 +84,20 @@ def test_chapter4_learning_claim_with_automatic_decomposition():
     assert unshaped.max() < 0.5, unshaped
 
 
+def test_chapter4_learning_claim_in_the_thesis_penalty_setting():
+    """The thesis's soft obstacles (-5, the agent may cross): with the default actor-critic
+    (sequential critic update, alpha 3, beta 0.05) the shaped runs reach 90% of Pmax within
+    2,000 episodes in at least 4 of 5 runs (60 of 60 on the seed sets 0, 1000 and 2000 of
+    benchmarks/bench_chapter4_penalty.py; the former defaults alpha 10, beta 0.5 with the mean
+    critic update reach it in about half of the runs); unshaped never gets close."""
+    r = run_comparison(runs=5, iterations=200, seed=11, out=None, progress=False,
+                       violation="penalty", penalty=-5.0).result
+    shaped = r.variants["shaped"].final_success_probability
+    unshaped = r.variants["unshaped"].final_success_probability
+    assert np.sum(shaped >= 0.9 * r.pmax) >= 4, (shaped, r.pmax)
+    assert unshaped.max() < 0.5, unshaped
+
+
 def test_variants_and_errors():
     assert [v.name for v in make_variants(VARIANTS)] == list(VARIANTS)
     with pytest.raises(ValueError, match="Expected variants among"):

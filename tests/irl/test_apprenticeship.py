@@ -81,3 +81,13 @@ def test_apprenticeship_validates_method():
     demos = rollout(mdp, expert, starts[:2], 5, rng)
     with pytest.raises(ValueError, match="method"):
         irl.apprenticeship(mdp, phi, demos, gamma=0.9, method="svm", progress=False)
+
+
+def test_warm_started_value_iteration_gives_the_same_apprenticeship_result():
+    mdp, phi, expert, starts, rng = _setup(1, "stochastic")
+    demos = rollout(mdp, expert, starts, 25, rng)
+    w = irl.apprenticeship(mdp, phi, demos, gamma=0.9, seed=0, progress=False, warm_start=True)
+    c = irl.apprenticeship(mdp, phi, demos, gamma=0.9, seed=0, progress=False, warm_start=False)
+    np.testing.assert_array_equal(w.policies, c.policies)
+    np.testing.assert_allclose(w.mixture, c.mixture, atol=1e-6)
+    assert w.distance == pytest.approx(c.distance, rel=1e-6, abs=1e-9)

@@ -156,3 +156,18 @@ def test_clustering_on_the_product_separates_ways_of_satisfying_the_task(seed):
         members = [demos[i] for i in np.flatnonzero(res.labels == j)]
         via_r1 = np.mean([20 in d.states.tolist() for d in members])
         assert via_r1 > 0.9 or via_r1 < 0.1
+
+
+def test_warm_starts_do_not_change_the_clustering():
+    mdp, demos, truth = expert_data(5, 5, 3, 6, 15)
+    F = action_features(mdp.n_states)
+    for fn, kw in ((irl.bcirl, {"n_clusters": 3, "max_iter": 6, "tol": 0.0}),
+                   (irl.nonparametric_bcirl, {"max_iter": 6, "min_iter": 6,
+                                              "final_m_steps": 3})):
+        w = fn(mdp, F, demos, gamma=0.9, seed=2, progress=False, warm_start=True, **kw)
+        c = fn(mdp, F, demos, gamma=0.9, seed=2, progress=False, warm_start=False, **kw)
+        assert w.n_clusters == c.n_clusters
+        np.testing.assert_array_equal(w.labels, c.labels)
+        np.testing.assert_allclose(w.thetas, c.thetas, rtol=0, atol=1e-5)
+        np.testing.assert_allclose(w.history["log_likelihood"], c.history["log_likelihood"],
+                                   rtol=1e-7)

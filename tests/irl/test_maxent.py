@@ -121,3 +121,36 @@ def test_gradients_against_finite_differences():
             if temperature == 1.0:
                 assert g_maxent[k] == pytest.approx(fd_dual, rel=1e-5, abs=1e-7)
             assert g_exact[k] == pytest.approx(fd_ll, rel=1e-5, abs=1e-6)
+
+
+def test_warm_started_soft_vi_gives_the_cold_started_result():
+    """Warm starts (each soft VI from the nearest solved theta's values) change only the
+    number of sweeps: theta, policy and history agree with cold starts to the tolerances."""
+    from ltlrl.irl import maxent
+
+    mdp, phi, _, _, demos = _problem(3, n_demos=40)
+    runs = {}
+    sweeps = {}
+    orig = maxent.IRLProblem.solve
+
+    for warm in (True, False):
+        count = []
+
+        def counting(self, theta, _orig=orig, _count=count):
+            res = _orig(self, theta)
+            _count.append(res.iterations)
+            return res
+
+        maxent.IRLProblem.solve = counting
+        try:
+            runs[warm] = irl.maxent_irl(mdp, phi, demos, gamma=0.9, max_iter=60, seed=4,
+                                        learning_rate=0.2, warm_start=warm, progress=False)
+        finally:
+            maxent.IRLProblem.solve = orig
+        sweeps[warm] = sum(count)
+    w, c = runs[True], runs[False]
+    np.testing.assert_allclose(w.theta, c.theta, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(w.policy, c.policy, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(w.history["log_likelihood"], c.history["log_likelihood"],
+                               rtol=1e-8)
+    assert sweeps[True] < 0.9 * sweeps[False]

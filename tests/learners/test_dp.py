@@ -113,13 +113,17 @@ def _lp_values(mdp, r, gamma, terminal=None):
     return res.x
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_vi_equals_pi_equals_lp(seed):
-    rng = np.random.default_rng(100 + seed)
+def _random_problem(seed):
+    """A random MDP (5-29 states, 2-4 actions), rewards N(0, 1), about 20% terminal states."""
+    rng = np.random.default_rng(seed)
     S, A = int(rng.integers(5, 30)), int(rng.integers(2, 5))
     mdp = random_mdp(rng, S, A)
-    r = rng.normal(size=(S, A))
-    term = rng.random(S) < 0.2
+    return rng, mdp, rng.normal(size=(S, A)), rng.random(S) < 0.2
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_vi_equals_pi_equals_lp(seed):
+    _, mdp, r, term = _random_problem(100 + seed)
     vi = value_iteration(mdp, r, gamma=0.95, terminal=term, tol=1e-12)
     pi = policy_iteration(mdp, r, gamma=0.95, terminal=term)
     lp = _lp_values(mdp, r, 0.95, term)
@@ -229,3 +233,73 @@ def test_works_on_labelled_mdp():
     res = soft_value_iteration(mdp, r, gamma=0.9, terminal=[2], temperature=1e-4)
     np.testing.assert_allclose(res.v, [0.9, 1.0, 0.0], atol=1e-3)
     assert sp.issparse(mdp.transitions)
+
+
+def _exact_soft_values(mdp, r, gamma, tau, term):
+    """Soft values by exact policy evaluation (sparse LU) of the soft-optimal policy:
+    ``V = r_pi + tau H(pi) + gamma P_pi V`` (reward ``r - tau log pi``), independent of the
+    stopping rule under test."""
+    pi = soft_value_iteration(mdp, r, gamma=gamma, temperature=tau, terminal=term,
+                              tol=1e-13).policy
+    return policy_evaluation(mdp, pi, r - tau * np.log(pi), gamma=gamma, terminal=term).v
+
+
+@pytest.mark.parametrize("gamma", [0.5, 0.9, 0.99])
+def test_stopping_rule_bounds_the_error_by_tol(gamma):
+    """Stopping at gamma/(1-gamma) * |V_n+1 - V_n| < tol guarantees |V - V*| < tol (a rule
+    |V_n+1 - V_n| < tol would leave errors up to gamma/(1-gamma) * tol: 99 tol at 0.99)."""
+    rng = np.random.default_rng(7)
+    S, A = 12, 3
+    mdp = random_mdp(rng, S, A)
+    r = rng.normal(size=(S, A))
+    term = np.zeros(S, dtype=bool)
+    term[0] = True
+    exact_hard = policy_iteration(mdp, r, gamma=gamma, terminal=term).v
+    exact_soft = _exact_soft_values(mdp, r, gamma, 0.5, term)
+    for tol in (1e-2, 1e-4, 1e-6):
+        for v0 in (None, rng.normal(0.0, 50.0, S)):
+            hard = value_iteration(mdp, r, gamma=gamma, terminal=term, tol=tol, v0=v0)
+            soft = soft_value_iteration(mdp, r, gamma=gamma, temperature=0.5, terminal=term,
+                                        tol=tol, v0=v0)
+            assert np.max(np.abs(hard.v - exact_hard)) < tol
+            assert np.max(np.abs(soft.v - exact_soft)) < tol
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_warm_start_equals_cold_start(seed):
+    rng, mdp, r, term = _random_problem(200 + seed)
+    S, A = r.shape
+    tol = 1e-9
+    for tau in (1.0, 0.3):
+        cold = soft_value_iteration(mdp, r, gamma=0.9, temperature=tau, terminal=term, tol=tol)
+        # from far away, from nearby values (another reward), from the solution itself
+        near = soft_value_iteration(mdp, r + 0.05 * rng.normal(size=(S, A)), gamma=0.9,
+                                    temperature=tau, terminal=term, tol=tol).v
+        for v0 in (rng.normal(0.0, 100.0, S), near):
+            warm = soft_value_iteration(mdp, r, gamma=0.9, temperature=tau, terminal=term,
+                                        tol=tol, v0=v0)
+            np.testing.assert_allclose(warm.v, cold.v, rtol=0, atol=2 * tol)
+            np.testing.assert_allclose(warm.policy, cold.policy, rtol=0, atol=1e-7)
+        assert (soft_value_iteration(mdp, r, gamma=0.9, temperature=tau, terminal=term, tol=tol,
+                                     v0=near).iterations < cold.iterations)
+        again = soft_value_iteration(mdp, r, gamma=0.9, temperature=tau, terminal=term, tol=tol,
+                                     v0=cold.v)
+        assert again.iterations <= 2
+    hard_cold = value_iteration(mdp, r, gamma=0.9, terminal=term, tol=tol)
+    hard_warm = value_iteration(mdp, r, gamma=0.9, terminal=term, tol=tol,
+                                v0=rng.normal(0.0, 100.0, S))
+    np.testing.assert_allclose(hard_warm.v, hard_cold.v, rtol=0, atol=2 * tol)
+
+
+def test_warm_start_validation():
+    mdp, r = _two_state()
+    # a terminal state's initial value is ignored (V = 0 there)
+    res = soft_value_iteration(mdp, r, gamma=0.9, terminal=[2], v0=[0.0, 0.0, 1e6])
+    ref = soft_value_iteration(mdp, r, gamma=0.9, terminal=[2])
+    np.testing.assert_allclose(res.v, ref.v, atol=2e-10)
+    with pytest.raises(ValueError, match=r"v0 of shape \(3,\) .*got shape \(2,\)"):
+        soft_value_iteration(mdp, r, gamma=0.9, v0=np.zeros(2))
+    with pytest.raises(ValueError, match="finite initial values v0, got nan at state 1"):
+        value_iteration(mdp, r, gamma=0.9, v0=[0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match="v0 as a float array"):
+        soft_value_iteration(mdp, r, gamma=0.9, v0="abc")

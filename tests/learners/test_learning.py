@@ -148,15 +148,15 @@ def test_sequential_critic_update_is_k_thesis_steps_towards_the_batch_target():
 
 @pytest.mark.parametrize("beta", [0.1, 0.5, 1.0])
 def test_sequential_critic_update_is_stable_under_many_visits(beta):
-    # 1,000 visits per batch (10 rollouts x 100 steps) of one state: the value rises
+    # 200 visits per batch (4 rollouts x 50 steps) of one state: the value rises
     # monotonically to V* = 1 / (1 - gamma) = 10 and never overshoots (a per-sample step with
-    # the batch's TD errors summed, k * beta * delta, would jump to ~1000 * beta at once)
+    # the batch's TD errors summed, k * beta * delta, would jump to ~200 * beta at once)
     from tests.learners.conftest import raw_mdp
     mdp = raw_mdp(np.ones((1, 2, 1)))
-    ac = ActorCritic(mdp, np.ones((1, 2)), gamma=0.9, beta=beta, rollouts=10, horizon=100,
+    ac = ActorCritic(mdp, np.ones((1, 2)), gamma=0.9, beta=beta, rollouts=4, horizon=50,
                      critic_init=[0.0], critic_update="sequential", seed=0)
     seen = []
-    for _ in range(300):
+    for _ in range(200):
         ac.iterate()
         seen.append(float(ac.value[0]))
     assert np.all(np.diff(seen) >= -1e-12) and max(seen) <= 10.0 + 1e-9

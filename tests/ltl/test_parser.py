@@ -11,7 +11,7 @@ from ltlrl.ltl.formula import (FALSE, TRUE, And, Equiv, F, G, Implies, M, Not, O
                                StrongX, U, W, X, Xor, ap)
 
 # ---------------------------------------------------------------------- strategies
-ATOM_NAMES = ["a", "b", "c", "p0", "r_1", "xor", "true", "Big", "a b", "x-y", "_u", "aUb",
+ATOM_NAMES = ["a", "b", "c", "p0", "r_1", "xor", "true", "True", "FALSE", "Big", "a b", "x-y", "_u", "aUb",
               "alive"]
 
 
@@ -68,7 +68,8 @@ PRECEDENCE_CASES = [
     "a ^ b ^ c", "a xor b & c", "a U b U c", "a U b R c", "a M b W c", "F a U b",
     "!a U b", "X a U b", "G a -> F b", "!a & b", "a || b && c", "GFa", "FGa | GFb",
     "X[!]a", "X[!] X a", "a & F b U c | d", "true | 0", "1 -> a", '"a b" & c',
-    "a R b & c", "(a -> b) -> c", "!(a U b)", "G(a -> X b) & F c",
+    "a R b & c", "(a -> b) -> c", "!(a U b)", "G(a -> X b) & F c", "TRUE | False",
+    "Big & Xor", "Foo U aUb",
     "(F(r1 & F r3) | F(r2 & F r3)) & G !o",
 ]
 
