@@ -10,7 +10,8 @@ Measures, on the slippery 4-action grids of thesis Sec. 3.7 (``ltlrl.envs.expert
    four behaviours (ARI = 1);
 3. MaxEnt IRL seconds per gradient step (soft VI + policy visitation + gradient) at
    15 x 15, 50 x 50 and 100 x 100 with one-hot state features (sparse), 100 demonstrations
-   of length 30 of the right/up expert from the centre;
+   of length 30 of the right/up expert from the centre, with warm-started soft VI (the
+   default) and cold-started (``warm_start=False``), and the soft-VI sweeps per step;
 4. a full 100 x 100 MaxEnt IRL run (``--full-iters`` steps) in a fresh process: wall time and
    peak resident memory (``ru_maxrss``);
 5. the peers on the same grids and demonstrations, each in the peers' venv
@@ -93,19 +94,48 @@ def grid_problem(size: int, n_demos: int = 100, length: int = 30, seed: int = 0)
     return mdp, sp.identity(S, format="csr"), demos, states
 
 
-def bench_maxent_steps(sizes: list[int], steps: int) -> dict:
+def _count_sweeps():
+    """Wrap the soft VI used by ``ltlrl.irl.maxent`` to count its sweeps; returns the list of
+    per-call sweep counts and a function that restores the original."""
+    from ltlrl.irl import maxent
+
+    orig = maxent.soft_value_iteration
+    counts: list[int] = []
+
+    def counting(*args, **kwargs):
+        res = orig(*args, **kwargs)
+        counts.append(res.iterations)
+        return res
+
+    maxent.soft_value_iteration = counting
+    return counts, lambda: setattr(maxent, "soft_value_iteration", orig)
+
+
+def bench_maxent_steps(sizes: list[int], steps: int, cold: bool = True) -> dict:
+    """Seconds per MaxEnt gradient step with warm-started soft VI (the default) and, with
+    ``cold``, with every soft VI started from zero (``warm_start=False``)."""
     out = {}
+    modes = (True, False) if cold else (True,)
     for size in sizes:
         mdp, F, demos, _ = grid_problem(size)
         # warm-up (imports, caches), then `steps` gradient steps
         irl.maxent_irl(mdp, F, demos, gamma=0.9, max_iter=1, tol=1e-12, seed=0, progress=False)
-        res, wall, cpu = _timed(lambda: irl.maxent_irl(mdp, F, demos, gamma=0.9,
-                                                        max_iter=steps, tol=1e-12, seed=0,
-                                                        progress=False))
-        out[size] = {"seconds_per_step": wall / steps, "cpu_per_step": cpu / steps,
-                     "steps": steps}
-        print(f"ltlrl maxent_irl {size}x{size}: {1e3 * wall / steps:.1f} ms/step "
-              f"({1e3 * cpu / steps:.1f} ms CPU)", flush=True)
+        for warm in modes:
+            counts, restore = _count_sweeps()
+            try:
+                res, wall, cpu = _timed(lambda: irl.maxent_irl(
+                    mdp, F, demos, gamma=0.9, max_iter=steps, tol=1e-12, seed=0,
+                    progress=False, warm_start=warm))
+            finally:
+                restore()
+            key = size if warm else f"{size}/cold"
+            out[key] = {"seconds_per_step": wall / steps, "cpu_per_step": cpu / steps,
+                        "steps": steps, "warm_start": warm,
+                        "sweeps_per_step": float(np.mean(counts[1:])) if len(counts) > 1
+                        else float(counts[0])}
+            print(f"ltlrl maxent_irl {size}x{size} ({'warm' if warm else 'cold'} soft VI): "
+                  f"{1e3 * wall / steps:.1f} ms/step ({1e3 * cpu / steps:.1f} ms CPU), "
+                  f"{out[key]['sweeps_per_step']:.0f} soft-VI sweeps/step", flush=True)
     return out
 
 
@@ -178,6 +208,8 @@ def main() -> None:
     ap.add_argument("--parametric-seeds", type=int, default=4)
     ap.add_argument("--sizes", type=int, nargs="*", default=[15, 50, 100])
     ap.add_argument("--steps", type=int, default=20, help="MaxEnt gradient steps timed")
+    ap.add_argument("--no-cold", action="store_true",
+                    help="do not also time MaxEnt with cold-started soft VI")
     ap.add_argument("--full-size", type=int, default=100)
     ap.add_argument("--full-iters", type=int, default=300)
     ap.add_argument("--peers", nargs="*", default=["imitation", "irl-maxent", "irl-maxent-causal"])
@@ -202,7 +234,8 @@ def main() -> None:
         results["clustering"] = bench_clustering(list(range(args.seeds)),
                                                  list(range(args.parametric_seeds)))
     if "steps" not in args.skip:
-        results["maxent_steps"] = bench_maxent_steps(args.sizes, args.steps)
+        results["maxent_steps"] = bench_maxent_steps(args.sizes, args.steps,
+                                                     cold=not args.no_cold)
     if "full" not in args.skip:
         results["maxent_full"] = bench_full(args.full_size, args.full_iters)
     if "peers" not in args.skip:

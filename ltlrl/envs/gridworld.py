@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from gymnasium import spaces
 
-from ltlrl.product.mdp import LabelledMDP
+from ltlrl.product.mdp import LabelledMDP, as_atom_set
 
 __all__ = ["GridWorld", "GridWorldEnv", "ACTIONS", "ACTION_NAMES", "DEFAULT_LEGEND",
            "plot_gridworld", "REGION_COLOURS"]
@@ -47,21 +47,6 @@ DEFAULT_LEGEND: dict[str, Any] = {".": _FREE, "S": _START, "#": frozenset({"o"})
 REGION_COLOURS = {"r1": "#4caf50", "r2": "#f48fb1", "r3": "#e53935", "o": "#1e63c8"}
 _START_COLOUR = "#f08080"
 _WALL_COLOUR = "#404040"
-
-
-def _as_atoms(value: Any, where: str) -> frozenset[str]:
-    if isinstance(value, (str, bytes)):
-        raise ValueError(f"Expected an iterable of atom names for {where}, got the string "
-                         f"{value!r} (write {{{value!r}}} for a single atom)")
-    try:
-        atoms = frozenset(value)
-    except TypeError:
-        raise ValueError(f"Expected an iterable of atom names for {where}, "
-                         f"got {type(value).__name__}") from None
-    for a in atoms:
-        if not isinstance(a, str) or not a:
-            raise ValueError(f"Expected non-empty strings as atom names in {where}, got {a!r}")
-    return atoms
 
 
 class GridWorld:
@@ -96,7 +81,7 @@ class GridWorld:
         if isinstance(labels, Mapping):
             for cell, atoms in labels.items():
                 s = self._cell_state(cell, "a labelled cell")
-                labs[s] = _as_atoms(atoms, f"the label of cell {tuple(cell)}")
+                labs[s] = as_atom_set(atoms, f"the label of cell {tuple(cell)}")
         else:
             if isinstance(labels, (str, bytes)):
                 raise ValueError("Expected labels as a mapping {(x, y): atoms} or a sequence of "
@@ -105,7 +90,7 @@ class GridWorld:
             if len(labels) != n:
                 raise ValueError(f"Expected labels for {n} states ({self.width}x{self.height}), "
                                  f"got {len(labels)}")
-            labs = [_as_atoms(a, f"labels[{s}]") for s, a in enumerate(labels)]
+            labs = [as_atom_set(a, f"labels[{s}]") for s, a in enumerate(labels)]
         self.labels: tuple[frozenset[str], ...] = tuple(labs)
         wall = np.zeros(n, dtype=bool)
         for cell in walls:
@@ -236,7 +221,7 @@ class GridWorld:
                                          f"'wall' or an iterable of atom names, got {val!r}")
                     table[ch] = val
                 else:
-                    table[ch] = _as_atoms(val, f"legend[{ch!r}]")
+                    table[ch] = as_atom_set(val, f"legend[{ch!r}]")
         raw = text.split("\n")
         first = 0
         while first < len(raw) and not raw[first].strip():

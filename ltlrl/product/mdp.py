@@ -31,6 +31,25 @@ __all__ = ["LabelledMDP", "PROBABILITY_TOLERANCE"]
 PROBABILITY_TOLERANCE = 1e-9
 
 
+def as_atom_set(value: Any, where: str) -> frozenset[str]:
+    """``value`` (an iterable of atom names) as a frozenset, or a ``ValueError`` naming ``where``.
+
+    A bare string is refused (``"ab"`` would otherwise become the atoms ``a`` and ``b``).
+    """
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"Expected an iterable of atom names for {where}, got the string "
+                         f"{value!r} (write {{{value!r}}} for a single atom)")
+    try:
+        atoms = frozenset(value)
+    except TypeError:
+        raise ValueError(f"Expected an iterable of atom names for {where}, "
+                         f"got {type(value).__name__}") from None
+    for a in atoms:
+        if not isinstance(a, str) or not a:
+            raise ValueError(f"Expected non-empty strings as atom names in {where}, got {a!r}")
+    return atoms
+
+
 def _labels_tuple(labels: Sequence[Iterable[str]], n_states: int) -> tuple[frozenset[str], ...]:
     if isinstance(labels, (str, bytes)):
         raise ValueError(f"Expected a sequence of {n_states} iterables of atom names for labels, "
@@ -48,18 +67,7 @@ def _labels_tuple(labels: Sequence[Iterable[str]], n_states: int) -> tuple[froze
         if type(lab) is frozenset and lab in checked:
             out.append(lab)
             continue
-        if isinstance(lab, (str, bytes)):
-            raise ValueError(f"Expected an iterable of atom names for labels[{s}], got the string "
-                             f"{lab!r} (write {{{lab!r}}} for a single atom)")
-        try:
-            fs = frozenset(lab)
-        except TypeError:
-            raise ValueError(f"Expected an iterable of atom names for labels[{s}], "
-                             f"got {type(lab).__name__}") from None
-        for atom in fs:
-            if not isinstance(atom, str) or not atom:
-                raise ValueError(f"Expected non-empty strings as atom names in labels[{s}], "
-                                 f"got {atom!r}")
+        fs = as_atom_set(lab, f"labels[{s}]")
         checked.add(fs)
         out.append(fs)
     return tuple(out)
