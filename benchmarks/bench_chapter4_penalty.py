@@ -2,12 +2,15 @@
 
 Trains the shaped actor-critic (Eq. 4.33 critic from the automatic decomposition) on the
 chapter-4 world with the thesis's soft obstacles (product ``violation="stay"``,
-``TaskReward(violation="penalty", penalty=-5)``), 2,000 episodes per run, for each candidate
-of :data:`CANDIDATES` over ``runs`` seeds of ``SeedSequence(seed).spawn(runs)`` (seed 0: the
-seeds of ``ltlrl compare``; seed 1000: a fresh set to confirm a choice), and prints per
-candidate the number of runs whose final policy reaches 90% of Pmax, the mean / min exact
-success probability, how many runs are stuck avoiding everything (never a success) and the
-median first success.
+``TaskReward(violation="penalty", penalty=-5)``) or, with ``--setting terminate``, with
+terminating violations, 2,000 episodes per run, for each candidate of :data:`CANDIDATES` (in
+the order they were tried; the chosen one, now the ``ActorCritic`` default, is
+``"seq beta0.05 alpha3"``) over ``runs`` seeds of ``SeedSequence(seed).spawn(runs)`` (seed 0:
+the seeds of ``ltlrl compare``, used to choose; seeds 1000 and 2000: fresh sets to confirm),
+and prints per candidate the number of runs whose final policy reaches 90% of Pmax, the
+mean / min exact success probability, how many runs ended below 90% avoiding everything
+(violation rate < 0.2 over the last 10 iterations) or crossing obstacles, and the median
+first success. Results of the 2026-12-13 runs: ``docs/chapter4/tuning.json``.
 
 Run by hand::
 
@@ -116,15 +119,19 @@ def main() -> None:
             fs = [r["first"] for r in rs if r["first"] is not None]
             stuck_avoid = sum(1 for r in rs if r["p"] < 0.9 * pmax and r["viol_last"] < 0.2)
             stuck_cross = sum(1 for r in rs if r["p"] < 0.9 * pmax and r["viol_last"] >= 0.2)
-            row = {"runs_reaching_90pct_pmax": int(np.sum(p >= 0.9 * pmax)), "mean": float(p.mean()),
-                   "min": float(p.min()), "runs_with_a_success": len(fs),
+            row = {"runs_reaching_90pct_pmax": int(np.sum(p >= 0.9 * pmax)),
+                   "mean": float(p.mean()), "min": float(p.min()),
+                   "runs_with_a_success": len(fs),
                    "median_first_success": float(np.median(fs)) if fs else None,
                    "stuck_avoiding": stuck_avoid, "stuck_crossing": stuck_cross,
-                   "p": [float(x) for x in p], "seconds_per_run": float(np.mean([r["seconds"] for r in rs]))}
+                   "p": [float(x) for x in p],
+                   "seconds_per_run": float(np.mean([r["seconds"] for r in rs]))}
             out[n] = row
-            print(f"{args.setting} seed={args.seed} {n:<28} >=90% {row['runs_reaching_90pct_pmax']:>2}/{args.runs} "
+            print(f"{args.setting} seed={args.seed} {n:<28} "
+                  f">=90% {row['runs_reaching_90pct_pmax']:>2}/{args.runs} "
                   f"mean {row['mean']:.3f} min {row['min']:.3f} success-runs {len(fs):>2} "
-                  f"first {row['median_first_success']} stuck avoid/cross {stuck_avoid}/{stuck_cross} "
+                  f"first {row['median_first_success']} "
+                  f"stuck avoid/cross {stuck_avoid}/{stuck_cross} "
                   f"{row['seconds_per_run']:.1f}s/run", flush=True)
     if args.out:
         with open(args.out, "w") as fh:

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import os
 import numpy as np
 from scipy.special import logsumexp
 from tqdm.auto import tqdm
@@ -32,7 +33,7 @@ from tqdm.auto import tqdm
 from ltlrl.irl._common import (SeedLike, as_generator, check_count, check_positive)
 from ltlrl.irl.maxent import IRLProblem
 from ltlrl.irl.proposals import (MERGE_GRACE, check_new_cluster, dissolve_clusters,
-                                 propose_new_cluster)
+                                 merge_clusters, propose_new_cluster, split_cluster)
 
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
@@ -256,7 +257,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     for sweep in bar:
         # line 8: a new cluster from the prior (or a data-driven one, ltlrl.irl.proposals)
         th_new, pol_new, _info = propose_new_cluster(
-            prob, rng, method=new_cluster, thetas=thetas, policies=policies, beta=beta,
+            prob, rng, method=os.environ.get("AUXM", new_cluster), thetas=thetas, policies=policies, beta=beta,
             prior_scale=scale, n_steps=proposal_steps, step_size=step0, direction=direction)
         thetas = np.vstack([thetas, th_new[None]])
         policies = np.concatenate([policies, pol_new[None]])
@@ -298,13 +299,48 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             beta_seen[:, j] = w
         L = prob.log_likelihoods(policies)
         if new_cluster == "fit" and K > 1:    # merge moves (ltlrl.irl.proposals)
-            keep, beta = dissolve_clusters(L, beta, thetas, alpha=alpha, prior_scale=scale,
-                                           protect=age < MERGE_GRACE)
+            keep, beta = dissolve_clusters(L, beta, d, alpha=alpha, protect=age < MERGE_GRACE,
+                                           lengths=prob.demos.lengths)
             thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
             beta, frozen, beta_seen = beta[:, keep], frozen[keep], beta_seen[:, keep]
             age = age[keep]
             nc = beta.sum(axis=0)
             K = thetas.shape[0]
+        if new_cluster == "fit" and K > 1:    # merge move with refitting
+            merge = merge_clusters(prob, thetas, policies, L, beta.argmax(axis=1), alpha=alpha,
+                                   n_steps=proposal_steps, step_size=step0,
+                                   direction=direction, protect=age < MERGE_GRACE)
+            if merge is not None:
+                k = merge["into"]
+                thetas[k], policies[k], L[:, k] = merge["theta"], merge["policy"], merge["L"]
+                frozen[k] = False
+                keep = np.arange(K) != merge["removed"]
+                beta = np.eye(K)[merge["labels"]]
+                thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
+                beta, frozen, beta_seen = beta[:, keep], frozen[keep], beta_seen[:, keep]
+                age = age[keep]
+                nc = beta.sum(axis=0)
+                K = thetas.shape[0]
+        if new_cluster == "fit":              # split move (ltlrl.irl.proposals)
+            split = split_cluster(prob, rng, thetas, policies, L, beta.argmax(axis=1),
+                                  alpha=alpha, proposal_steps=proposal_steps,
+                                  step_size=step0, direction=direction)
+            if split is not None:
+                j = split["cluster"]
+                thetas = np.vstack([thetas, split["thetas"][1:]])
+                thetas[j] = split["thetas"][0]
+                policies = np.concatenate([policies, split["policies"][1:]])
+                policies[j] = split["policies"][0]
+                L = np.hstack([L, split["L"][:, 1:]])
+                L[:, j] = split["L"][:, 0]
+                steps = np.append(steps, step0)
+                frozen = np.append(frozen, False)
+                frozen[j] = False
+                age = np.append(age, 0)
+                beta_seen = np.hstack([beta_seen, np.zeros((n, 1))])
+                K = thetas.shape[0]
+                beta = np.eye(K)[split["labels"]]
+                nc = beta.sum(axis=0)
         psi = nc / n
         with np.errstate(divide="ignore"):
             _, ll = _posterior(np.log(psi), L)
@@ -322,10 +358,21 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         if sweep + 1 >= min_iter and stable >= patience:
             break
     bar.close()
-    if new_cluster == "fit" and thetas.shape[0] > 1:  # last merge test, no cluster protected
-        keep, beta = dissolve_clusters(L, beta, thetas, alpha=alpha, prior_scale=scale)
+    if new_cluster == "fit" and thetas.shape[0] > 1:  # last merge tests, none protected
+        keep, beta = dissolve_clusters(L, beta, d, alpha=alpha, lengths=prob.demos.lengths)
         thetas, policies, steps = thetas[keep], policies[keep], steps[keep]
         L, beta = L[:, keep], beta[:, keep]
+        while thetas.shape[0] > 1:
+            merge = merge_clusters(prob, thetas, policies, L, beta.argmax(axis=1), alpha=alpha,
+                                   n_steps=proposal_steps, step_size=step0,
+                                   direction=direction)
+            if merge is None:
+                break
+            k = merge["into"]
+            thetas[k], policies[k], L[:, k] = merge["theta"], merge["policy"], merge["L"]
+            keep = np.arange(thetas.shape[0]) != merge["removed"]
+            beta = np.eye(thetas.shape[0])[merge["labels"]][:, keep]
+            thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
     # final refinement: EM steps on the surviving clusters (monotone, as in bcirl)
     psi = beta.sum(axis=0) / n
     with np.errstate(divide="ignore"):

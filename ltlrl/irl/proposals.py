@@ -44,8 +44,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NEW_CLUSTER_METHODS", "check_new_cluster", "fit_to_demonstration",
-           "propose_new_cluster", "crp_log_prior", "map_score", "dissolve_clusters"]
+__all__ = ["NEW_CLUSTER_METHODS", "check_new_cluster", "cluster_penalty", "fit_to_demonstration",
+           "propose_new_cluster", "crp_log_prior", "partition_score", "dissolve_clusters",
+           "split_cluster", "merge_clusters"]
 
 #: Sweeps a new cluster survives before the merge test of :func:`dissolve_clusters` applies.
 MERGE_GRACE = 3
@@ -146,42 +147,63 @@ def crp_log_prior(counts: np.ndarray, alpha: float) -> float:
     return float(c.size * np.log(alpha) + gammaln(c).sum() - gammaln(n + alpha) + gammaln(alpha))
 
 
-def map_score(L: np.ndarray, labels: np.ndarray, thetas: np.ndarray, *, alpha: float,
-              prior_scale: float) -> float:
-    """The MAP objective of a hard clustering under the DP mixture (as in MAP-DP):
-    ``log CRP(partition) + sum_j log G_0(theta_j) + sum_i log P(tau^i | theta_{c_i})`` with
-    ``G_0 = N(0, prior_scale^2 I)``; ``L`` is ``(n, K)`` ``log P(tau^i | theta_j)``, ``labels``
-    ``(n,)`` in ``0..K-1``; only occupied clusters count."""
+def cluster_penalty(n_parameters: int, n_steps: np.ndarray) -> np.ndarray:
+    """Akaike's small-sample correction (AICc) per cluster, in nats: ``d N / (N - d - 1)``
+    for a cluster of ``N`` demonstrated steps and ``d`` reward weights; ``d N`` (a cluster
+    that cannot pay for itself) when ``N <= d + 1``."""
+    N = np.asarray(n_steps, dtype=np.float64)
+    d = float(n_parameters)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(N > d + 1, d * N / np.maximum(N - d - 1, 1.0), d * np.maximum(N, 1.0))
+
+
+def partition_score(L: np.ndarray, labels: np.ndarray, n_parameters: int, *,
+                    alpha: float, lengths: np.ndarray | None = None) -> float:
+    """Score of a hard clustering with point-estimated rewards, used by the split and merge
+    moves: ``log CRP(partition) + sum_i log P(tau^i | theta_{c_i}) - sum_j pen_j`` over the
+    occupied clusters (``L`` ``(n, K_all)`` ``log P(tau^i | theta_j)``, ``labels`` ``(n,)``).
+
+    ``pen_j`` is Akaike's correction: the in-sample log-likelihood of a cluster whose ``d``
+    reward weights were fitted to its own members overstates its out-of-sample (predictive)
+    log-likelihood by about ``d`` nats (AIC), more for small clusters (AICc,
+    :func:`cluster_penalty`, with ``N_j`` the demonstrated steps of the cluster, when
+    ``lengths`` ``(n,)`` is given). A Bayesian would integrate ``theta`` against ``G_0``
+    instead (the marginal likelihood); with the M-step's unregularised fits (``|theta| ~ 20``
+    on the driving tasks) the ``G_0 = N(0, I)`` density at the fitted point costs hundreds of
+    nats per cluster and is no usable stand-in, while the predictive correction is exactly
+    what the comparison of point estimates lacks.
+    """
     labels = np.asarray(labels)
-    K = thetas.shape[0]
-    counts = np.bincount(labels, minlength=K)
+    counts = np.bincount(labels, minlength=L.shape[1])
     occ = counts > 0
-    d = thetas.shape[1]
-    log_g0 = -0.5 * (thetas[occ] ** 2).sum(axis=1) / prior_scale ** 2 \
-        - 0.5 * d * np.log(2 * np.pi * prior_scale ** 2)
-    return float(crp_log_prior(counts, alpha) + log_g0.sum()
-                 + L[np.arange(labels.size), labels].sum())
+    if lengths is None:
+        pen = float(n_parameters) * np.count_nonzero(occ)
+    else:
+        steps = np.bincount(labels, weights=np.asarray(lengths, dtype=np.float64),
+                            minlength=L.shape[1])
+        pen = float(cluster_penalty(n_parameters, steps[occ]).sum())
+    return float(crp_log_prior(counts, alpha) + L[np.arange(labels.size), labels].sum() - pen)
 
 
-def dissolve_clusters(L: np.ndarray, beta: np.ndarray, thetas: np.ndarray, *, alpha: float,
-                      prior_scale: float, protect: np.ndarray | None = None,
+def dissolve_clusters(L: np.ndarray, beta: np.ndarray, n_parameters: int, *, alpha: float,
+                      protect: np.ndarray | None = None, lengths: np.ndarray | None = None,
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Merge moves against over-splitting (used with ``new_cluster="fit"``).
 
     A data-driven new cluster always fits its seed demonstration better than the shared
-    cluster, so without a price for a cluster the sampler would keep spurious ones. The price
-    is the prior: each cluster ``j``, smallest first, is tentatively dissolved (its members go
-    to the other cluster that explains each best, the other rewards unchanged), and the move
-    is kept when it does not lower :func:`map_score` (the CRP prior of the partition, the
-    ``G_0`` density of the rewards -- ``d/2 log(2 pi prior_scale^2) + |theta_j|^2 /
-    (2 prior_scale^2)`` nats per cluster -- and the demonstrations' log-likelihoods). Repeated
+    cluster, and a small cluster fitted to its own few members always explains them better
+    than a large one, so without a price for a cluster the search keeps spurious ones (on the
+    driving task: 6-9 clusters). Each cluster ``j``, smallest first, is tentatively dissolved
+    (its members go to the other cluster that explains each best, the other rewards
+    unchanged), and the move is kept when it does not lower :func:`partition_score` (CRP
+    prior of the partition, log-likelihoods, ``n_parameters`` nats per cluster). Repeated
     until no dissolution is accepted. Refitting the receiving clusters could only raise their
     likelihood, so the test is conservative (it keeps a cluster in doubt).
 
     Args:
         L: ``(n, K)`` ``log P(tau^i | theta_j)``.
         beta: ``(n, K)`` assignments (hard or re-sampled; the move uses ``argmax``).
-        thetas: ``(K, d)``.
+        n_parameters: the price of a cluster in nats (``d``, the number of reward weights).
         protect: ``(K,)`` bool, clusters that may receive members but are not dissolved
             (:func:`~ltlrl.irl.nonparametric_bcirl` protects clusters younger than
             :data:`MERGE_GRACE` sweeps, which have not had the M-steps to grow yet).
@@ -191,14 +213,14 @@ def dissolve_clusters(L: np.ndarray, beta: np.ndarray, thetas: np.ndarray, *, al
         on their new clusters; other rows are unchanged. At least one cluster is kept.
     """
     beta = np.array(beta, dtype=np.float64)
-    K = thetas.shape[0]
+    K = L.shape[1]
     keep = np.ones(K, dtype=bool)
     protect = np.zeros(K, dtype=bool) if protect is None else np.asarray(protect, dtype=bool)
     labels = beta.argmax(axis=1)
     changed = True
     while changed and keep.sum() > 1:
         changed = False
-        current = map_score(L, labels, thetas, alpha=alpha, prior_scale=prior_scale)
+        current = partition_score(L, labels, n_parameters, alpha=alpha, lengths=lengths)
         counts = np.bincount(labels, minlength=K)
         order = [j for j in np.argsort(counts, kind="stable") if keep[j] and not protect[j]]
         for j in order:
@@ -207,7 +229,7 @@ def dissolve_clusters(L: np.ndarray, beta: np.ndarray, thetas: np.ndarray, *, al
             new = labels.copy()
             if members.any():
                 new[members] = others[np.argmax(L[np.ix_(members, others)], axis=1)]
-            score = map_score(L, new, thetas, alpha=alpha, prior_scale=prior_scale)
+            score = partition_score(L, new, n_parameters, alpha=alpha, lengths=lengths)
             if score >= current:
                 keep[j] = False
                 labels = new
@@ -217,3 +239,121 @@ def dissolve_clusters(L: np.ndarray, beta: np.ndarray, thetas: np.ndarray, *, al
                 changed = True
                 break
     return keep, beta
+
+
+def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
+                  policies: np.ndarray, L: np.ndarray, labels: np.ndarray, *, alpha: float,
+                  n_iter: int = 6, m_steps: int = 3, proposal_steps: int = 10,
+                  step_size: float = 0.5, direction: str = "maxent") -> dict | None:
+    """A split move (Jain and Neal 2004, with a restricted EM in place of restricted Gibbs).
+
+    Two demonstrations ``k1 != k2`` are chosen uniformly at random; if they sit in the same
+    cluster ``j`` (so larger clusters are split more often), two children are started from
+    ``theta_j`` fitted to ``k1`` and to ``k2`` (:func:`fit_to_demonstration`), and ``n_iter``
+    rounds of hard EM restricted to ``j``'s members (each member to the child that explains it
+    better, ``k1``/``k2`` fixed; ``m_steps`` line-searched ascent steps per child) fit them.
+    The split is accepted when it raises :func:`partition_score` (CRP prior, log-likelihoods,
+    ``d`` nats per cluster); this is a greedy (MAP) acceptance, not a Metropolis-Hastings
+    ratio: the restricted EM is deterministic given ``k1, k2``, so its proposal density is not
+    available.
+
+    Args:
+        prob: the run's :class:`~ltlrl.irl.maxent.IRLProblem`.
+        thetas, policies, L, labels: ``(K, d)``, ``(K, S, A)``, ``(n, K)``, ``(n,)``.
+        alpha: CRP concentration.
+
+    Returns:
+        ``None`` when no split is proposed or it is rejected, otherwise a dict with
+        ``cluster`` (``j``), ``thetas`` ``(2, d)`` and ``policies`` ``(2, S, A)`` of the two
+        children (the first replaces ``j``, the second is new), ``labels`` ``(n,)`` (the new
+        child has label ``K``), ``L`` ``(n, 2)`` and ``gain`` (score difference).
+    """
+    n = prob.n
+    if n < 2:
+        return None
+    k1, k2 = (int(x) for x in rng.choice(n, 2, replace=False))
+    j = int(labels[k1])
+    if labels[k2] != j:
+        return None
+    members = np.flatnonzero(labels == j)
+    kids = [fit_to_demonstration(prob, thetas[j], k, n_steps=proposal_steps,
+                                 step_size=step_size, direction=direction, policy0=policies[j])
+            for k in (k1, k2)]
+    th = np.stack([kids[0][0], kids[1][0]])
+    pol = np.stack([kids[0][1], kids[1][1]])
+    steps = [step_size, step_size]
+    Lc = prob.log_likelihoods(pol)
+    for _ in range(n_iter):
+        to_b = Lc[members, 1] > Lc[members, 0]
+        to_b[members == k1], to_b[members == k2] = False, True
+        for c, mask in ((0, ~to_b), (1, to_b)):
+            w = np.zeros(n)
+            w[members[mask]] = 1.0
+            th[c], pol[c], _o, steps[c], _a = prob.m_step(th[c], pol[c], w, n_steps=m_steps,
+                                                          step_size=steps[c],
+                                                          direction=direction)
+        Lc = prob.log_likelihoods(pol)
+    to_b = Lc[members, 1] > Lc[members, 0]
+    to_b[members == k1], to_b[members == k2] = False, True
+    K = L.shape[1]
+    new_labels = np.array(labels, copy=True)
+    new_labels[members[to_b]] = K
+    L_new = np.hstack([L, Lc[:, 1:2]])
+    L_new[:, j] = Lc[:, 0]
+    d = thetas.shape[1]
+    lengths = prob.demos.lengths
+    gain = partition_score(L_new, new_labels, d, alpha=alpha, lengths=lengths) - \
+        partition_score(L, labels, d, alpha=alpha, lengths=lengths)
+    if gain <= 0:
+        return None
+    return {"cluster": j, "thetas": th, "policies": pol, "labels": new_labels, "L": Lc,
+            "gain": float(gain)}
+
+
+def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.ndarray,
+                   labels: np.ndarray, *, alpha: float, n_steps: int = 10,
+                   step_size: float = 0.5, direction: str = "maxent",
+                   protect: np.ndarray | None = None) -> dict | None:
+    """A merge move with refitting (the counterpart of :func:`split_cluster`).
+
+    Every unprotected occupied cluster ``j``, smallest first, is tried against the cluster
+    ``k`` that explains its members best in total: ``theta_k`` is refitted to the members of
+    both (``n_steps`` line-searched ascent steps from ``theta_k``) and the merge is accepted as
+    soon as it does not lower :func:`partition_score`. Unlike :func:`dissolve_clusters` the
+    receiver is refitted, which is what a small cluster of a few over-fitted demonstrations
+    needs to lose its advantage.
+
+    Returns:
+        ``None`` (no merge accepted) or a dict with ``removed`` (``j``), ``into`` (``k``),
+        ``theta`` ``(d,)``, ``policy`` ``(S, A)`` and ``L`` ``(n,)`` of the merged cluster,
+        ``labels`` ``(n,)`` (``j``'s members relabelled ``k``) and ``gain``.
+    """
+    labels = np.asarray(labels)
+    K = L.shape[1]
+    counts = np.bincount(labels, minlength=K)
+    occupied = np.flatnonzero(counts > 0)
+    if occupied.size < 2:
+        return None
+    protect = np.zeros(K, dtype=bool) if protect is None else np.asarray(protect, dtype=bool)
+    d = thetas.shape[1]
+    lengths = prob.demos.lengths
+    current = partition_score(L, labels, d, alpha=alpha, lengths=lengths)
+    for j in occupied[np.argsort(counts[occupied], kind="stable")]:
+        if protect[j]:
+            continue
+        members = labels == j
+        others = occupied[occupied != j]
+        k = int(others[np.argmax(L[np.ix_(members, others)].sum(axis=0))])
+        union = members | (labels == k)
+        w = union.astype(np.float64)
+        th, pol, _o, _s, _a = prob.m_step(thetas[k], policies[k], w, n_steps=n_steps,
+                                          step_size=step_size, direction=direction)
+        Lk = prob.log_likelihoods(pol[None])[:, 0]
+        new_labels = np.where(members, k, labels)
+        L_new = np.array(L, copy=True)
+        L_new[:, k] = Lk
+        gain = partition_score(L_new, new_labels, d, alpha=alpha, lengths=lengths) - current
+        if gain >= 0:
+            return {"removed": int(j), "into": k, "theta": th, "policy": pol, "L": Lk,
+                    "labels": new_labels, "gain": float(gain)}
+    return None

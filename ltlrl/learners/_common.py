@@ -181,7 +181,8 @@ def state_array(x: Any, model: Model, name: str) -> np.ndarray:
 
 
 def check_gamma(gamma: Any, *, allow_one: bool = True, allow_zero: bool = True) -> float:
-    """A discount factor in ``[0, 1]`` (``allow_one=False``: ``< 1``; ``allow_zero=False``: ``> 0``)."""
+    """A discount factor in ``[0, 1]`` (``allow_one=False``: ``< 1``; ``allow_zero=False``:
+    ``> 0``)."""
     lo, hi = ("[" if allow_zero else "("), ("]" if allow_one else ")")
     rng = f"{lo}0, 1{hi}"
     if isinstance(gamma, (bool, np.bool_)) or not isinstance(gamma, (int, float, np.floating,

@@ -346,8 +346,11 @@ class ComparisonResult:
         axes[0].set_ylabel("mean return per episode")
         axes[1].set_ylabel("success rate")
         axes[1].set_ylim(-0.02, 1.02)
+        per = {v.description.get("hyperparameters", {}).get("rollouts", 10)
+               for v in self.variants.values()}
+        xlabel = (f"iteration ({per.pop()} episodes each)" if len(per) == 1 else "iteration")
         for ax in axes:
-            ax.set_xlabel("iteration")
+            ax.set_xlabel(xlabel)
             ax.grid(alpha=0.3)
         axes[1].legend(loc="best", fontsize=8)
         note = f"{self.runs} runs; mean and 10-90% band"

@@ -15,6 +15,9 @@ is complete over the formula's own atoms. Spot reads ``X`` as the *weak* next of
 
 from __future__ import annotations
 
+import re
+import threading
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -154,21 +157,60 @@ def from_spot_formula(sf) -> Formula:
 
 
 # ---------------------------------------------------------------------- translation
+# One spot.translator per (thread, kind), with its options set once; its caches are
+# cleared after every run, so a translation does exactly the work of a fresh
+# ``spot.translate`` call (no carry-over between formulas, no unbounded cache growth).
+_LOCAL = threading.local()
+
+
+def _translator(kind: str):
+    """The reusable ``spot.translator`` for ``kind`` ("buchi", "parity" or "finite")."""
+    cache = getattr(_LOCAL, "translators", None)
+    if cache is None:
+        cache = _LOCAL.translators = {}
+    tr = cache.get(kind)
+    if tr is None:
+        spot = import_spot()
+        pp = spot.postprocessor
+        bdict = getattr(spot, "_bdd_dict", None)  # the dict spot.translate uses
+        tr = spot.translator(bdict if bdict is not None else spot.make_bdd_dict())
+        if kind == "buchi":  # spot.translate(f, "deterministic", "complete", "sbacc", "buchi")
+            tr.set_type(pp.Buchi)
+            tr.set_pref(pp.Deterministic | pp.Complete | pp.SBAcc)
+        elif kind == "parity":  # ... "parity min even", "colored"
+            tr.set_type(pp.ParityMinEven)
+            tr.set_pref(pp.Deterministic | pp.Complete | pp.SBAcc | pp.Colored)
+        else:  # finite: spot.translate(f, "deterministic", "sbacc", "buchi")
+            tr.set_type(pp.Buchi)
+            tr.set_pref(pp.Deterministic | pp.SBAcc)
+        tr.set_level(pp.High)
+        cache[kind] = tr
+    return tr
+
+
+def _run(kind: str, sf):
+    tr = _translator(kind)
+    try:
+        return tr.run(sf)
+    finally:
+        tr.clear_caches()
+
+
 def raw_spot_translate(f: Formula, semantics: str = "infinite"):
     """Spot's own automaton (a ``spot.twa_graph``) exactly as :func:`translate_spot`
-    builds it, without conversion (used by the benchmark as the 'raw Spot' baseline)."""
+    builds it, without conversion (the same Spot calls as ``spot.translate`` with the
+    options of the module docstring; finite traces: before completion)."""
     spot = import_spot()
     # Spot parses our printing back as the same formula (tested against the constructor
     # route, to_spot_formula); parsing the text is the fastest way in.
     sf = spot.formula(str(f))
     if semantics == "infinite":
-        aut = spot.translate(sf, "deterministic", "complete", "sbacc", "buchi")
+        aut = _run("buchi", sf)
         if not aut.is_deterministic():
-            aut = spot.translate(sf, "deterministic", "complete", "sbacc", "parity min even",
-                                 "colored")
+            aut = _run("parity", sf)
         return aut
     alive = _fresh_alive(f)
-    aut = spot.translate(spot.from_ltlf(sf, alive), "deterministic", "sbacc", "buchi")
+    aut = _run("finite", spot.from_ltlf(sf, alive))
     return spot.to_finite(aut, alive)
 
 
@@ -214,34 +256,211 @@ def translate_spot(f: Formula, semantics: str = "infinite") -> Automaton:
     after ``to_finite`` are not complete) lead to an added rejecting sink.
     """
     aut = raw_spot_translate(f, semantics)
-    if not aut.is_deterministic():  # pragma: no cover - Spot guarantees it here
-        raise RuntimeError(f"Expected Spot to return a deterministic automaton for {f}, got a "
-                           f"nondeterministic one")
-    spot = import_spot()
     acceptance = "finite" if semantics == "finite" else "buchi"
-    acc = aut.acc()
-    if semantics == "infinite" and not (acc.is_buchi() or acc.is_t() or acc.is_f()):
-        kind = acc.is_parity()
-        if not (kind[0] and not kind[1] and not kind[2]):
-            aut = spot.change_parity(aut, spot.parity_kind_min, spot.parity_style_even)
-        aut = spot.colorize_parity(aut, True)
-        acceptance = "parity"
+    if semantics == "infinite":
+        acc = aut.acc()
+        if not (acc.is_buchi() or acc.is_t() or acc.is_f()):
+            spot = import_spot()
+            kind = acc.is_parity()
+            if not (kind[0] and not kind[1] and not kind[2]):
+                aut = spot.change_parity(aut, spot.parity_kind_min, spot.parity_style_even)
+            aut = spot.colorize_parity(aut, True)
+            acceptance = "parity"
     return from_twa(aut, acceptance=acceptance, atoms=f.atoms, formula=f)
+
+
+#: the successor table is read from Spot's HOA output with implicit labels (one line of
+#: successors per state, in valuation order) up to this many entries (states x 2**atoms),
+#: beyond that from the BDD edge labels
+HOA_TABLE_MAX = 1 << 18
+_DIGITS = re.compile(r"[0-9\s]*")
+_AP_LINE = re.compile(r'^AP: (\d+)((?: "(?:[^"\\]|\\.)*")*)$', re.M)
+_AP_NAME = re.compile(r'"((?:[^"\\]|\\.)*)"')
+_UNESCAPE = re.compile(r"\\(.)", re.S)
 
 
 def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) -> Automaton:
     """Convert a deterministic, state-based ``spot.twa_graph`` into an :class:`Automaton`
-    directly from its BDD edge labels (no text round trip).
+    (no parse of edge labels in Python).
 
-    The dense successor table is filled from the truth tables of the BDDs (one numpy
-    ``where`` per BDD node); guards are read off the BDDs by Shannon expansion (one shared
-    :class:`Formula` per BDD node) when the graph is first used. Missing edges go to an
-    added rejecting sink.
+    The dense successor table comes from Spot's own HOA printing with implicit labels
+    (``aut.to_str("hoa", "i")``: for a complete deterministic automaton, the successors of
+    each state listed in valuation order), so reading it costs one C++ call and one numpy
+    parse; for larger tables (over :data:`HOA_TABLE_MAX` entries) it is filled from the
+    truth tables of the BDD edge labels. Guards are read off the BDDs by Shannon expansion
+    (one shared :class:`Formula` per BDD node) when the graph is first used. Missing edges
+    go to an added rejecting sink. Raises ``ValueError`` for a nondeterministic automaton.
     """
+    if acceptance not in ("buchi", "parity", "finite"):
+        raise ValueError(f"Expected acceptance 'buchi', 'parity' or 'finite', got {acceptance!r}")
+    aps = tuple(a.ap_name() for a in aut.ap())
+    order = tuple(sorted(set(atoms).union(aps)))
+    n = aut.num_states()
+    if len(order) <= MAX_DENSE_ATOMS and n << len(aps) <= HOA_TABLE_MAX:
+        src = aut
+        if not import_spot().is_complete(aut):
+            # Spot completes with a new rejecting sink numbered n (what we would add),
+            # unless it reuses a state as the sink: then take the general route.
+            src = None
+            if acceptance != "parity" and aut.acc().is_buchi():
+                done = import_spot().complete(aut)
+                if done.num_states() == n + 1:
+                    src = done
+        if src is not None:
+            read = _read_implicit_hoa(src, acceptance)
+            if read is not None and set(read[2]) == set(aps):
+                table, node_attrs, hoa_aps = read
+                if order != hoa_aps:
+                    table = table[:, _column_map(order, hoa_aps)]
+                return Automaton._from_backend(
+                    initial=src.get_init_state_number(), atoms=order, acceptance=acceptance,
+                    node_attrs=node_attrs, table=table,
+                    edge_factory=_edge_factory(src, len(node_attrs), None), formula=formula,
+                    backend="spot")
+    if not aut.is_deterministic():
+        raise ValueError("Expected a deterministic Spot automaton, got a nondeterministic one")
+    return _from_twa_edges(aut, acceptance, order, formula)
+
+
+def _read_implicit_hoa(aut, acceptance: str):
+    """``(table, node_attrs, aps)`` from ``aut.to_str("hoa", "i")``, where ``table[q, h]``
+    is the successor of ``q`` on the valuation ``h`` over the HOA's own AP order (bit ``j``
+    of ``h``: ``aps[j]``, which need not be ``aut.ap()``'s order), or ``None`` when Spot did
+    not print implicit labels and state-based acceptance (incomplete, nondeterministic, or
+    transition-based automata)."""
+    text = aut.to_str("hoa", "i")
+    head, sep, body = text.partition("--BODY--\n")
+    if not sep:
+        return None
+    m = _AP_LINE.search(head)
+    if m is None:
+        return None
+    aps = tuple(_UNESCAPE.sub(r"\1", a) for a in _AP_NAME.findall(m.group(2)))
+    k = int(m.group(1))
+    if len(aps) != k:
+        return None
+    props: set[str] = set()
+    acc: list[str] = []
+    for line in head.split("\n"):
+        if line.startswith("properties:"):
+            props.update(line.split()[1:])
+        elif line.startswith("Acceptance:"):
+            acc = line.split(None, 2)[1:]
+    if "implicit-labels" not in props or "state-acc" not in props or len(acc) != 2:
+        return None
+    if acceptance == "parity":
+        n_sets = int(acc[0])
+    elif acc == ["1", "Inf(0)"]:
+        n_sets = -1
+    elif acc[1] in ("t", "f"):
+        n_sets = -2 if acc[1] == "t" else -3
+    else:
+        return None
+    end = body.rfind("--END--")
+    parts = body[:end].split("State: ")
+    n = aut.num_states()
+    if parts[0].strip() or len(parts) != n + 1:
+        return None
+    node_attrs: list[dict] = []
+    rows: list[str] = []
+    for i in range(n):
+        line, _, rest = parts[i + 1].partition("\n")
+        sid, brace, marks = line.partition(" {")
+        if sid != str(i):  # named states
+            return None
+        rows.append(rest)
+        if n_sets >= 0:
+            # colorize_parity gives every state one colour; in general (parity min even)
+            # the least colour counts and no colour behaves as colour num_sets.
+            colours = [int(c) for c in marks.rstrip("} ").split()] if brace else []
+            node_attrs.append({"priority": min(colours) if colours else n_sets})
+        elif n_sets == -1:
+            node_attrs.append({"accepting": bool(brace) and "0" in marks.rstrip("} ").split()})
+        else:
+            node_attrs.append({"accepting": n_sets == -2})
+    joined = " ".join(rows)
+    if not _DIGITS.fullmatch(joined):
+        return None
+    width = 1 << k
+    table = np.fromstring(joined, dtype=np.int64, sep=" ")
+    if table.size != n * width or (n and (table.min() < 0 or table.max() >= n)):
+        return None
+    return table.reshape(n, width), node_attrs, aps
+
+
+@lru_cache(maxsize=256)
+def _column_map(order: tuple[str, ...], aps: tuple[str, ...]) -> np.ndarray:
+    """``cols[m]``: Spot's valuation index (bit ``j`` for ``aps[j]``) of our mask ``m``
+    (bit ``i`` for ``order[i]``); atoms outside ``aps`` do not matter to the automaton."""
+    masks = np.arange(1 << len(order), dtype=np.int64)
+    cols = np.zeros_like(masks)
+    pos = {a: i for i, a in enumerate(order)}
+    for j, a in enumerate(aps):
+        cols |= ((masks >> pos[a]) & 1) << j
+    cols.setflags(write=False)
+    return cols
+
+
+def _edge_factory(aut, n_nodes: int, missing: list[int] | None):
+    """Lazy guards: ``edge_factory() -> [[(guard, target), ...] per state]`` read off the
+    BDD edge labels of ``aut`` (kept alive until then: it owns the BDDs and their
+    variables). ``missing``: states whose missing valuations go to the added sink
+    ``aut.num_states()`` (``None``: ``aut`` is complete)."""
+    keep_alive = [aut]
+
+    def edge_factory() -> list[list[tuple[Formula, int]]]:
+        buddy = _import_buddy()
+        aut = keep_alive.pop()
+        bdict = aut.get_dict()
+        var_name = {bdict.varnum(a): a.ap_name() for a in aut.ap()}
+        memo: dict[int, Formula] = {0: FALSE, 1: TRUE}
+
+        def guard(b) -> Formula:
+            i = b.id()
+            hit = memo.get(i)
+            if hit is not None:
+                return hit
+            x = ap(var_name[buddy.bdd_var(b)])
+            lo_b, hi_b = buddy.bdd_low(b), buddy.bdd_high(b)
+            lo, hi = guard(lo_b), guard(hi_b)
+            lo_i, hi_i = lo_b.id(), hi_b.id()
+            if lo_i == 0:
+                out = x if hi_i == 1 else And(x, hi)
+            elif hi_i == 0:
+                out = Not(x) if lo_i == 1 else And(Not(x), lo)
+            elif hi_i == 1:
+                out = Or(x, lo)
+            elif lo_i == 1:
+                out = Or(Not(x), hi)
+            else:
+                out = Or(And(x, hi), And(Not(x), lo))
+            memo[i] = out
+            return out
+
+        out: list[list[tuple[Formula, int]]] = [[] for _ in range(n_nodes)]
+        n = aut.num_states()
+        rest = [buddy.bddtrue for _ in range(n)] if missing else None
+        for e in aut.edges():
+            s, c = e.src, e.cond
+            out[s].append((guard(c), e.dst))
+            if rest is not None:
+                rest[s] = buddy.bdd_and(rest[s], buddy.bdd_not(c))
+        if missing:
+            for s in missing:
+                out[s].append((guard(rest[s]), n))
+            out[n].append((TRUE, n))
+        return out
+
+    return edge_factory
+
+
+def _from_twa_edges(aut, acceptance: str, order: tuple[str, ...],
+                    formula: Formula | None) -> Automaton:
+    """The general conversion (any size): the successor table from the truth tables of
+    the BDD edge labels (dense up to :data:`MAX_DENSE_ATOMS` atoms)."""
     buddy = _import_buddy()
     bdict = aut.get_dict()
     var_name = {bdict.varnum(a): a.ap_name() for a in aut.ap()}
-    order = tuple(sorted(set(atoms) | set(var_name.values())))
     pos = {a: i for i, a in enumerate(order)}
     dense = len(order) <= MAX_DENSE_ATOMS
     n = aut.num_states()
@@ -325,48 +544,7 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
     if missing:
         node_attrs.append(sink_attrs)
 
-    # The Spot automaton owns the BDDs (and their variables) of its edge labels: keep it
-    # alive until the guards are built.
-    keep_alive = [aut]
-
-    def edge_factory() -> list[list[tuple[Formula, int]]]:
-        memo: dict[int, Formula] = {0: FALSE, 1: TRUE}
-
-        def guard(b) -> Formula:
-            i = b.id()
-            hit = memo.get(i)
-            if hit is not None:
-                return hit
-            x = ap(var_name[buddy.bdd_var(b)])
-            lo_b, hi_b = buddy.bdd_low(b), buddy.bdd_high(b)
-            lo, hi = guard(lo_b), guard(hi_b)
-            lo_i, hi_i = lo_b.id(), hi_b.id()
-            if lo_i == 0:
-                out = x if hi_i == 1 else And(x, hi)
-            elif hi_i == 0:
-                out = Not(x) if lo_i == 1 else And(Not(x), lo)
-            elif hi_i == 1:
-                out = Or(x, lo)
-            elif lo_i == 1:
-                out = Or(Not(x), hi)
-            else:
-                out = Or(And(x, hi), And(Not(x), lo))
-            memo[i] = out
-            return out
-
-        out: list[list[tuple[Formula, int]]] = [[] for _ in range(len(node_attrs))]
-        rest = [buddy.bddtrue for _ in range(n)] if missing else None
-        for s, d, c in zip(src_l, dst_l, conds):
-            out[s].append((guard(c), d))
-            if rest is not None:
-                rest[s] = buddy.bdd_and(rest[s], buddy.bdd_not(c))
-        if missing:
-            for s in missing:
-                out[s].append((guard(rest[s]), n))
-            out[n].append((TRUE, n))
-        keep_alive.clear()
-        return out
-
     return Automaton._from_backend(initial=aut.get_init_state_number(), atoms=order,
                                    acceptance=acceptance, node_attrs=node_attrs, table=table,
-                                   edge_factory=edge_factory, formula=formula, backend="spot")
+                                   edge_factory=_edge_factory(aut, len(node_attrs), missing or None),
+                                   formula=formula, backend="spot")

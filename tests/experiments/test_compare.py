@@ -89,7 +89,8 @@ def test_chapter4_learning_claim_in_the_thesis_penalty_setting():
     (sequential critic update, alpha 3, beta 0.05) the shaped runs reach 90% of Pmax within
     2,000 episodes in at least 4 of 5 runs (60 of 60 on the seed sets 0, 1000 and 2000 of
     benchmarks/bench_chapter4_penalty.py; the former defaults alpha 10, beta 0.5 with the mean
-    critic update reach it in about half of the runs); unshaped never gets close."""
+    critic update reach it in about half of the runs, and in 0 of these 5); unshaped never
+    gets close."""
     r = run_comparison(runs=5, iterations=200, seed=11, out=None, progress=False,
                        violation="penalty", penalty=-5.0).result
     shaped = r.variants["shaped"].final_success_probability
