@@ -197,6 +197,7 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- compare
 def _add_compare(sub: argparse._SubParsersAction) -> None:
     from ltlrl.experiments.comparison import DEFAULT_ITERATIONS, DEFAULT_VARIANTS, VARIANTS
+    from ltlrl.experiments.sweep import parse_executor_spec
 
     p = sub.add_parser(
         "compare", help="shaped vs unshaped actor-critic on a grid-world LTL task (thesis "
@@ -224,6 +225,9 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--penalty", type=float, default=-5.0,
                    help="reward for entering a violating cell with --violation penalty "
                         "(default -5)")
+    p.add_argument("--executor", type=parse_executor_spec, default=None,
+                   help="where the runs execute: local (default), local:N, threads[:N], "
+                        "serial, or dask://HOST:PORT")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.set_defaults(run=_run_compare)
 
@@ -245,7 +249,8 @@ def _run_compare(args: argparse.Namespace) -> int:
         result = run_comparison(args.map_file, args.spec, runs=args.runs,
                                 iterations=args.iterations, seed=args.seed, out=args.out,
                                 variants=args.variants, violation=args.violation,
-                                penalty=args.penalty, progress=not args.quiet)
+                                penalty=args.penalty, progress=not args.quiet,
+                                executor=args.executor)
     if not args.quiet:
         print(result.summary())
     return 0

@@ -130,6 +130,20 @@ def test_cli_compare_end_to_end(tmp_path, capsys):
     assert "pmax" in capsys.readouterr().out
 
 
+def test_cli_compare_executor_does_not_change_the_results(tmp_path):
+    mp = tmp_path / "map.txt"
+    mp.write_text(SMALL_MAP)
+    results = {}
+    for executor in ("serial", "local:2"):
+        out = tmp_path / executor.replace(":", "_")
+        code = main(["compare", "--map", str(mp), "--spec", "F(r1 & F r3) & G !o", "--runs",
+                     "2", "--iterations", "3", "--out", str(out), "--executor", executor,
+                     "--quiet"])
+        assert code == 0
+        results[executor] = json.loads((out / "results.json").read_text())
+    assert results["serial"] == results["local:2"]
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--spec", "F (r1 &"], "bad spec"),
     (["--spec", "G"], "bad spec"),
