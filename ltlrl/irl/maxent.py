@@ -40,7 +40,8 @@ from tqdm.auto import tqdm
 
 from ltlrl.irl._common import (Features, SeedLike, as_generator, check_count, check_gamma,
                                check_mdp, check_positive, discounted_counts, pack_demos)
-from ltlrl.irl.visitation import Propagator, _check_horizon, _terminal_mask, log_likelihoods
+from ltlrl.irl.visitation import Propagator, _check_horizon, log_likelihoods
+from ltlrl.learners._common import terminal_mask
 from ltlrl.learners.dp import SoftValueResult, soft_value_iteration
 
 __all__ = ["IRLResult", "maxent_irl", "IRLProblem"]
@@ -92,7 +93,7 @@ class IRLProblem:
         self.features = Features(features, self.model)
         self.demos = pack_demos(demos, self.model)
         S, A = self.model.n_states, self.model.n_actions
-        self.terminal = _terminal_mask(terminal, S)
+        self.terminal = terminal_mask(terminal, self.model)
         self.prop = Propagator(self.model, self.terminal if self.terminal.any() else None)
         self._terminal_arg = self.terminal if self.terminal.any() else None
         Cd = discounted_counts(self.demos, self.gamma, S * A, A)

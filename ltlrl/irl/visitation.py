@@ -35,27 +35,12 @@ import scipy.sparse.linalg as spla
 
 from ltlrl.irl._common import (Demos, Features, Model, check_count, check_gamma, check_mdp,
                                check_responsibilities, discounted_counts, log_policy, pack_demos)
+from ltlrl.learners._common import terminal_mask
 
 __all__ = ["visitation_from_demonstrations", "visitation_from_policy", "feature_expectation",
            "trajectory_log_likelihood"]
 
 Horizon = int | str | None
-
-
-def _terminal_mask(terminal: Any, S: int) -> np.ndarray:
-    if terminal is None:
-        return np.zeros(S, dtype=bool)
-    t = np.asarray(terminal)
-    if t.dtype == bool and t.shape == (S,):
-        return t
-    if t.ndim == 1 and (t.size == 0 or np.issubdtype(t.dtype, np.integer)):
-        if t.size and (t.min() < 0 or t.max() >= S):
-            raise ValueError(f"Expected terminal state indices in [0, {S}), got {t.min()}..{t.max()}")
-        m = np.zeros(S, dtype=bool)
-        m[t] = True
-        return m
-    raise ValueError(f"Expected terminal as a boolean mask of shape ({S},) or state indices, "
-                     f"got shape {t.shape} dtype {t.dtype}")
 
 
 def _check_horizon(horizon: Horizon, gamma: float) -> Horizon:
@@ -237,7 +222,7 @@ def visitation_from_policy(mdp: Any, policy: Any, demos: Any, *, gamma: float,
     if pols.shape[0] != K:
         raise ValueError(f"Expected one policy per column of responsibilities ({K}), got "
                          f"{pols.shape[0]} policies")
-    prop = Propagator(model, _terminal_mask(terminal, model.n_states))
+    prop = Propagator(model, terminal_mask(terminal, model))
     out = np.stack([prop.visitation(pols[j], d, beta[:, j] / d.n, g, h) for j in range(K)])
     return out[0] if single_b and single_p else out
 

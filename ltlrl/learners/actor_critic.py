@@ -35,7 +35,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ltlrl.learners._common import (SeedLike, as_generator, check_count, check_gamma,
-                                    check_positive)
+                                    check_positive, state_array)
 from ltlrl.learners._task import episode_stats, make_task
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.sampling import _run, start_states
@@ -51,21 +51,6 @@ def softmax(theta: np.ndarray) -> np.ndarray:
     x = theta - theta.max(axis=1, keepdims=True)
     e = np.exp(x)
     return e / e.sum(axis=1, keepdims=True)
-
-
-def _state_array(x: Any, S: int, name: str) -> np.ndarray:
-    try:
-        arr = np.array(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"Expected {name} as a float array of shape ({S},), "
-                         f"got {type(x).__name__}") from None
-    if arr.shape != (S,):
-        raise ValueError(f"Expected {name} of shape ({S},) (one value per product state), "
-                         f"got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        s = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise ValueError(f"Expected finite {name}, got {arr[s]} at state {s}")
-    return arr
 
 
 class ActorCritic:
@@ -122,10 +107,10 @@ class ActorCritic:
         self.horizon = check_count(horizon, "horizon")
         self.rng = as_generator(seed)
         self.theta = np.zeros((S, A))
-        v0 = np.zeros(S) if critic_init is None else _state_array(critic_init, S, "critic_init")
+        v0 = np.zeros(S) if critic_init is None else state_array(critic_init, self.task.model, "critic_init")
         self.value = v0.copy()
         self.value[self.task.terminal] = 0.0
-        phi = np.zeros(S) if potential is None else _state_array(potential, S, "potential")
+        phi = np.zeros(S) if potential is None else state_array(potential, self.task.model, "potential")
         self.potential = phi.copy()
         self.potential[self.task.terminal] = 0.0
         self.steps = 0

@@ -293,23 +293,25 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
     """
     if acceptance not in ("buchi", "parity", "finite"):
         raise ValueError(f"Expected acceptance 'buchi', 'parity' or 'finite', got {acceptance!r}")
-    aps = tuple(a.ap_name() for a in aut.ap())
-    order = tuple(sorted(set(atoms).union(aps)))
+    atoms = frozenset(atoms)
     n = aut.num_states()
-    if len(order) <= MAX_DENSE_ATOMS and n << len(aps) <= HOA_TABLE_MAX:
+    k = len(atoms) if atoms else len(aut.ap())  # Spot's atoms are usually among `atoms`
+    if k <= MAX_DENSE_ATOMS and n << k <= HOA_TABLE_MAX:
         src = aut
-        if not import_spot().is_complete(aut):
+        spot = import_spot()
+        if not spot.is_complete(aut):
             # Spot completes with a new rejecting sink numbered n (what we would add),
             # unless it reuses a state as the sink: then take the general route.
             src = None
             if acceptance != "parity" and aut.acc().is_buchi():
-                done = import_spot().complete(aut)
+                done = spot.complete(aut)
                 if done.num_states() == n + 1:
                     src = done
-        if src is not None:
-            read = _read_implicit_hoa(src, acceptance)
-            if read is not None and set(read[2]) == set(aps):
-                table, node_attrs, hoa_aps = read
+        read = None if src is None else _read_implicit_hoa(src, acceptance)
+        if read is not None:
+            table, node_attrs, hoa_aps = read
+            order = tuple(sorted(atoms.union(hoa_aps)))
+            if len(order) <= MAX_DENSE_ATOMS:
                 if order != hoa_aps:
                     table = table[:, _column_map(order, hoa_aps)]
                 return Automaton._from_backend(
@@ -319,6 +321,7 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
                     backend="spot")
     if not aut.is_deterministic():
         raise ValueError("Expected a deterministic Spot automaton, got a nondeterministic one")
+    order = tuple(sorted(atoms.union(a.ap_name() for a in aut.ap())))
     return _from_twa_edges(aut, acceptance, order, formula)
 
 
@@ -329,44 +332,41 @@ def _read_implicit_hoa(aut, acceptance: str):
     not print implicit labels and state-based acceptance (incomplete, nondeterministic, or
     transition-based automata)."""
     text = aut.to_str("hoa", "i")
-    head, sep, body = text.partition("--BODY--\n")
-    if not sep:
+    i = text.find("\nAP: ")
+    m = _AP_LINE.match(text, i + 1) if i >= 0 else None
+    j = text.find("\n--BODY--\n", m.end()) if m is not None else -1
+    if j < 0:
         return None
-    m = _AP_LINE.search(head)
-    if m is None:
-        return None
-    aps = tuple(_UNESCAPE.sub(r"\1", a) for a in _AP_NAME.findall(m.group(2)))
+    names = m.group(2)
+    aps = tuple(_AP_NAME.findall(names))
+    if "\\" in names:
+        aps = tuple(_UNESCAPE.sub(r"\1", a) for a in aps)
     k = int(m.group(1))
-    if len(aps) != k:
+    # acc-name, Acceptance and properties: no user text between the AP line and the body
+    tail = text[m.end():j]
+    a = tail.find("\nAcceptance: ")
+    if (len(aps) != k or a < 0 or " implicit-labels" not in tail
+            or " state-acc" not in tail):
         return None
-    props: set[str] = set()
-    acc: list[str] = []
-    for line in head.split("\n"):
-        if line.startswith("properties:"):
-            props.update(line.split()[1:])
-        elif line.startswith("Acceptance:"):
-            acc = line.split(None, 2)[1:]
-    if "implicit-labels" not in props or "state-acc" not in props or len(acc) != 2:
-        return None
+    acc = tail[a + 13:tail.find("\n", a + 13) % (len(tail) + 1)]
     if acceptance == "parity":
-        n_sets = int(acc[0])
-    elif acc == ["1", "Inf(0)"]:
-        n_sets = -1
-    elif acc[1] in ("t", "f"):
-        n_sets = -2 if acc[1] == "t" else -3
+        n_sets = int(acc.split(None, 1)[0])
+    elif acc == "1 Inf(0)":
+        n_sets = -1  # accepting iff marked {0}, the only possible mark
+    elif acc in ("0 t", "0 f"):
+        n_sets = -2 if acc == "0 t" else -3
     else:
         return None
-    end = body.rfind("--END--")
-    parts = body[:end].split("State: ")
+    parts = text[j + 10:text.rfind("--END--")].split("State: ")
     n = aut.num_states()
-    if parts[0].strip() or len(parts) != n + 1:
+    if parts[0] or len(parts) != n + 1:
         return None
     node_attrs: list[dict] = []
     rows: list[str] = []
-    for i in range(n):
-        line, _, rest = parts[i + 1].partition("\n")
+    for q in range(n):
+        line, _, rest = parts[q + 1].partition("\n")
         sid, brace, marks = line.partition(" {")
-        if sid != str(i):  # named states
+        if sid != str(q):  # named states
             return None
         rows.append(rest)
         if n_sets >= 0:
@@ -375,17 +375,16 @@ def _read_implicit_hoa(aut, acceptance: str):
             colours = [int(c) for c in marks.rstrip("} ").split()] if brace else []
             node_attrs.append({"priority": min(colours) if colours else n_sets})
         elif n_sets == -1:
-            node_attrs.append({"accepting": bool(brace) and "0" in marks.rstrip("} ").split()})
+            node_attrs.append({"accepting": bool(brace)})
         else:
             node_attrs.append({"accepting": n_sets == -2})
     joined = " ".join(rows)
     if not _DIGITS.fullmatch(joined):
         return None
-    width = 1 << k
     table = np.fromstring(joined, dtype=np.int64, sep=" ")
-    if table.size != n * width or (n and (table.min() < 0 or table.max() >= n)):
+    if table.size != n << k:
         return None
-    return table.reshape(n, width), node_attrs, aps
+    return table.reshape(n, 1 << k), node_attrs, aps
 
 
 @lru_cache(maxsize=256)
