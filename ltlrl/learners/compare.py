@@ -445,13 +445,23 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
                                   dict(v.hyperparameters), iterations, seeds[j])
                 futures[fut] = (i, j)
         bar = tqdm(total=len(futures), desc="compare", disable=not progress)
+        failures = []
         for fut in as_completed(futures):
-            out[futures[fut]] = fut.result()
+            try:
+                out[futures[fut]] = fut.result()
+            except Exception as exc:  # reported below with the run's variant and seed
+                failures.append((futures[fut], exc))
             bar.update(1)
         bar.close()
     finally:
         if own:
             pool.shutdown()
+    if failures:
+        lines = [f"variant {jobs[i][0].name!r} run {j} (seed {seed}, spawn key "
+                 f"{seeds[j].spawn_key}): {type(exc).__name__}: {exc}"
+                 for (i, j), exc in sorted(failures, key=lambda f: f[0])]
+        raise RuntimeError(f"{len(failures)} of {len(futures)} runs failed (the other runs "
+                           f"finished):\n  " + "\n  ".join(lines)) from failures[0][1]
     results = {}
     for i, (v, r, _, _) in enumerate(jobs):
         rs = [out[(i, j)] for j in range(runs)]

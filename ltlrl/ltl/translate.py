@@ -16,14 +16,21 @@ minimisation; co-safe/safety fragment for infinite words, all of LTLf), ``"auto"
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from .automaton import Automaton
 from .formula import Formula
 from .parser import parse
+from .spot_backend import is_available, translate_spot  # imports Spot only when used
 
 __all__ = ["translate", "SEMANTICS", "BACKENDS"]
 
 SEMANTICS = ("infinite", "finite")
 BACKENDS = ("auto", "spot", "builtin")
+
+#: ``parse`` of the texts translated lately (formulas are immutable, so sharing one parse is
+#: safe; malformed texts raise and are not cached)
+_parse_text = lru_cache(maxsize=1024)(parse)
 
 
 def translate(spec: str | Formula, *, semantics: str = "infinite",
@@ -39,14 +46,15 @@ def translate(spec: str | Formula, *, semantics: str = "infinite",
         raise ValueError(f"Expected semantics 'infinite' or 'finite', got {semantics!r}")
     if backend not in BACKENDS:
         raise ValueError(f"Expected backend 'auto', 'spot' or 'builtin', got {backend!r}")
-    formula = parse(spec) if not isinstance(spec, Formula) else spec
+    if isinstance(spec, str):
+        formula = _parse_text(spec)
+    elif isinstance(spec, Formula):
+        formula = spec
+    else:
+        formula = parse(spec)  # raises the TypeError naming the type
     if backend == "auto":
-        from .spot_backend import is_available
-
         backend = "spot" if is_available() else "builtin"
     if backend == "spot":
-        from .spot_backend import translate_spot
-
         return translate_spot(formula, semantics)
     from .builtin import translate_builtin
 

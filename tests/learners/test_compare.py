@@ -108,3 +108,16 @@ def test_compare_through_a_dask_executor(product):
     for name in ("shaped", "unshaped"):
         np.testing.assert_array_equal(res.variants[name].mean_return,
                                       ref.variants[name].mean_return)
+
+
+def test_a_failing_run_is_reported_with_its_variant_after_the_others_finish(product):
+    good = Variant("good", critic_init=thesis_critic)
+    bad = Variant("bad", hyperparameters={"alpha": -1.0})  # rejected inside each run
+    with ThreadPoolExecutor(2) as pool:
+        with pytest.raises(RuntimeError) as info:
+            compare(product, [good, bad], runs=2, iterations=1, seed=0, executor=pool,
+                    progress=False)
+    message = str(info.value)
+    assert message.startswith("2 of 4 runs failed")
+    assert "variant 'bad' run 0" in message and "variant 'bad' run 1" in message
+    assert "'good'" not in message and "alpha" in message
