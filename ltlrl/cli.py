@@ -111,6 +111,8 @@ def _run_run(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- cluster
 def _add_cluster(sub: argparse._SubParsersAction) -> None:
+    from ltlrl.experiments.sweep import parse_executor_spec
+
     p = sub.add_parser("cluster", help="cluster demonstrations into behaviours with "
                                        "non-parametric BCIRL (thesis ch. 3)")
     p.add_argument("demos", help="demonstrations, JSON Lines: {\"states\": [...], "
@@ -133,6 +135,11 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder for clusters.json, rewards.npz, "
                                                "policies.npz, responsibilities.png")
+    p.add_argument("--restarts", type=int, default=1,
+                   help="independent chains; the most likely clustering is kept (default 1)")
+    p.add_argument("--executor", type=parse_executor_spec, default=None,
+                   help="where the chains run with --restarts: local (default), local:N, "
+                        "threads[:N], serial, or dask://HOST:PORT")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(run=_run_cluster)
 
@@ -144,6 +151,7 @@ def _run_cluster(args: argparse.Namespace) -> int:
                                     features=args.features, alpha=args.alpha, gamma=args.gamma,
                                     semantics=args.semantics, backend=args.backend,
                                     slip=args.slip, seed=args.seed, out=args.out,
+                                    restarts=args.restarts, executor=args.executor,
                                     progress=not args.quiet)
     print(report.summary())
     for path in report.files:

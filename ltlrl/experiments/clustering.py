@@ -95,12 +95,21 @@ def _product_features(phi: np.ndarray, product: Any) -> np.ndarray:
     return out
 
 
+def _cluster_chain(config: dict[str, Any]) -> Any:
+    """One non-parametric BCIRL chain: a pure function of its config (a sweep job)."""
+    from ltlrl import irl
+
+    return irl.nonparametric_bcirl(config["model"], config["features"], config["demos"],
+                                   gamma=config["gamma"], alpha=config["alpha"],
+                                   seed=config["seed"], progress=config["progress"])
+
+
 def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
                            spec: str | None = None, features: str = "actions",
                            alpha: float = 3.0, gamma: float = 0.9, semantics: str = "finite",
                            backend: str = "auto", slip: float = 0.1, seed: int | None = 0,
-                           out: str | Path | None = None,
-                           progress: bool = True) -> ClusterReport:
+                           out: str | Path | None = None, restarts: int = 1,
+                           executor: Any = None, progress: bool = True) -> ClusterReport:
     """Cluster the demonstrations of a JSON Lines file on the grid world of a map.
 
     Args:
@@ -115,6 +124,11 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         slip: the grid's slip probability.
         seed: random seed.
         out: output folder (nothing written when ``None``).
+        restarts: independent Gibbs/EM chains (seeds from :func:`~ltlrl.experiments.sweep.
+            job_seeds`); the one with the highest log-likelihood is kept (with ``restarts=1``
+            the single chain uses ``seed`` itself).
+        executor: where the chains run (see :func:`ltlrl.experiments.sweep.resolve_executor`;
+            default: a local process pool when ``restarts > 1``).
     """
     from ltlrl import irl
     from ltlrl.envs import GridWorld
@@ -134,8 +148,20 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         demos = irl.lift(demos, product)
         phi = _product_features(phi, product)
         model = product
-    res = irl.nonparametric_bcirl(model, phi, demos, gamma=gamma, alpha=alpha, seed=seed,
-                                  progress=progress)
+    if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 1:
+        raise ValueError(f"Expected restarts >= 1, got {restarts!r}")
+    if restarts == 1:
+        res = _cluster_chain({"model": model, "features": phi, "demos": demos, "gamma": gamma,
+                              "alpha": alpha, "seed": seed, "progress": progress})
+    else:
+        from ltlrl.experiments.sweep import job_seeds, sweep
+
+        configs = [{"model": model, "features": phi, "demos": demos, "gamma": gamma,
+                    "alpha": alpha, "seed": chain_seed, "progress": False}
+                   for chain_seed in job_seeds(seed, restarts)]
+        chains = sweep(_cluster_chain, configs, executor=executor, progress=progress,
+                       raise_on_error=True, desc="cluster chains")
+        res = max(chains, key=lambda r: float(r.log_likelihood))
     labels = np.asarray(res.labels)
     K = res.thetas.shape[0]
     sizes = [int(np.sum(labels == j)) for j in range(K)]
@@ -146,7 +172,8 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         data = {
             "demonstrations": str(demos_path), "map": str(map_source), "spec": spec,
             "semantics": semantics if on_product else None, "features": features,
-            "alpha": alpha, "gamma": gamma, "seed": seed, "on_product": on_product,
+            "alpha": alpha, "gamma": gamma, "seed": seed, "restarts": restarts,
+            "on_product": on_product,
             "n_states": int(model.n_states), "n_actions": int(model.n_actions),
             "n_clusters": int(K), "sizes": sizes, "labels": labels.tolist(),
             "responsibilities": np.asarray(res.responsibilities).round(6).tolist(),
