@@ -8,7 +8,9 @@
    learned policies with their spread over runs (thesis: ``[0.5, 0, 0, 0.5]`` with variance
    ``[0.05, 0, 0, 0.05]``).
 2. Grid-world driving task (:mod:`ltlrl.envs.driving`, Fig. 3.2): 25 aggressive and 25
-   evasive demonstrations, non-parametric BCIRL against one MaxEnt IRL over all of them,
+   evasive demonstrations, non-parametric BCIRL (Algorithm 4 as printed, and with the
+   split-merge moves of :mod:`ltlrl.irl.proposals`, ``proposal="split-merge"``, which the
+   headline numbers use) against one MaxEnt IRL over all of them,
    clusters found and their sizes, the demonstration likelihood of both, and the learned
    behaviours rolled out on new traffic.
 3. Highway simulator (:mod:`ltlrl.envs.highway`, in place of Gazebo, Figs. 3.3-3.5): 25
@@ -322,6 +324,8 @@ def gridworld_maxent_baseline(*, seed: int = 0, progress: bool = True,
 #: The feature sets compared on the driving tasks: the thesis's (situation x action indicators
 #: plus the lateral position x) and the indicators alone.
 FEATURE_SETS = ("indicators+x", "indicators")
+#: Name of the non-parametric BCIRL variant with ``proposal="split-merge"``.
+SPLIT_MERGE = "nonparametric BCIRL split-merge"
 #: Restarts of parametric BCIRL on the driving tasks (the best log-likelihood is kept).
 RESTARTS = 3
 
@@ -365,6 +369,15 @@ def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progre
         rep["seconds"] = time.perf_counter() - t0
         variants[f"nonparametric BCIRL, {fs}"] = rep
         fitted[f"nonparametric BCIRL, {fs}"] = res
+        # the same with split-merge moves (ltlrl.irl.proposals): Algorithm 4's prior draw of
+        # the new cluster never opens one with 42-43 features
+        t0 = time.perf_counter()
+        res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA, alpha=alpha, seed=rng,
+                                      progress=progress, proposal="split-merge", **cap)
+        rep = _describe(res, style, style_names, mdp, demos)
+        rep["seconds"] = time.perf_counter() - t0
+        variants[f"{SPLIT_MERGE}, {fs}"] = rep
+        fitted[f"{SPLIT_MERGE}, {fs}"] = res
         t0 = time.perf_counter()
         # EM has local optima: the best of RESTARTS runs by log-likelihood (unsupervised)
         runs = [irl.bcirl(mdp, phi, demos, gamma=GAMMA, n_clusters=len(style_names), seed=rng,
@@ -404,12 +417,14 @@ def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progre
             "classification_accuracy": float(np.mean(np.argmax(Lk, axis=1) == style)),
             "seconds": time.perf_counter() - t0}
     best = max((k for k in variants if "BCIRL" in k), key=lambda k: variants[k]["log_likelihood"])
-    thesis_np = f"nonparametric BCIRL, {FEATURE_SETS[0]}"
+    thesis_np = f"{SPLIT_MERGE}, {FEATURE_SETS[0]}"
     thesis_me = f"MaxEnt IRL, {FEATURE_SETS[0]}"
     report = {
         "variants": variants,
         "best_bcirl": best,
-        # the thesis's comparison: non-parametric BCIRL against one MaxEnt IRL (its features)
+        # the thesis's comparison: non-parametric BCIRL (with split-merge moves) against one
+        # MaxEnt IRL, on its features; Algorithm 4 as printed is variant "nonparametric BCIRL"
+        "nonparametric_variant": thesis_np,
         "n_clusters": variants[thesis_np]["n_clusters"],
         "sizes": variants[thesis_np]["sizes"],
         "ari": variants[thesis_np]["ari"],
@@ -629,7 +644,8 @@ def summary_lines(result: dict) -> list[str]:
     for part in ("driving", "highway"):
         d = result.get(part)
         if d:
-            lines.append(f"{part}: non-parametric BCIRL (thesis features) {d['n_clusters']} "
+            lines.append(f"{part}: non-parametric BCIRL, split-merge (thesis features) "
+                         f"{d['n_clusters']} "
                          f"clusters of sizes {d['sizes']} (ARI {d['ari']:.3f}), likelihood "
                          f"{d['likelihood_bcirl']:.3f} vs MaxEnt {d['likelihood_maxent']:.3f}; "
                          f"best BCIRL: {d['best']['variant']}, sizes {d['best']['sizes']}, ARI "

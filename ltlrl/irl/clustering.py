@@ -17,7 +17,9 @@ log-likelihood ``sum_i log sum_j Psi_j P(tau^i | theta_j)`` never decreases (app
 :func:`nonparametric_bcirl` (Algorithm 4) puts a Chinese Restaurant Process prior on the
 assignments (appendix A.2-A.3, Eq. A.11): each sweep draws one new cluster from the prior,
 re-seats every demonstration by weighted re-sampling from its posterior, removes empty
-clusters and takes M-steps.
+clusters and takes M-steps. With ``proposal="split-merge"`` it also makes the data-driven
+split and merge moves of :mod:`ltlrl.irl.proposals`, without which it cannot open a second
+cluster when there are many features (the chapter-3 driving tasks).
 """
 
 from __future__ import annotations
@@ -25,15 +27,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import os
 import numpy as np
 from scipy.special import logsumexp
 from tqdm.auto import tqdm
 
 from ltlrl.irl._common import (SeedLike, as_generator, check_count, check_positive)
 from ltlrl.irl.maxent import IRLProblem
-from ltlrl.irl.proposals import (MERGE_GRACE, check_new_cluster, dissolve_clusters,
-                                 merge_clusters, propose_new_cluster, split_cluster)
+from ltlrl.irl.proposals import (MERGE_GRACE, check_proposal, dissolve_clusters,
+                                 merge_clusters, split_cluster)
 
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
@@ -178,7 +179,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                         tol: float = 1e-5,
                         horizon: Any = "demonstrations", terminal: Any = None,
                         vi_tol: float = 1e-6, seed: SeedLike = None,
-                        progress: bool = True, new_cluster: str = "prior",
+                        progress: bool = True, proposal: str = "prior",
                         proposal_steps: int = 10, warm_start: bool = True) -> ClusteringResult:
     """Non-parametric behaviour-clustering IRL with a CRP prior (Algorithm 4).
 
@@ -209,14 +210,18 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             results").
         n_particles: draws of the weighted re-sampling (1: a hard CRP seat, as in a
             Gibbs sampler for a Dirichlet-process mixture).
-        new_cluster: how step 1 makes the new cluster: ``"prior"`` (default; Algorithm 4 as
-            printed, a draw from ``N(0, prior_scale^2 I)``) or ``"fit"`` (data-driven: a
-            uniformly chosen demonstration's current cluster reward, refined by
-            ``proposal_steps`` line-searched ascent steps on that demonstration alone; an
-            approximation of Neal's Algorithm 8 with a data-driven auxiliary component, see
-            :mod:`ltlrl.irl.proposals`). Use ``"fit"`` with many features (the driving tasks),
-            where a prior draw never explains a demonstration well enough to be taken.
-        proposal_steps: ascent steps of the ``"fit"`` proposal.
+        proposal: ``"prior"`` (default: Algorithm 4 as printed) or ``"split-merge"``: after
+            each sweep's M-step, a merge move (the smallest cluster, not younger than
+            ``MERGE_GRACE`` sweeps, is merged into the cluster that explains its members best
+            and refitted) and a data-driven split move (two random demonstrations of one
+            cluster seed two children, fitted by a restricted EM), each accepted when it
+            raises the CRP prior of the partition plus the log-likelihood minus an AICc price
+            per cluster; before the final refinement, merges are repeated until none is
+            accepted. See :mod:`ltlrl.irl.proposals` for what this approximates. Needed with
+            many features (the driving tasks, 42-43), where a prior draw never explains a
+            demonstration well enough to open a new cluster.
+        proposal_steps: ascent steps that fit a split child to its seed demonstration and a
+            merged cluster to its members (``"split-merge"`` only).
         others: as in :func:`bcirl`.
 
     Returns:
@@ -238,7 +243,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     scale = check_positive(prior_scale, "prior_scale")
     tol = check_positive(tol, "tol", allow_zero=True)
     direction = _check_direction(m_step)
-    new_cluster = check_new_cluster(new_cluster)
+    proposal = check_proposal(proposal)
     proposal_steps = check_count(proposal_steps, "proposal_steps", minimum=0)
     n, d = prob.n, prob.dim
 
@@ -255,10 +260,9 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     beta_seen = np.zeros((n, 0))
     bar = tqdm(range(max_iter), desc="non-parametric BCIRL", disable=not progress, leave=False)
     for sweep in bar:
-        # line 8: a new cluster from the prior (or a data-driven one, ltlrl.irl.proposals)
-        th_new, pol_new, _info = propose_new_cluster(
-            prob, rng, method=os.environ.get("AUXM", new_cluster), thetas=thetas, policies=policies, beta=beta,
-            prior_scale=scale, n_steps=proposal_steps, step_size=step0, direction=direction)
+        # line 8: a new cluster from the prior
+        th_new = rng.normal(0.0, scale, d)
+        pol_new = prob.policy(th_new)
         thetas = np.vstack([thetas, th_new[None]])
         policies = np.concatenate([policies, pol_new[None]])
         steps = np.append(steps, step0)
@@ -298,7 +302,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             frozen[j] = acc == 0
             beta_seen[:, j] = w
         L = prob.log_likelihoods(policies)
-        if new_cluster == "fit" and K > 1:    # merge moves (ltlrl.irl.proposals)
+        if proposal == "split-merge" and K > 1:  # merge moves (ltlrl.irl.proposals)
             keep, beta = dissolve_clusters(L, beta, d, alpha=alpha, protect=age < MERGE_GRACE,
                                            lengths=prob.demos.lengths)
             thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
@@ -306,7 +310,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             age = age[keep]
             nc = beta.sum(axis=0)
             K = thetas.shape[0]
-        if new_cluster == "fit" and K > 1:    # merge move with refitting
+        if proposal == "split-merge" and K > 1:  # merge move with refitting
             merge = merge_clusters(prob, thetas, policies, L, beta.argmax(axis=1), alpha=alpha,
                                    n_steps=proposal_steps, step_size=step0,
                                    direction=direction, protect=age < MERGE_GRACE)
@@ -321,11 +325,17 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                 age = age[keep]
                 nc = beta.sum(axis=0)
                 K = thetas.shape[0]
-        if new_cluster == "fit":              # split move (ltlrl.irl.proposals)
+        if proposal == "split-merge":  # split move (ltlrl.irl.proposals)
             split = split_cluster(prob, rng, thetas, policies, L, beta.argmax(axis=1),
                                   alpha=alpha, proposal_steps=proposal_steps,
                                   step_size=step0, direction=direction)
-            if split is not None:
+            if split is not None and split["other"] is not None:  # two clusters re-split
+                for c, j in enumerate((split["cluster"], split["other"])):
+                    thetas[j], policies[j] = split["thetas"][c], split["policies"][c]
+                    L[:, j], frozen[j] = split["L"][:, c], False
+                beta = np.eye(K)[split["labels"]]
+                nc = beta.sum(axis=0)
+            elif split is not None:
                 j = split["cluster"]
                 thetas = np.vstack([thetas, split["thetas"][1:]])
                 thetas[j] = split["thetas"][0]
@@ -358,7 +368,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         if sweep + 1 >= min_iter and stable >= patience:
             break
     bar.close()
-    if new_cluster == "fit" and thetas.shape[0] > 1:  # last merge tests, none protected
+    if proposal == "split-merge" and thetas.shape[0] > 1:  # last merges, none protected
         keep, beta = dissolve_clusters(L, beta, d, alpha=alpha, lengths=prob.demos.lengths)
         thetas, policies, steps = thetas[keep], policies[keep], steps[keep]
         L, beta = L[:, keep], beta[:, keep]

@@ -1,41 +1,45 @@
-"""Proposals for the new cluster of non-parametric BCIRL (thesis Algorithm 4, line 8).
+"""Split-merge moves for non-parametric BCIRL (``proposal="split-merge"``).
 
-Algorithm 4 draws the reward of the one "new table" of every sweep from the prior,
-``theta_new ~ G_0 = N(0, prior_scale^2 I)``, and then re-seats each demonstration ``i`` with
-``P(new | tau^i) ∝ alpha P(tau^i | theta_new)`` against ``P(j | tau^i) ∝ nc_j P(tau^i |
-theta_j)`` (Eqs. 3.40, A.11). This is Neal's (2000) Algorithm 8 with ``m = 1`` auxiliary
+Algorithm 4 (thesis Sec. 3.6, line 8) draws the reward of the one "new table" of every sweep
+from the prior, ``theta_new ~ G_0 = N(0, prior_scale^2 I)``, and re-seats each demonstration
+``i`` with ``P(new | tau^i) ∝ alpha P(tau^i | theta_new)`` against ``P(j | tau^i) ∝ nc_j
+P(tau^i | theta_j)`` (Eqs. 3.40, A.11): Neal's (2000) Algorithm 8 with ``m = 1`` auxiliary
 component. With ``d`` features a prior draw is a poor explanation of any demonstration: on the
-chapter-3 driving tasks (``d = 42-43``, 30 steps) it is about ``e^-27`` times less likely than
-the fitted cluster, so the new table is never taken and the styles are never separated. (On
-the 15 x 15 grid, ``d = 4``, the fitted single cluster is the uniform policy and a random
-reward can beat it, which is why the thesis's grid experiment works.)
+chapter-3 driving tasks (``d = 42-43``, 30 steps) about ``e^-27`` times less likely than the
+fitted cluster, so the new table is never taken and the styles are never separated. (On the
+15 x 15 grid, ``d = 4``, the single fitted cluster is the uniform policy, which a random
+reward can beat.)
 
-``new_cluster="fit"`` replaces the prior draw by a *data-driven* auxiliary component, as a
-Bayesian-nonparametrics practitioner would (Neal 2000, Sec. 6; Jain and Neal 2004 use the
-same idea in their split-merge proposals): a demonstration ``k`` is chosen uniformly at
-random, and ``theta_new`` is obtained by ``proposal_steps`` line-searched MaxEnt ascent steps
-(Eq. 3.27 with the weights ``e_k``) on that one demonstration, started from the reward of the
-cluster ``k`` currently sits in (or from a prior draw when there is no cluster yet). The new
-component is thus "the current behaviour of ``k``'s cluster, specialised to ``k``"; other
-demonstrations of the same behaviour gain likelihood under it too, move to it in the
-re-seating, and the M-step then fits it to all of them.
+The standard remedy (Jain and Neal 2004) keeps the Gibbs re-seating and adds moves that change
+the partition by whole groups of demonstrations:
 
-**What this is, exactly.** The re-seating is still the Gibbs conditional of Algorithm 8 *given*
-the auxiliary parameter, with the CRP weight ``alpha`` for the new table. Because
-``theta_new`` depends on the data (on ``tau^k``) and is not a draw from ``G_0``, and because
-the occupied clusters' ``theta_j`` are point estimates refined by M-steps rather than
-posterior draws (already so in Algorithm 4), the chain does **not** leave the Dirichlet-process
-posterior invariant: no Metropolis-Hastings correction ``G_0(theta)/q(theta | tau^k)`` is
-applied (``q`` is a deterministic fit, so its density is not defined). Like Algorithm 4 it is a
-stochastic search (stochastic EM) for a high-likelihood partition under the CRP prior, in which
-``alpha`` sets how much better the new cluster must explain a demonstration before it is
-taken (``log(nc_j / alpha)`` nats). The final EM refinement of
-:func:`~ltlrl.irl.nonparametric_bcirl` and the returned exact posteriors over the surviving
-clusters are unchanged.
+- :func:`split_cluster`: two demonstrations chosen at random; if they share a cluster, two
+  children are started from its reward fitted to each of them (a data-driven proposal) and
+  refined by a restricted EM over the cluster's members;
+- :func:`merge_clusters` (with refitting) and :func:`dissolve_clusters` (without): a small
+  cluster is merged into the cluster that explains its members best.
 
-Functions here work on the arrays of a run (``thetas (K, d)``, ``beta (n, K)``) and an
-:class:`~ltlrl.irl.maxent.IRLProblem`; :func:`~ltlrl.irl.nonparametric_bcirl` calls
-:func:`propose_new_cluster` once per sweep.
+A move is accepted when it raises :func:`partition_score`: the log CRP probability of the
+partition, plus the demonstrations' log-likelihoods under the clusters' point-estimated
+rewards, minus an AICc price per cluster (:func:`cluster_penalty`, about ``d`` nats).
+
+**What this is, exactly.** Jain and Neal accept a split or merge with a Metropolis-Hastings
+ratio of marginal likelihoods, prior and proposal densities, which makes the chain leave the
+Dirichlet-process posterior invariant. Here the rewards are point estimates refined by
+M-steps (already so in Algorithm 4) and the proposal is a deterministic fit, so neither the
+marginal likelihood nor the proposal density is available. The acceptance is therefore greedy
+on a penalised-likelihood (MAP-like) score, with the predictive (AICc) correction standing in
+for the Occam factor of the marginal likelihood: the method is a stochastic search for a
+high-scoring partition under the CRP prior, not a posterior sampler. (We also tried the
+literal variant, Algorithm 8 with its auxiliary component fitted to one random
+demonstration and no price per cluster: it overfits the seed and keeps 6-9 clusters on the
+driving task; with the price it never settles. Neither is offered.) The thesis's ``G_0 =
+N(0, I)`` density as the price does not work either: the unregularised MaxEnt fits have
+``|theta| ~ 20`` there, so it charges about 250 nats per cluster and prefers one cluster even
+over the true styles (log-likelihood gain about 150).
+
+Functions here take the arrays of a run (``thetas (K, d)``, ``L (n, K)`` log-likelihoods,
+``labels (n,)``) and, to fit, an :class:`~ltlrl.irl.maxent.IRLProblem`.
 """
 
 from __future__ import annotations
@@ -44,21 +48,21 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NEW_CLUSTER_METHODS", "check_new_cluster", "cluster_penalty", "fit_to_demonstration",
-           "propose_new_cluster", "crp_log_prior", "partition_score", "dissolve_clusters",
+__all__ = ["PROPOSALS", "MERGE_GRACE", "check_proposal", "cluster_penalty",
+           "fit_to_demonstration", "crp_log_prior", "partition_score", "dissolve_clusters",
            "split_cluster", "merge_clusters"]
 
 #: Sweeps a new cluster survives before the merge test of :func:`dissolve_clusters` applies.
 MERGE_GRACE = 3
 
-#: Accepted values of ``new_cluster``: ``"prior"`` (Algorithm 4 as printed) and ``"fit"``.
-NEW_CLUSTER_METHODS = ("prior", "fit")
+#: Accepted values of ``proposal``: ``"prior"`` (Algorithm 4 as printed), ``"split-merge"``.
+PROPOSALS = ("prior", "split-merge")
 
 
-def check_new_cluster(method: Any) -> str:
-    """Validate the ``new_cluster`` option (``"prior"`` or ``"fit"``)."""
-    if not isinstance(method, str) or method not in NEW_CLUSTER_METHODS:
-        raise ValueError(f"Expected new_cluster 'prior' or 'fit', got {method!r}")
+def check_proposal(method: Any) -> str:
+    """Validate the ``proposal`` option of :func:`~ltlrl.irl.nonparametric_bcirl`."""
+    if not isinstance(method, str) or method not in PROPOSALS:
+        raise ValueError(f"Expected proposal 'prior' or 'split-merge', got {method!r}")
     return method
 
 
@@ -90,49 +94,6 @@ def fit_to_demonstration(prob: Any, theta0: np.ndarray, index: int, *, n_steps: 
     theta, policy, _obj, _step, _acc = prob.m_step(theta, policy, w, n_steps=n_steps,
                                                    step_size=step_size, direction=direction)
     return theta, policy
-
-
-def propose_new_cluster(prob: Any, rng: np.random.Generator, *, method: str,
-                        thetas: np.ndarray, policies: np.ndarray, beta: np.ndarray,
-                        prior_scale: float, n_steps: int = 10, step_size: float = 0.5,
-                        direction: str = "maxent") -> tuple[np.ndarray, np.ndarray, dict]:
-    """The auxiliary ("new table") component of one sweep of non-parametric BCIRL.
-
-    - ``method="prior"``: ``theta ~ N(0, prior_scale^2 I)`` (Algorithm 4, line 8).
-    - ``method="fit"``: a demonstration ``k`` chosen uniformly at random;
-      ``theta`` = :func:`fit_to_demonstration` of ``k`` started from the reward of ``k``'s
-      current cluster (``argmax_j beta_kj``), or from a prior draw when ``beta`` has no
-      occupied cluster (the first sweep). See the module docstring for what this
-      approximates.
-
-    Args:
-        prob: the run's :class:`~ltlrl.irl.maxent.IRLProblem`.
-        rng: the run's generator (the prior draw is made for both methods, so the random
-            stream has the same shape).
-        method: ``"prior"`` or ``"fit"``.
-        thetas: ``(K, d)`` current rewards; ``policies`` ``(K, S, A)`` their policies.
-        beta: ``(n, K)`` current assignments.
-        prior_scale: standard deviation of ``G_0``.
-        n_steps, step_size, direction: of the fit (``"fit"`` only).
-
-    Returns:
-        ``(theta (d,), policy (S, A), info)`` with ``info["seed_demonstration"]`` (``-1`` for
-        ``"prior"``) and ``info["start_cluster"]`` (``-1``: started from the prior draw).
-    """
-    method = check_new_cluster(method)
-    draw = rng.normal(0.0, prior_scale, prob.dim)
-    if method == "prior":
-        return draw, prob.policy(draw), {"seed_demonstration": -1, "start_cluster": -1}
-    k = int(rng.integers(prob.n))
-    beta = np.asarray(beta)
-    start, pol0 = draw, None
-    j = -1
-    if beta.shape[1] and beta[k].sum() > 0:
-        j = int(np.argmax(beta[k]))
-        start, pol0 = thetas[j], policies[j]
-    theta, policy = fit_to_demonstration(prob, start, k, n_steps=n_steps, step_size=step_size,
-                                         direction=direction, policy0=pol0)
-    return theta, policy, {"seed_demonstration": k, "start_cluster": j}
 
 
 def crp_log_prior(counts: np.ndarray, alpha: float) -> float:
@@ -188,7 +149,7 @@ def partition_score(L: np.ndarray, labels: np.ndarray, n_parameters: int, *,
 def dissolve_clusters(L: np.ndarray, beta: np.ndarray, n_parameters: int, *, alpha: float,
                       protect: np.ndarray | None = None, lengths: np.ndarray | None = None,
                       ) -> tuple[np.ndarray, np.ndarray]:
-    """Merge moves against over-splitting (used with ``new_cluster="fit"``).
+    """Merge moves against over-splitting (used with ``proposal="split-merge"``).
 
     A data-driven new cluster always fits its seed demonstration better than the shared
     cluster, and a small cluster fitted to its own few members always explains them better
@@ -244,7 +205,8 @@ def dissolve_clusters(L: np.ndarray, beta: np.ndarray, n_parameters: int, *, alp
 def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
                   policies: np.ndarray, L: np.ndarray, labels: np.ndarray, *, alpha: float,
                   n_iter: int = 6, m_steps: int = 3, proposal_steps: int = 10,
-                  step_size: float = 0.5, direction: str = "maxent") -> dict | None:
+                  step_size: float = 0.5, direction: str = "maxent",
+                  reshuffle: bool = True) -> dict | None:
     """A split move (Jain and Neal 2004, with a restricted EM in place of restricted Gibbs).
 
     Two demonstrations ``k1 != k2`` are chosen uniformly at random; if they sit in the same
@@ -273,11 +235,19 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
         return None
     k1, k2 = (int(x) for x in rng.choice(n, 2, replace=False))
     j = int(labels[k1])
-    if labels[k2] != j:
+    j2 = int(labels[k2])
+    if j2 != j and not reshuffle:
         return None
-    members = np.flatnonzero(labels == j)
-    kids = [fit_to_demonstration(prob, thetas[j], k, n_steps=proposal_steps,
-                                 step_size=step_size, direction=direction, policy0=policies[j])
+    members = np.flatnonzero((labels == j) | (labels == j2))
+    start, start_pol = thetas[j], policies[j]
+    if j2 != j:                       # pool both clusters: one reward fitted to all members
+        w = np.zeros(n)
+        w[members] = 1.0
+        start, start_pol, _o, _s, _a = prob.m_step(start, start_pol, w,
+                                                   n_steps=proposal_steps,
+                                                   step_size=step_size, direction=direction)
+    kids = [fit_to_demonstration(prob, start, k, n_steps=proposal_steps,
+                                 step_size=step_size, direction=direction, policy0=start_pol)
             for k in (k1, k2)]
     th = np.stack([kids[0][0], kids[1][0]])
     pol = np.stack([kids[0][1], kids[1][1]])
@@ -297,8 +267,13 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
     to_b[members == k1], to_b[members == k2] = False, True
     K = L.shape[1]
     new_labels = np.array(labels, copy=True)
-    new_labels[members[to_b]] = K
-    L_new = np.hstack([L, Lc[:, 1:2]])
+    new_labels[members] = j
+    new_labels[members[to_b]] = K if j2 == j else j2
+    if j2 == j:
+        L_new = np.hstack([L, Lc[:, 1:2]])
+    else:
+        L_new = np.array(L, copy=True)
+        L_new[:, j2] = Lc[:, 1]
     L_new[:, j] = Lc[:, 0]
     d = thetas.shape[1]
     lengths = prob.demos.lengths
@@ -306,8 +281,8 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
         partition_score(L, labels, d, alpha=alpha, lengths=lengths)
     if gain <= 0:
         return None
-    return {"cluster": j, "thetas": th, "policies": pol, "labels": new_labels, "L": Lc,
-            "gain": float(gain)}
+    return {"cluster": j, "other": None if j2 == j else j2, "thetas": th, "policies": pol,
+            "labels": new_labels, "L": Lc, "gain": float(gain)}
 
 
 def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.ndarray,

@@ -20,6 +20,7 @@ position of the offending character.
 
 from __future__ import annotations
 
+import re
 from typing import NamedTuple
 
 from .errors import LTLSyntaxError
@@ -51,7 +52,41 @@ def _describe(tok: _Token) -> str:
     return repr(tok.text)
 
 
+# One regex for well-formed text (the common case); anything it does not read (group 6)
+# sends the text to the character loop of _tokenize, which words the error.
+_FAST = re.compile(r'\s*(?:(<->|->|&&|\|\||X\[!\]|[!&|^()])|([a-z_A-EH-LN-QSTVYZ][a-zA-Z0-9_]*)'
+                   r'|([01])(?![0-9])|([XFGURWM])|"([^"]+)"|(\S))', re.S)
+_WORDS = {"true": "true", "True": "true", "TRUE": "true", "false": "false",
+          "False": "false", "FALSE": "false", "xor": "^"}
+_KINDS = {"&&": "&", "||": "|", "0": "false", "1": "true"}
+
+
+def _tokenize_fast(text: str) -> list[_Token] | None:
+    toks: list[_Token] = []
+    append = toks.append
+    kinds = _KINDS
+    new = tuple.__new__  # _Token(...) without NamedTuple's Python-level __new__
+    for m in _FAST.finditer(text):  # every non-space character is in some match
+        g = m.lastindex
+        if g is None:
+            continue
+        w = m.group(g)
+        if g == 2:
+            append(new(_Token, (_WORDS.get(w, "atom"), w, m.start(g))))
+        elif g == 5:
+            append(new(_Token, ("atom", w, m.start(g) - 1)))
+        elif g == 6:
+            return None
+        else:
+            append(new(_Token, (kinds.get(w, w), w, m.start(g))))
+    append(_Token("end", "", len(text)))
+    return toks
+
+
 def _tokenize(text: str) -> list[_Token]:
+    fast = _tokenize_fast(text)
+    if fast is not None:
+        return fast
     toks: list[_Token] = []
     i, n = 0, len(text)
     while i < n:
@@ -141,6 +176,7 @@ class _Parser:
         self.text = text
         self.toks = _tokenize(text)
         self.i = 0
+        self.atoms: set[str] = set()
 
     def peek(self) -> _Token:
         return self.toks[self.i]
@@ -180,7 +216,7 @@ class _Parser:
                 raise self.error(f"Expected a formula after {tok.text!r}, got the end of the "
                                  f"formula", self.peek())
             sub = self.unary(depth + 1)
-            return Not(sub) if kind == "!" else Formula(kind, (sub,))
+            return Not(sub) if kind == "!" else Formula._make(kind, (sub,))
         if kind == "(":
             self.take()
             inner = self.expr(1, depth + 1)
@@ -193,7 +229,8 @@ class _Parser:
         if kind == "atom" or (kind == "^" and tok.text == "xor"):
             # Like Spot, a bare 'xor' where a formula is expected is an atom.
             self.take()
-            return ap(tok.text)
+            self.atoms.add(tok.text)
+            return Formula._make("ap", (), tok.text)  # a non-empty name without '"'
         if kind == "true":
             self.take()
             return TRUE
@@ -215,7 +252,7 @@ def _combine(kind: str, a: Formula, b: Formula) -> Formula:
         return Implies(a, b)
     if kind == "<->":
         return Equiv(a, b)
-    return Formula(kind, (a, b))
+    return Formula._make(kind, (a, b))  # U R W M
 
 
 def parse(text: str) -> Formula:
@@ -238,4 +275,6 @@ def parse(text: str) -> Formula:
             raise p.error("Expected the end of the formula, got an unmatched ')'", tok)
         raise p.error(f"Expected an operator or the end of the formula, got {_describe(tok)}",
                       tok)
+    if f._atoms is None:  # the atoms read (no constructor drops any)
+        object.__setattr__(f, "_atoms", frozenset(p.atoms))
     return f

@@ -11,6 +11,13 @@ Finite traces (LTLf): ``spot.from_ltlf(f, alive)`` (a fresh ``alive`` atom), the
 alive)``, which removes ``alive`` again; missing edges go to a rejecting sink, so the DFA
 is complete over the formula's own atoms. Spot reads ``X`` as the *weak* next of LTLf and
 ``X[!]`` as the strong next; so does the builtin backend.
+
+Cost (benchmarks/bench_translate.py): the options are set once on a reused
+``spot.translator`` per thread (its caches cleared after every run, so each translation
+does the work of a fresh ``spot.translate``), and the successor table and acceptance are
+read from Spot's own HOA printing with implicit labels (one C++ call, one numpy parse);
+the guard formulas are built from the BDD edge labels only when ``Automaton.graph`` (or
+another edge view) is first used.
 """
 
 from __future__ import annotations
@@ -255,6 +262,13 @@ def translate_spot(f: Formula, semantics: str = "infinite") -> Automaton:
     ``"buchi"``, ``"parity"`` (min even) or ``"finite"``; missing edges (Spot's DFAs
     after ``to_finite`` are not complete) lead to an added rejecting sink.
     """
+    aut, acceptance = _spot_automaton(f, semantics)
+    return from_twa(aut, acceptance=acceptance, atoms=f.atoms, formula=f)
+
+
+def _spot_automaton(f: Formula, semantics: str):
+    """``(twa_graph, acceptance)`` that :func:`translate_spot` converts: parity automata
+    made parity min even and coloured (one colour per state)."""
     aut = raw_spot_translate(f, semantics)
     acceptance = "finite" if semantics == "finite" else "buchi"
     if semantics == "infinite":
@@ -266,14 +280,15 @@ def translate_spot(f: Formula, semantics: str = "infinite") -> Automaton:
                 aut = spot.change_parity(aut, spot.parity_kind_min, spot.parity_style_even)
             aut = spot.colorize_parity(aut, True)
             acceptance = "parity"
-    return from_twa(aut, acceptance=acceptance, atoms=f.atoms, formula=f)
+    return aut, acceptance
 
 
 #: the successor table is read from Spot's HOA output with implicit labels (one line of
 #: successors per state, in valuation order) up to this many entries (states x 2**atoms),
 #: beyond that from the BDD edge labels
-HOA_TABLE_MAX = 1 << 18
+HOA_TABLE_MAX = 1 << 22
 _DIGITS = re.compile(r"[0-9\s]*")
+_STATE = re.compile(r"State: ([0-9]+)((?: \{[0-9 ]*\})?)\n")
 _AP_LINE = re.compile(r'^AP: (\d+)((?: "(?:[^"\\]|\\.)*")*)$', re.M)
 _AP_NAME = re.compile(r'"((?:[^"\\]|\\.)*)"')
 _UNESCAPE = re.compile(r"\\(.)", re.S)
@@ -357,33 +372,26 @@ def _read_implicit_hoa(aut, acceptance: str):
         n_sets = -2 if acc == "0 t" else -3
     else:
         return None
-    parts = text[j + 10:text.rfind("--END--")].split("State: ")
+    body = text[j + 10:text.rfind("--END--")]
+    heads = _STATE.findall(body)  # [(number, " {marks}" or ""), ...] in state order
     n = aut.num_states()
-    if parts[0] or len(parts) != n + 1:
+    if len(heads) != n or (n and heads[-1][0] != str(n - 1)):
+        return None  # also named states: their names stay in `nums` and fail _DIGITS
+    nums = _STATE.sub(" ", body)
+    if not _DIGITS.fullmatch(nums):
         return None
-    node_attrs: list[dict] = []
-    rows: list[str] = []
-    for q in range(n):
-        line, _, rest = parts[q + 1].partition("\n")
-        sid, brace, marks = line.partition(" {")
-        if sid != str(q):  # named states
-            return None
-        rows.append(rest)
-        if n_sets >= 0:
-            # colorize_parity gives every state one colour; in general (parity min even)
-            # the least colour counts and no colour behaves as colour num_sets.
-            colours = [int(c) for c in marks.rstrip("} ").split()] if brace else []
-            node_attrs.append({"priority": min(colours) if colours else n_sets})
-        elif n_sets == -1:
-            node_attrs.append({"accepting": bool(brace)})
-        else:
-            node_attrs.append({"accepting": n_sets == -2})
-    joined = " ".join(rows)
-    if not _DIGITS.fullmatch(joined):
-        return None
-    table = np.fromstring(joined, dtype=np.int64, sep=" ")
+    table = np.fromstring(nums, dtype=np.int64, sep=" ")
     if table.size != n << k:
         return None
+    if n_sets >= 0:
+        # colorize_parity gives every state one colour; in general (parity min even) the
+        # least colour counts and no colour behaves as colour num_sets.
+        node_attrs = [{"priority": min(map(int, c)) if c else n_sets}
+                      for c in (m.strip(" {}").split() for _, m in heads)]
+    elif n_sets == -1:
+        node_attrs = [{"accepting": bool(m.strip(" {}"))} for _, m in heads]
+    else:
+        node_attrs = [{"accepting": n_sets == -2} for _ in heads]
     return table.reshape(n, 1 << k), node_attrs, aps
 
 

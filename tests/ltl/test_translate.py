@@ -286,3 +286,32 @@ def test_hypothesis_builtin_matches_spot_on_all_operators(spot):
         assert spot_equivalent(inf, sf), str(f)
 
     check()
+
+
+def test_spot_conversion_routes_agree(spot):
+    """The successor table read from Spot's implicit-label HOA printing (the fast route)
+    equals the one computed from the BDD edge labels (the general route), with the same
+    acceptance marks, sink completion and guards, on random formulas of both readings."""
+    import numpy as np
+
+    import ltlrl.ltl.spot_backend as sb
+
+    n = 0
+    for sf in spot.randltl(["a", "b", "c", "d"], seed=21, tree_size=(4, 18)):
+        f = parse(str(sf))
+        for semantics in ("infinite", "finite"):
+            # one Spot automaton for both routes (Spot's state numbering may depend on
+            # what the process translated before)
+            aut, acceptance = sb._spot_automaton(f, semantics)
+            fast = sb.from_twa(aut, acceptance=acceptance, atoms=f.atoms, formula=f)
+            order = tuple(sorted(f.atoms.union(a.ap_name() for a in aut.ap())))
+            slow = sb._from_twa_edges(aut, acceptance, order, f)
+            assert fast.n_states == slow.n_states and fast.initial == slow.initial, str(sf)
+            assert fast.atom_order == slow.atom_order
+            assert np.array_equal(fast.valuation_table(), slow.valuation_table()), str(sf)
+            assert fast._nodes == slow._nodes, str(sf)
+            assert [fast.successors(q) for q in range(fast.n_states)] == \
+                [slow.successors(q) for q in range(slow.n_states)], str(sf)
+        n += 1
+        if n == 60:
+            break
