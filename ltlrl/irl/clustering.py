@@ -329,13 +329,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             split = split_cluster(prob, rng, thetas, policies, L, beta.argmax(axis=1),
                                   alpha=alpha, proposal_steps=proposal_steps,
                                   step_size=step0, direction=direction)
-            if split is not None and split["other"] is not None:  # two clusters re-split
-                for c, j in enumerate((split["cluster"], split["other"])):
-                    thetas[j], policies[j] = split["thetas"][c], split["policies"][c]
-                    L[:, j], frozen[j] = split["L"][:, c], False
-                beta = np.eye(K)[split["labels"]]
-                nc = beta.sum(axis=0)
-            elif split is not None:
+            if split is not None:
                 j = split["cluster"]
                 thetas = np.vstack([thetas, split["thetas"][1:]])
                 thetas[j] = split["thetas"][0]

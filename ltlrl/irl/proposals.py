@@ -33,7 +33,8 @@ for the Occam factor of the marginal likelihood: the method is a stochastic sear
 high-scoring partition under the CRP prior, not a posterior sampler. (We also tried the
 literal variant, Algorithm 8 with its auxiliary component fitted to one random
 demonstration and no price per cluster: it overfits the seed and keeps 6-9 clusters on the
-driving task; with the price it never settles. Neither is offered.) The thesis's ``G_0 =
+driving task; with the price and the moves below it did not settle within 100 sweeps and
+ended with one cluster in 3 of 4 runs. Neither is offered.) The thesis's ``G_0 =
 N(0, I)`` density as the price does not work either: the unregularised MaxEnt fits have
 ``|theta| ~ 20`` there, so it charges about 250 nats per cluster and prefers one cluster even
 over the true styles (log-likelihood gain about 150).
@@ -205,8 +206,7 @@ def dissolve_clusters(L: np.ndarray, beta: np.ndarray, n_parameters: int, *, alp
 def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
                   policies: np.ndarray, L: np.ndarray, labels: np.ndarray, *, alpha: float,
                   n_iter: int = 6, m_steps: int = 3, proposal_steps: int = 10,
-                  step_size: float = 0.5, direction: str = "maxent",
-                  reshuffle: bool = True) -> dict | None:
+                  step_size: float = 0.5, direction: str = "maxent") -> dict | None:
     """A split move (Jain and Neal 2004, with a restricted EM in place of restricted Gibbs).
 
     Two demonstrations ``k1 != k2`` are chosen uniformly at random; if they sit in the same
@@ -235,19 +235,11 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
         return None
     k1, k2 = (int(x) for x in rng.choice(n, 2, replace=False))
     j = int(labels[k1])
-    j2 = int(labels[k2])
-    if j2 != j and not reshuffle:
+    if labels[k2] != j:
         return None
-    members = np.flatnonzero((labels == j) | (labels == j2))
-    start, start_pol = thetas[j], policies[j]
-    if j2 != j:                       # pool both clusters: one reward fitted to all members
-        w = np.zeros(n)
-        w[members] = 1.0
-        start, start_pol, _o, _s, _a = prob.m_step(start, start_pol, w,
-                                                   n_steps=proposal_steps,
-                                                   step_size=step_size, direction=direction)
-    kids = [fit_to_demonstration(prob, start, k, n_steps=proposal_steps,
-                                 step_size=step_size, direction=direction, policy0=start_pol)
+    members = np.flatnonzero(labels == j)
+    kids = [fit_to_demonstration(prob, thetas[j], k, n_steps=proposal_steps,
+                                 step_size=step_size, direction=direction, policy0=policies[j])
             for k in (k1, k2)]
     th = np.stack([kids[0][0], kids[1][0]])
     pol = np.stack([kids[0][1], kids[1][1]])
@@ -267,13 +259,8 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
     to_b[members == k1], to_b[members == k2] = False, True
     K = L.shape[1]
     new_labels = np.array(labels, copy=True)
-    new_labels[members] = j
-    new_labels[members[to_b]] = K if j2 == j else j2
-    if j2 == j:
-        L_new = np.hstack([L, Lc[:, 1:2]])
-    else:
-        L_new = np.array(L, copy=True)
-        L_new[:, j2] = Lc[:, 1]
+    new_labels[members[to_b]] = K
+    L_new = np.hstack([L, Lc[:, 1:2]])
     L_new[:, j] = Lc[:, 0]
     d = thetas.shape[1]
     lengths = prob.demos.lengths
@@ -281,8 +268,8 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
         partition_score(L, labels, d, alpha=alpha, lengths=lengths)
     if gain <= 0:
         return None
-    return {"cluster": j, "other": None if j2 == j else j2, "thetas": th, "policies": pol,
-            "labels": new_labels, "L": Lc, "gain": float(gain)}
+    return {"cluster": j, "thetas": th, "policies": pol, "labels": new_labels, "L": Lc,
+            "gain": float(gain)}
 
 
 def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.ndarray,

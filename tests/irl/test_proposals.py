@@ -130,3 +130,27 @@ def test_split_merge_separates_the_driving_styles(seed):
                                   alpha=3.0, proposal="split-merge", seed=seed, progress=False)
     assert res.n_clusters == 2
     assert irl.adjusted_rand_index(style, res.labels) > 0.8
+
+
+def test_merge_clusters_merges_one_behaviour_split_in_two_but_not_two_behaviours():
+    rng = np.random.default_rng(4)
+    mdp = grid(5, 5, slip=0.1)
+    S = mdp.n_states
+    F = action_features(S)
+    a = rollout(mdp, np.tile(EXPERTS[0], (S, 1)), np.full(12, 12), 20, rng)
+    b = rollout(mdp, np.tile(EXPERTS[2], (S, 1)), np.full(12, 12), 20, rng)
+    fit = [irl.maxent_irl(mdp, F, part, gamma=0.9, seed=0, progress=False, max_iter=200)
+           for part in (a[:6], a[6:], b)]
+    prob = irl.maxent.IRLProblem(mdp, F, a + b, gamma=0.9)
+    thetas = np.stack([f.theta for f in fit])
+    policies = np.stack([f.policy for f in fit])
+    L = prob.log_likelihoods(policies)
+    labels = np.repeat([0, 1, 2], [6, 6, 12])
+    m = proposals.merge_clusters(prob, thetas, policies, L, labels, alpha=1.0)
+    assert m is not None and {m["removed"], m["into"]} == {0, 1}
+    np.testing.assert_array_equal(m["labels"][:12], m["into"])
+    np.testing.assert_array_equal(m["labels"][12:], 2)
+    assert m["gain"] >= 0
+    # two behaviours: no merge is accepted
+    two = np.repeat([0, 2], 12)
+    assert proposals.merge_clusters(prob, thetas, policies, L, two, alpha=1.0) is None
