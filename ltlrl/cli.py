@@ -135,6 +135,9 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder for clusters.json, rewards.npz, "
                                                "policies.npz, responsibilities.png")
+    p.add_argument("--proposal", choices=["prior", "split-merge"], default="prior",
+                   help="how a new cluster is opened: prior (Algorithm 4, default) or "
+                        "split-merge (data-driven split and merge moves)")
     p.add_argument("--restarts", type=int, default=1,
                    help="independent chains; the most likely clustering is kept (default 1)")
     p.add_argument("--executor", type=parse_executor_spec, default=None,
@@ -152,6 +155,7 @@ def _run_cluster(args: argparse.Namespace) -> int:
                                     semantics=args.semantics, backend=args.backend,
                                     slip=args.slip, seed=args.seed, out=args.out,
                                     restarts=args.restarts, executor=args.executor,
+                                    proposal=args.proposal,
                                     progress=not args.quiet)
     print(report.summary())
     for path in report.files:

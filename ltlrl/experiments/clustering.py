@@ -101,7 +101,8 @@ def _cluster_chain(config: dict[str, Any]) -> Any:
 
     return irl.nonparametric_bcirl(config["model"], config["features"], config["demos"],
                                    gamma=config["gamma"], alpha=config["alpha"],
-                                   seed=config["seed"], progress=config["progress"])
+                                   seed=config["seed"], proposal=config["proposal"],
+                                   progress=config["progress"])
 
 
 def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
@@ -109,7 +110,8 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
                            alpha: float = 3.0, gamma: float = 0.9, semantics: str = "finite",
                            backend: str = "auto", slip: float = 0.1, seed: int | None = 0,
                            out: str | Path | None = None, restarts: int = 1,
-                           executor: Any = None, progress: bool = True) -> ClusterReport:
+                           executor: Any = None, proposal: str = "prior",
+                           progress: bool = True) -> ClusterReport:
     """Cluster the demonstrations of a JSON Lines file on the grid world of a map.
 
     Args:
@@ -129,6 +131,8 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
             the single chain uses ``seed`` itself).
         executor: where the chains run (see :func:`ltlrl.experiments.sweep.resolve_executor`;
             default: a local process pool when ``restarts > 1``).
+        proposal: how a new cluster is opened (:func:`ltlrl.irl.nonparametric_bcirl`):
+            ``"prior"`` (Algorithm 4 as printed) or ``"split-merge"`` (data-driven moves).
     """
     from ltlrl import irl
     from ltlrl.envs import GridWorld
@@ -152,12 +156,14 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         raise ValueError(f"Expected restarts >= 1, got {restarts!r}")
     if restarts == 1:
         res = _cluster_chain({"model": model, "features": phi, "demos": demos, "gamma": gamma,
-                              "alpha": alpha, "seed": seed, "progress": progress})
+                              "alpha": alpha, "seed": seed, "proposal": proposal,
+                              "progress": progress})
     else:
         from ltlrl.experiments.sweep import job_seeds, sweep
 
         configs = [{"model": model, "features": phi, "demos": demos, "gamma": gamma,
-                    "alpha": alpha, "seed": chain_seed, "progress": False}
+                    "alpha": alpha, "seed": chain_seed, "proposal": proposal,
+                    "progress": False}
                    for chain_seed in job_seeds(seed, restarts)]
         chains = sweep(_cluster_chain, configs, executor=executor, progress=progress,
                        raise_on_error=True, desc="cluster chains")
@@ -173,6 +179,7 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
             "demonstrations": str(demos_path), "map": str(map_source), "spec": spec,
             "semantics": semantics if on_product else None, "features": features,
             "alpha": alpha, "gamma": gamma, "seed": seed, "restarts": restarts,
+            "proposal": proposal,
             "on_product": on_product,
             "n_states": int(model.n_states), "n_actions": int(model.n_actions),
             "n_clusters": int(K), "sizes": sizes, "labels": labels.tolist(),

@@ -47,6 +47,12 @@ def test_cli_restarts_and_bad_value(demo_files, tmp_path, capsys):
                  "--executor", "serial", "--quiet", "--out", str(out)])
     assert code == 0
     assert json.loads((out / "clusters.json").read_text())["restarts"] == 2
+    out = tmp_path / "split-merge"
+    code = main(["cluster", str(demos), "--map", str(grid_map), "--proposal", "split-merge",
+                 "--quiet", "--out", str(out)])
+    assert code == 0
+    data = json.loads((out / "clusters.json").read_text())
+    assert data["proposal"] == "split-merge" and sorted(data["sizes"]) == [5, 5]
     code = main(["cluster", str(demos), "--map", str(grid_map), "--restarts", "0", "--quiet"])
     assert code == 2
     assert "restarts" in capsys.readouterr().err
