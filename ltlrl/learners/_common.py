@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from ltlrl.product.mdp import check_transition_probabilities
+
 #: Tolerance on the row sums of ``P`` accepted by :func:`check_mdp`.
 ROW_SUM_TOLERANCE = 1e-8
 
@@ -105,19 +107,7 @@ def check_mdp(mdp: Any) -> Model:
         P.sum_duplicates()
         P.eliminate_zeros()
         P.sort_indices()
-    data = P.data
-    if data.size and (not np.all(np.isfinite(data)) or np.any(data < 0)):
-        k = int(np.flatnonzero(~np.isfinite(data) | (data < 0))[0])
-        row = int(np.searchsorted(P.indptr, k, side="right") - 1)
-        s, a = divmod(row, A)
-        raise ValueError(f"Expected finite non-negative probabilities, got "
-                         f"P({int(P.indices[k])} | s={s}, a={a}) = {data[k]}")
-    sums = np.asarray(P.sum(axis=1)).ravel()
-    bad = np.flatnonzero(np.abs(sums - 1.0) > ROW_SUM_TOLERANCE)
-    if bad.size:
-        s, a = divmod(int(bad[0]), A)
-        raise ValueError(f"Expected the transition probabilities of state {s}, action {a} to sum "
-                         f"to 1, got {sums[bad[0]]:.12g}")
+    check_transition_probabilities(P, A, tolerance=ROW_SUM_TOLERANCE)
     if not hasattr(mdp, "initial"):
         raise ValueError(f"Expected an MDP-like object with attribute 'initial', "
                          f"got {type(mdp).__name__}")

@@ -25,10 +25,41 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["LabelledMDP", "PROBABILITY_TOLERANCE"]
+__all__ = ["LabelledMDP", "PROBABILITY_TOLERANCE", "check_transition_probabilities"]
 
 #: Absolute tolerance on ``|sum_s' P(s'|s,a) - 1|`` accepted by the validation.
 PROBABILITY_TOLERANCE = 1e-9
+
+
+def check_transition_probabilities(P: sp.csr_matrix, n_actions: int, *,
+                                   tolerance: float = PROBABILITY_TOLERANCE) -> None:
+    """Raise a ``ValueError`` naming ``(s, a)`` unless every row of ``P`` is a distribution.
+
+    Args:
+        P: CSR ``(S*A, S)``, row ``s*A + a``, in canonical format.
+        n_actions: ``A``.
+        tolerance: accepted ``|sum_s' P(s'|s,a) - 1|``.
+    """
+    data = P.data
+    if data.size and not np.all(np.isfinite(data)):
+        k = int(np.flatnonzero(~np.isfinite(data))[0])
+        row = int(np.searchsorted(P.indptr, k, side="right") - 1)
+        s, a = divmod(row, n_actions)
+        raise ValueError(f"Expected finite probabilities, got P({int(P.indices[k])} | s={s}, "
+                         f"a={a}) = {data[k]}")
+    if data.size and np.any(data < 0):
+        k = int(np.flatnonzero(data < 0)[0])
+        row = int(np.searchsorted(P.indptr, k, side="right") - 1)
+        s, a = divmod(row, n_actions)
+        raise ValueError(f"Expected non-negative probabilities, got P({int(P.indices[k])} | "
+                         f"s={s}, a={a}) = {data[k]}")
+    sums = np.asarray(P.sum(axis=1)).ravel()
+    bad = np.flatnonzero(np.abs(sums - 1.0) > tolerance)
+    if bad.size:
+        s, a = divmod(int(bad[0]), n_actions)
+        more = f" ({bad.size - 1} more rows are wrong)" if bad.size > 1 else ""
+        raise ValueError(f"Expected the probabilities of row (s={s}, a={a}) to sum to 1, got "
+                         f"sum {sums[bad[0]]:.12g}{more}")
 
 
 def as_atom_set(value: Any, where: str) -> frozenset[str]:
@@ -143,7 +174,7 @@ class LabelledMDP:
         P = sp.csr_matrix(transitions, dtype=np.float64, copy=True)
         P.sum_duplicates()
         P.sort_indices()
-        self._validate_probabilities(P, n_states, n_actions)
+        check_transition_probabilities(P, n_actions)
         P.eliminate_zeros()
         P.sort_indices()
         for arr in (P.data, P.indices, P.indptr):
@@ -176,29 +207,6 @@ class LabelledMDP:
         self._positions = positions
         self._label_table = None
         self._frozen = True
-
-    @staticmethod
-    def _validate_probabilities(P: sp.csr_matrix, n_states: int, n_actions: int) -> None:
-        data = P.data
-        if data.size and not np.all(np.isfinite(data)):
-            k = int(np.flatnonzero(~np.isfinite(data))[0])
-            row = int(np.searchsorted(P.indptr, k, side="right") - 1)
-            s, a = divmod(row, n_actions)
-            raise ValueError(f"Expected finite probabilities, got P({int(P.indices[k])} | s={s}, "
-                             f"a={a}) = {data[k]}")
-        if data.size and np.any(data < 0):
-            k = int(np.flatnonzero(data < 0)[0])
-            row = int(np.searchsorted(P.indptr, k, side="right") - 1)
-            s, a = divmod(row, n_actions)
-            raise ValueError(f"Expected non-negative probabilities, got P({int(P.indices[k])} | "
-                             f"s={s}, a={a}) = {data[k]}")
-        sums = np.asarray(P.sum(axis=1)).ravel()
-        bad = np.flatnonzero(np.abs(sums - 1.0) > PROBABILITY_TOLERANCE)
-        if bad.size:
-            s, a = divmod(int(bad[0]), n_actions)
-            more = f" ({bad.size - 1} more rows are wrong)" if bad.size > 1 else ""
-            raise ValueError(f"Expected the probabilities of row (s={s}, a={a}) to sum to 1, got "
-                             f"sum {sums[bad[0]]:.12g}{more}")
 
     def __setattr__(self, name: str, value: Any) -> None:
         if getattr(self, "_frozen", False):

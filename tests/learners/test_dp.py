@@ -208,7 +208,7 @@ def test_bad_input_errors_name_the_problem():
     with pytest.raises(ValueError, match="temperature"):
         soft_value_iteration(mdp, r, gamma=0.9, temperature=0.0)
     bad = raw_mdp(np.full((2, 2, 2), 0.4))
-    with pytest.raises(ValueError, match="state 0, action 0 to sum to 1, got 0.8"):
+    with pytest.raises(ValueError, match=r"row \(s=0, a=0\) to sum to 1, got sum 0.8"):
         value_iteration(bad, np.zeros(2), gamma=0.9)
     with pytest.raises(ValueError, match="attribute 'n_states'"):
         value_iteration(object(), np.zeros(2), gamma=0.9)
