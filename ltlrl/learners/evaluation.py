@@ -31,6 +31,18 @@ def _rate(alpha: Any, name: str = "alpha") -> float | None:
     return None if alpha is None else check_positive(alpha, name)
 
 
+def _sampled_evaluation_setup(mdp: Any, policy: Any, reward: Any, terminal: Any, gamma: float,
+                              episodes: int, horizon: int, n_envs: int, alpha: float | None,
+                              seed: SeedLike) -> tuple:
+    """Checked inputs shared by the sample-based evaluators: the episodic task, gamma, counts,
+    the step-size rule, the generator and the policy's per-state action CDF ``(S, A)``."""
+    task = make_task(mdp, reward, terminal=terminal)
+    cdf = np.cumsum(policy_matrix(policy, task.model), axis=1)
+    return (task, check_gamma(gamma), check_count(episodes, "episodes"),
+            check_count(horizon, "horizon"), check_count(n_envs, "n_envs"), _rate(alpha),
+            as_generator(seed), cdf)
+
+
 def monte_carlo_evaluation(mdp: Any, policy: Any, reward: Any, *, gamma: float,
                            episodes: int, horizon: int, terminal: Any = None,
                            alpha: float | None = None, start: Any = None, n_envs: int = 256,
@@ -53,15 +65,9 @@ def monte_carlo_evaluation(mdp: Any, policy: Any, reward: Any, *, gamma: float,
     Returns:
         ``(S,)`` value estimates (0 for states never visited and for terminal states).
     """
-    task = make_task(mdp, reward, terminal=terminal)
-    g = check_gamma(gamma)
-    episodes = check_count(episodes, "episodes")
-    horizon = check_count(horizon, "horizon")
-    n_envs = check_count(n_envs, "n_envs")
-    a_rate = _rate(alpha)
-    rng = as_generator(seed)
+    task, g, episodes, horizon, n_envs, a_rate, rng, cdf = _sampled_evaluation_setup(
+        mdp, policy, reward, terminal, gamma, episodes, horizon, n_envs, alpha, seed)
     S = task.model.n_states
-    cdf = np.cumsum(policy_matrix(policy, task.model), axis=1)
     v = np.zeros(S)
     total = np.zeros(S)
     count = np.zeros(S)
@@ -111,15 +117,9 @@ def td0(mdp: Any, policy: Any, reward: Any, *, gamma: float, episodes: int, hori
     Returns:
         ``(S,)`` value estimates (``v_init`` or 0 for states never visited; 0 on terminal ones).
     """
-    task = make_task(mdp, reward, terminal=terminal)
-    g = check_gamma(gamma)
-    episodes = check_count(episodes, "episodes")
-    horizon = check_count(horizon, "horizon")
-    n_envs = check_count(n_envs, "n_envs")
-    a_rate = _rate(alpha)
-    rng = as_generator(seed)
+    task, g, episodes, horizon, n_envs, a_rate, rng, cdf = _sampled_evaluation_setup(
+        mdp, policy, reward, terminal, gamma, episodes, horizon, n_envs, alpha, seed)
     S = task.model.n_states
-    cdf = np.cumsum(policy_matrix(policy, task.model), axis=1)
     if v_init is None:
         v = np.zeros(S)
     else:
