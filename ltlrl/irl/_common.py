@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ltlrl.irl.trajectories import Trajectory, as_trajectories
+from ltlrl.irl.trajectories import Trajectory, as_trajectories, check_in_range
 from ltlrl.learners._common import (Model, SeedLike, as_generator, check_count, check_mdp,
                                     check_positive)
 from ltlrl.learners._common import check_gamma as _check_gamma
@@ -149,15 +149,7 @@ def pack_demos(demos: Any, model: Model) -> Demos:
     n = len(trajs)
     lengths = np.array([len(t) for t in trajs], dtype=np.int64)
     for i, t in enumerate(trajs):
-        st, ac = t.states, t.actions
-        bad = np.flatnonzero((st < 0) | (st >= S))
-        if bad.size:
-            raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected a state in "
-                             f"[0, {S}), got {int(st[bad[0]])}")
-        bad = np.flatnonzero((ac < 0) | (ac >= A))
-        if bad.size:
-            raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected an action in "
-                             f"[0, {A}), got {int(ac[bad[0]])}")
+        check_in_range(i, t, S, A)
     starts = np.array([int(t.states[0]) for t in trajs], dtype=np.int64)
     N = int(lengths.sum())
     demo = np.repeat(np.arange(n, dtype=np.int64), lengths)

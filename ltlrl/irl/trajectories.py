@@ -159,6 +159,21 @@ def load_demonstrations(path: str | os.PathLike) -> list[Trajectory]:
     return out
 
 
+def check_in_range(i: int, trajectory: Trajectory, n_states: int, n_actions: int, *,
+                   state_kind: str = "a state") -> None:
+    """``ValueError`` naming demonstration ``i`` and the step of its first state outside
+    ``[0, n_states)`` or action outside ``[0, n_actions)``."""
+    st, ac = trajectory.states, trajectory.actions
+    bad = np.flatnonzero((st < 0) | (st >= n_states))
+    if bad.size:
+        raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected {state_kind} in "
+                         f"[0, {n_states}), got {int(st[bad[0]])}")
+    bad = np.flatnonzero((ac < 0) | (ac >= n_actions))
+    if bad.size:
+        raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected an action in "
+                         f"[0, {n_actions}), got {int(ac[bad[0]])}")
+
+
 def lift(demos: Sequence[Trajectory], product: Any) -> list[Trajectory]:
     """Run the task automaton along MDP trajectories: trajectories of the product MDP.
 
@@ -190,14 +205,7 @@ def lift(demos: Sequence[Trajectory], product: Any) -> list[Trajectory]:
     out: list[Trajectory] = []
     for i, tr in enumerate(trajs):
         st, ac = tr.states, tr.actions
-        bad = np.flatnonzero((st < 0) | (st >= S))
-        if bad.size:
-            raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected an MDP state in "
-                             f"[0, {S}), got {int(st[bad[0]])}")
-        bad = np.flatnonzero((ac < 0) | (ac >= A))
-        if bad.size:
-            raise ValueError(f"demonstration {i}, step {int(bad[0])}: expected an action in "
-                             f"[0, {A}), got {int(ac[bad[0]])}")
+        check_in_range(i, tr, S, A, state_kind="an MDP state")
         q0 = aut.step(aut.initial, labels[int(st[0])])
         p = int(product.index(int(st[0]), int(q0)))
         if p < 0:
