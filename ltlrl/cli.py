@@ -19,6 +19,13 @@ class CLIError(Exception):
     """A user-facing error: printed on stderr without a traceback, exit code 2."""
 
 
+def _print_summary_and_files(report) -> None:
+    """Print a library result's ``summary()`` and the files it wrote (``.files``)."""
+    print(report.summary())
+    for path in report.files:
+        print(f"wrote {path}")
+
+
 # --------------------------------------------------------------------------- translate
 def _add_translate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("translate", help="translate an LTL formula into a deterministic automaton")
@@ -63,9 +70,7 @@ def _run_plan(args: argparse.Namespace) -> int:
 
     result = plan(load_map(args.map_file), args.spec or CHAPTER4_TASK, semantics=args.semantics,
                   slip=args.slip, out=args.out, backend=args.backend)
-    print(result.summary())
-    for path in result.files:
-        print(f"wrote {path}")
+    _print_summary_and_files(result)
     return 0
 
 
@@ -157,9 +162,7 @@ def _run_cluster(args: argparse.Namespace) -> int:
                                     restarts=args.restarts, executor=args.executor,
                                     proposal=args.proposal,
                                     progress=not args.quiet)
-    print(report.summary())
-    for path in report.files:
-        print(f"wrote {path}")
+    _print_summary_and_files(report)
     return 0
 
 

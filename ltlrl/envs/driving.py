@@ -254,14 +254,20 @@ def _geometry(task: DrivingTask) -> tuple[np.ndarray, ...]:
     return al, cl, dy, dx, feasible
 
 
+def _sideways(side: np.ndarray, one: float, hard: float) -> np.ndarray:
+    """Weights ``(n, 6)``: ``one`` on the one-lane move and ``hard`` on the two-lane move to
+    the right where ``side > 0`` and to the left where ``side < 0`` (none where 0)."""
+    w = np.zeros((side.size, 6))
+    w[side > 0, _RIGHT] = one
+    w[side < 0, _LEFT] = one
+    w[side > 0, _HRIGHT] = hard
+    w[side < 0, _HLEFT] = hard
+    return w
+
+
 def _toward(dx: np.ndarray, one: float, hard: float = 0.0) -> np.ndarray:
     """Weights that move toward the car's lane (right if dx > 0)."""
-    w = np.zeros((dx.size, 6))
-    w[dx > 0, _RIGHT] = one
-    w[dx < 0, _LEFT] = one
-    w[dx > 0, _HRIGHT] = hard
-    w[dx < 0, _HLEFT] = hard
-    return w
+    return _sideways(dx, one, hard)
 
 
 def _away(task: DrivingTask, dx: np.ndarray, al: np.ndarray, one: float,
@@ -270,12 +276,7 @@ def _away(task: DrivingTask, dx: np.ndarray, al: np.ndarray, one: float,
     L = task.n_lanes
     room_right = (L - 1 - al)
     side = np.where(dx > 0, -1, np.where(dx < 0, 1, np.where(room_right >= al, 1, -1)))
-    w = np.zeros((dx.size, 6))
-    w[side > 0, _RIGHT] = one
-    w[side < 0, _LEFT] = one
-    w[side > 0, _HRIGHT] = hard
-    w[side < 0, _HLEFT] = hard
-    return w
+    return _sideways(side, one, hard)
 
 
 def aggressive_policy(task: DrivingTask) -> np.ndarray:
