@@ -85,7 +85,8 @@ def gridworld_job(config: dict) -> dict:
     """One run on fresh data (a :func:`~ltlrl.experiments.sweep` job; pure in ``config``).
 
     ``config``: ``algorithm`` (``"parametric"`` or ``"nonparametric"``), ``seed``, and
-    optional ``alpha``, ``max_iter``, ``n_per_expert``, ``length``.
+    optional ``alpha``, ``max_iter``, ``m_step``, ``proposal`` (non-parametric),
+    ``n_per_expert``, ``length``.
     """
     seed = int(config["seed"])
     algorithm = config["algorithm"]
@@ -100,12 +101,15 @@ def gridworld_job(config: dict) -> dict:
     kw = {}
     if "max_iter" in config:
         kw["max_iter"] = int(config["max_iter"])
+    if "m_step" in config:
+        kw["m_step"] = str(config["m_step"])
     if algorithm == "parametric":
         res = irl.bcirl(mdp, phi, demos, gamma=GAMMA, n_clusters=4, seed=rng, progress=False,
                         **kw)
     elif algorithm == "nonparametric":
         res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA,
                                       alpha=float(config.get("alpha", 3.0)), seed=rng,
+                                      proposal=str(config.get("proposal", "prior")),
                                       progress=False, **kw)
     else:
         raise ValueError(f"Expected algorithm 'parametric' or 'nonparametric', got {algorithm!r}")

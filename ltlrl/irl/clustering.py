@@ -34,7 +34,7 @@ from tqdm.auto import tqdm
 from ltlrl.irl._common import (SeedLike, as_generator, check_count, check_positive)
 from ltlrl.irl.maxent import IRLProblem
 from ltlrl.irl.proposals import (MERGE_GRACE, check_proposal, dissolve_clusters,
-                                 merge_clusters, split_cluster)
+                                 merge_clusters, reassign_demonstrations, split_cluster)
 
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
@@ -68,6 +68,11 @@ class ClusteringResult:
         return int(self.thetas.shape[0])
 
 
+#: M-step directions: ``"scaled"`` (the MaxEnt gradient, diagonally preconditioned),
+#: ``"maxent"`` (Eq. 3.27 as printed), ``"likelihood"`` (exact gradient).
+M_STEPS = ("scaled", "maxent", "likelihood")
+
+
 def _posterior(log_prior: np.ndarray, L: np.ndarray) -> tuple[np.ndarray, float]:
     """Responsibilities ``(n, K)`` and ``sum_i log sum_j exp(log_prior_j + L_ij)``."""
     joint = L + log_prior[None, :]
@@ -76,14 +81,14 @@ def _posterior(log_prior: np.ndarray, L: np.ndarray) -> tuple[np.ndarray, float]
 
 
 def _check_direction(direction: str) -> str:
-    if direction not in ("maxent", "likelihood"):
-        raise ValueError(f"Expected m_step 'maxent' or 'likelihood', got {direction!r}")
+    if direction not in M_STEPS:
+        raise ValueError(f"Expected m_step 'scaled', 'maxent' or 'likelihood', got {direction!r}")
     return direction
 
 
 def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
           temperature: float = 1.0, max_iter: int = 100, m_steps: int = 3,
-          step_size: float = 0.5, m_step: str = "maxent", tol: float = 1e-5,
+          step_size: float = 0.5, m_step: str = "scaled", tol: float = 1e-5,
           prior_scale: float = 1.0, horizon: Any = "demonstrations", terminal: Any = None,
           vi_tol: float = 1e-6, seed: SeedLike = None, progress: bool = True,
           warm_start: bool = True) -> ClusteringResult:
@@ -106,8 +111,13 @@ def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
         step_size: initial step size (adapted per cluster by the line search; the direction is
             normalised by the cluster's total responsibility, so it is a per-demonstration
             feature-expectation difference).
-        m_step: ``"maxent"`` (Eq. 3.27) or ``"likelihood"`` (the exact gradient of the
-            weighted trajectory log-likelihood).
+        m_step: the ascent direction: ``"scaled"`` (default: the MaxEnt gradient of Eq. 3.27
+            divided feature by feature by the features' second moments, a diagonal Newton
+            step, see :meth:`IRLProblem.scaled_direction`), ``"maxent"`` (Eq. 3.27 as
+            printed) or ``"likelihood"`` (the exact gradient of the weighted trajectory
+            log-likelihood). All three are line-searched on the same objective; ``"scaled"``
+            converges in about 10 steps where the plain gradient needs hundreds with many
+            sparse features (on the 15 x 15 grid a parametric run takes 0.3 s instead of 22 s).
         prior_scale: standard deviation of the random initial ``theta_j``.
         seed: int or Generator.
         progress: tqdm progress bar.
@@ -175,12 +185,13 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                         alpha: float = 3.0, temperature: float = 1.0, max_iter: int = 100,
                         min_iter: int = 10, patience: int = 5, m_steps: int = 1,
                         final_m_steps: int = 20, step_size: float = 0.5,
-                        m_step: str = "maxent", n_particles: int = 1, prior_scale: float = 1.0,
+                        m_step: str = "auto", n_particles: int = 1, prior_scale: float = 1.0,
                         tol: float = 1e-5,
                         horizon: Any = "demonstrations", terminal: Any = None,
                         vi_tol: float = 1e-6, seed: SeedLike = None,
                         progress: bool = True, proposal: str = "prior",
-                        proposal_steps: int = 10, warm_start: bool = True) -> ClusteringResult:
+                        proposal_steps: int = 10, split_proposals: int = 4,
+                        warm_start: bool = True) -> ClusteringResult:
     """Non-parametric behaviour-clustering IRL with a CRP prior (Algorithm 4).
 
     Starts with no clusters (``beta_i = 0``, line 4). Each sweep:
@@ -222,6 +233,15 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             demonstration well enough to open a new cluster.
         proposal_steps: ascent steps that fit a split child to its seed demonstration and a
             merged cluster to its members (``"split-merge"`` only).
+        m_step: ``"auto"`` (default): ``"maxent"`` with ``proposal="prior"`` (Algorithm 4
+            as printed, one step along Eq. 3.27 per sweep: its clusters form while the
+            rewards are still rough, and with the faster ``"scaled"`` steps the first cluster
+            fits the average of all demonstrations so well that a prior draw beats it less
+            often -- 9/10 instead of 10/10 small 4-expert grids), ``"scaled"`` with
+            ``"split-merge"`` (its moves compare fitted clusters, so the fits should be
+            converged). Or any direction of :func:`bcirl`.
+        split_proposals: restricted EMs tried per split move (the best is kept; see
+            :func:`~ltlrl.irl.proposals.split_cluster`).
         others: as in :func:`bcirl`.
 
     Returns:
@@ -242,9 +262,12 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     n_particles = check_count(n_particles, "n_particles")
     scale = check_positive(prior_scale, "prior_scale")
     tol = check_positive(tol, "tol", allow_zero=True)
-    direction = _check_direction(m_step)
     proposal = check_proposal(proposal)
+    if m_step == "auto":
+        m_step = "maxent" if proposal == "prior" else "scaled"
+    direction = _check_direction(m_step)
     proposal_steps = check_count(proposal_steps, "proposal_steps", minimum=0)
+    split_proposals = check_count(split_proposals, "split_proposals")
     n, d = prob.n, prob.dim
 
     thetas = np.zeros((0, d))
@@ -327,8 +350,8 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                 K = thetas.shape[0]
         if proposal == "split-merge":  # split move (ltlrl.irl.proposals)
             split = split_cluster(prob, rng, thetas, policies, L, beta.argmax(axis=1),
-                                  alpha=alpha, proposal_steps=proposal_steps,
-                                  step_size=step0, direction=direction)
+                                  alpha=alpha, step_size=step0, direction=direction,
+                                  n_proposals=split_proposals)
             if split is not None:
                 j = split["cluster"]
                 thetas = np.vstack([thetas, split["thetas"][1:]])
@@ -362,6 +385,15 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         if sweep + 1 >= min_iter and stable >= patience:
             break
     bar.close()
+    if proposal == "split-merge" and thetas.shape[0] > 1:  # single-demonstration moves
+        labels = beta.argmax(axis=1)
+        occ = np.unique(labels)
+        thetas, policies, steps, L = thetas[occ], policies[occ], steps[occ], L[:, occ]
+        labels = np.searchsorted(occ, labels)
+        thetas, policies, L, labels, _moves = reassign_demonstrations(
+            prob, thetas, policies, L, labels, alpha=alpha, step_size=step0,
+            direction=direction)
+        beta = np.eye(thetas.shape[0])[labels]
     if proposal == "split-merge" and thetas.shape[0] > 1:  # last merges, none protected
         keep, beta = dissolve_clusters(L, beta, d, alpha=alpha, lengths=prob.demos.lengths)
         thetas, policies, steps = thetas[keep], policies[keep], steps[keep]

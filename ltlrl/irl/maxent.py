@@ -99,6 +99,8 @@ class IRLProblem:
         Cd = discounted_counts(self.demos, self.gamma, S * A, A)
         #: ``(n, d)``: discounted feature counts phi(tau^i) = sum_t gamma^t phi(s_t, a_t).
         self.demo_features = self._count_features(Cd)
+        self._Cd = Cd
+        self._squared: tuple[Features, np.ndarray] | None = None   # for direction="scaled"
         self.warm_start = bool(warm_start)
         self._warm_thetas: list[np.ndarray] = []     # last solved thetas and their soft values
         self._warm_values: list[np.ndarray] = []
@@ -162,6 +164,40 @@ class IRLProblem:
         D = self.prop.visitation(policy, self.demos, weights / self.n, self.gamma, self.horizon)
         return self.features.expectation(D)
 
+    def scaled_direction(self, policy: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """The MaxEnt gradient ``phi_bar_D - phi_bar_pi`` (Eq. 3.27) divided, feature by
+        feature, by ``(E_D[phi_k^2] + E_pi[phi_k^2]) / 2`` (discounted second moments under
+        the same visitations, plus a floor of ``1e-3`` of their mean).
+
+        This is a diagonal preconditioner: the Hessian of the MaxEnt log-likelihood is minus
+        the covariance of the discounted feature counts, and for sparse features (indicators)
+        its diagonal is about the second moment. For an indicator the step is then about
+        ``2 (c_D - c_pi) / (c_D + c_pi)``, the first-order form of the iterative-scaling
+        update ``log(c_D / c_pi)`` (Della Pietra, Della Pietra and Lafferty 1997): rarely
+        visited features move as fast as common ones, which the plain gradient does not do
+        (on the chapter-3 driving task, 60 plain line-searched steps stop at a
+        log-likelihood about 75 nats below this direction's).
+        """
+        if self._squared is None:
+            M = self.features.matrix
+            sq = M.multiply(M).tocsr() if sp.issparse(M) else M * M
+            F2 = Features.__new__(Features)
+            F2.__dict__.update(self.features.__dict__)
+            F2.matrix = sq
+            old, self.features = self.features, F2
+            try:
+                demo_sq = self._count_features(self._Cd)
+            finally:
+                self.features = old
+            self._squared = (F2, demo_sq)
+        F2, demo_sq = self._squared
+        D = self.prop.visitation(policy, self.demos, weights / self.n, self.gamma, self.horizon)
+        phi_pi = self.features.expectation(D)
+        phi_d = self.expert_features(weights)
+        m2 = 0.5 * (weights @ demo_sq / self.n + F2.expectation(D))
+        floor = 1e-3 * max(float(m2.mean()), 1e-300)
+        return (phi_d - phi_pi) / (m2 + floor)
+
     def log_likelihoods(self, policies: np.ndarray) -> np.ndarray:
         """``(n, K)`` ``log P(tau^i | pi_j)`` including the transition probabilities."""
         return log_likelihoods(self.demos, policies)
@@ -212,6 +248,8 @@ class IRLProblem:
             if direction == "maxent":
                 diff = self.expert_features(weights) - self.policy_features(policy, weights)
                 g = diff * (self.n / total)
+            elif direction == "scaled":
+                g = self.scaled_direction(policy, weights)
             else:
                 g = self.likelihood_gradient(policy, weights) / total
             if not np.any(g):

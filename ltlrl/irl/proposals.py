@@ -51,10 +51,14 @@ import numpy as np
 
 __all__ = ["PROPOSALS", "MERGE_GRACE", "check_proposal", "cluster_penalty",
            "fit_to_demonstration", "crp_log_prior", "partition_score", "dissolve_clusters",
-           "split_cluster", "merge_clusters"]
+           "split_cluster", "merge_clusters", "reassign_demonstrations"]
 
 #: Sweeps a new cluster survives before the merge test of :func:`dissolve_clusters` applies.
 MERGE_GRACE = 3
+
+#: Extra ascent steps on each child once a split's restricted EM has settled its members, so
+#: that its gain compares (nearly) converged fits.
+POLISH = 10
 
 #: Accepted values of ``proposal``: ``"prior"`` (Algorithm 4 as printed), ``"split-merge"``.
 PROPOSALS = ("prior", "split-merge")
@@ -205,19 +209,29 @@ def dissolve_clusters(L: np.ndarray, beta: np.ndarray, n_parameters: int, *, alp
 
 def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
                   policies: np.ndarray, L: np.ndarray, labels: np.ndarray, *, alpha: float,
-                  n_iter: int = 6, m_steps: int = 3, proposal_steps: int = 10,
-                  step_size: float = 0.5, direction: str = "maxent") -> dict | None:
+                  n_iter: int = 10, m_steps: int = 3,
+                  step_size: float = 0.5, direction: str = "maxent",
+                  n_proposals: int = 1) -> dict | None:
     """A split move (Jain and Neal 2004, with a restricted EM in place of restricted Gibbs).
 
     Two demonstrations ``k1 != k2`` are chosen uniformly at random; if they sit in the same
-    cluster ``j`` (so larger clusters are split more often), two children are started from
-    ``theta_j`` fitted to ``k1`` and to ``k2`` (:func:`fit_to_demonstration`), and ``n_iter``
-    rounds of hard EM restricted to ``j``'s members (each member to the child that explains it
-    better, ``k1``/``k2`` fixed; ``m_steps`` line-searched ascent steps per child) fit them.
-    The split is accepted when it raises :func:`partition_score` (CRP prior, log-likelihoods,
-    ``d`` nats per cluster); this is a greedy (MAP) acceptance, not a Metropolis-Hastings
-    ratio: the restricted EM is deterministic given ``k1, k2``, so its proposal density is not
-    available.
+    cluster ``j`` (so larger clusters are split more often), ``n_proposals`` two-way splits of
+    ``j``'s members are proposed, each by ``n_iter`` rounds of a soft EM restricted to the
+    members (Algorithm 3 with ``K = 2`` on ``j``'s demonstrations: both children start at
+    ``theta_j``, the responsibilities at random, ``Dirichlet(1, 1)``, with ``k1`` and ``k2``
+    on different children; ``m_steps`` line-searched steps per child and round), then
+    hardened and polished (:data:`POLISH` steps per child). The proposal with the largest
+    gain of :func:`partition_score` (CRP prior, log-likelihoods, AICc price per cluster) is
+    accepted if the gain is positive. This is a greedy (MAP) acceptance, not a
+    Metropolis-Hastings ratio (the proposal density of an EM is not available).
+
+    Why this proposal: random restarts of EM are what finds the styles in the parametric case
+    (Sec. 3.7: EM has local optima), and a restricted EM over one cluster's members is the
+    same search inside a split. Seeding the children with rewards fitted to ``k1`` and ``k2``
+    alone (the first version of this move) overfits the seeds: on the driving task it proposed
+    the true split in 4 of 20 attempts, and on the highway in 1 of 20 with a lower gain than
+    wrong splits; the soft restricted EM proposes it in 14/20 and 6-7/20, and there it has
+    the largest gain.
 
     Args:
         prob: the run's :class:`~ltlrl.irl.maxent.IRLProblem`.
@@ -238,38 +252,72 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
     if labels[k2] != j:
         return None
     members = np.flatnonzero(labels == j)
-    kids = [fit_to_demonstration(prob, thetas[j], k, n_steps=proposal_steps,
-                                 step_size=step_size, direction=direction, policy0=policies[j])
-            for k in (k1, k2)]
-    th = np.stack([kids[0][0], kids[1][0]])
-    pol = np.stack([kids[0][1], kids[1][1]])
+    pairs = [(k1, k2)]
+    for _ in range(n_proposals - 1):
+        pairs.append(tuple(int(x) for x in rng.choice(members, 2, replace=False)))
+    d = thetas.shape[1]
+    lengths = prob.demos.lengths
+    current = partition_score(L, labels, d, alpha=alpha, lengths=lengths)
+    best = None
+    for a, b in pairs:
+        fit = _restricted_split(prob, rng, thetas[j], policies[j], members, a, b,
+                                n_iter=n_iter, m_steps=m_steps, step_size=step_size,
+                                direction=direction)
+        if fit is None:
+            continue
+        th, pol, Lc, to_b = fit
+        K = L.shape[1]
+        new_labels = np.array(labels, copy=True)
+        new_labels[members[to_b]] = K
+        L_new = np.hstack([L, Lc[:, 1:2]])
+        L_new[:, j] = Lc[:, 0]
+        gain = partition_score(L_new, new_labels, d, alpha=alpha, lengths=lengths) - current
+        if gain > 0 and (best is None or gain > best["gain"]):
+            best = {"cluster": j, "thetas": th, "policies": pol, "labels": new_labels,
+                    "L": Lc, "gain": float(gain)}
+    return best
+
+
+def _restricted_split(prob: Any, rng: np.random.Generator, theta: np.ndarray,
+                      policy: np.ndarray, members: np.ndarray, k1: int, k2: int, *,
+                      n_iter: int, m_steps: int, step_size: float, direction: str,
+                      polish_steps: int = POLISH):
+    """Two children of a cluster (reward ``theta``, members ``members``) fitted by a soft EM
+    restricted to the members, from random responsibilities (``Dirichlet(1, 1)`` per member;
+    ``k1`` and ``k2`` start on different children) and both children at ``theta``; then the
+    members are hardened and each child gets ``polish_steps`` more steps on its own.
+
+    Returns ``(thetas (2, d), policies (2, S, A), L (n, 2), to_b)`` with ``to_b``
+    ``(len(members),)`` the members that go to the second child, or ``None`` when one child
+    ends up empty."""
+    n = prob.n
+    R = rng.dirichlet([1.0, 1.0], size=members.size)
+    R[members == k1], R[members == k2] = (1.0, 0.0), (0.0, 1.0)
+    th = np.stack([theta, theta]).astype(np.float64)
+    pol = np.stack([policy, policy])
     steps = [step_size, step_size]
-    Lc = prob.log_likelihoods(pol)
     for _ in range(n_iter):
-        to_b = Lc[members, 1] > Lc[members, 0]
-        to_b[members == k1], to_b[members == k2] = False, True
-        for c, mask in ((0, ~to_b), (1, to_b)):
+        for c in (0, 1):
             w = np.zeros(n)
-            w[members[mask]] = 1.0
+            w[members] = R[:, c]
             th[c], pol[c], _o, steps[c], _a = prob.m_step(th[c], pol[c], w, n_steps=m_steps,
                                                           step_size=steps[c],
                                                           direction=direction)
-        Lc = prob.log_likelihoods(pol)
-    to_b = Lc[members, 1] > Lc[members, 0]
-    to_b[members == k1], to_b[members == k2] = False, True
-    K = L.shape[1]
-    new_labels = np.array(labels, copy=True)
-    new_labels[members[to_b]] = K
-    L_new = np.hstack([L, Lc[:, 1:2]])
-    L_new[:, j] = Lc[:, 0]
-    d = thetas.shape[1]
-    lengths = prob.demos.lengths
-    gain = partition_score(L_new, new_labels, d, alpha=alpha, lengths=lengths) - \
-        partition_score(L, labels, d, alpha=alpha, lengths=lengths)
-    if gain <= 0:
+        Lc = prob.log_likelihoods(pol)[members]
+        with np.errstate(divide="ignore"):
+            joint = Lc + np.log(R.mean(axis=0))[None, :]
+        joint -= joint.max(axis=1, keepdims=True)
+        R = np.exp(joint)
+        R /= R.sum(axis=1, keepdims=True)
+    to_b = R[:, 1] > R[:, 0]
+    if to_b.all() or not to_b.any():
         return None
-    return {"cluster": j, "thetas": th, "policies": pol, "labels": new_labels, "L": Lc,
-            "gain": float(gain)}
+    for c, mask in ((0, ~to_b), (1, to_b)):
+        w = np.zeros(n)
+        w[members[mask]] = 1.0
+        th[c], pol[c], _o, steps[c], _a = prob.m_step(th[c], pol[c], w, n_steps=polish_steps,
+                                                      step_size=steps[c], direction=direction)
+    return th, pol, prob.log_likelihoods(pol), to_b
 
 
 def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.ndarray,
@@ -319,3 +367,81 @@ def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.nd
             return {"removed": int(j), "into": k, "theta": th, "policy": pol, "L": Lk,
                     "labels": new_labels, "gain": float(gain)}
     return None
+
+
+def reassign_demonstrations(prob: Any, thetas: np.ndarray, policies: np.ndarray,
+                            L: np.ndarray, labels: np.ndarray, *, alpha: float,
+                            m_steps: int = 3, step_size: float = 0.5,
+                            direction: str = "maxent", margin: float = 25.0,
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """Single-demonstration moves with refitting (a local search on :func:`partition_score`).
+
+    A demonstration that sits in cluster ``j`` has helped fit ``theta_j``, so its in-sample
+    ``log P(tau^i | theta_j)`` overstates how well ``j`` explains it, and Gibbs re-seating
+    against the point estimates rarely moves it even when the partition without it scores
+    higher (the driving tasks end with one or two demonstrations on the wrong side). For
+    every demonstration ``i`` and every other cluster ``k`` that explains it within ``margin``
+    nats of its own, the move ``i: j -> k`` is tried with both clusters refitted (``m_steps``
+    line-searched steps from their current rewards) and kept when the score rises; demonstrations
+    are visited in order of how much better the best other cluster explains them, and the
+    sweep repeats until no move is accepted (at most ``n`` moves in all).
+
+    Args:
+        prob, thetas, policies, L, labels: as in :func:`split_cluster`; ``labels`` must have
+            every cluster ``0..K-1`` occupied.
+
+    Returns:
+        ``(thetas, policies, L, labels, n_moves)`` (new arrays; a cluster emptied by a move
+        is not removed here: its column of ``L`` stays, its label no longer occurs).
+    """
+    thetas, policies = np.array(thetas, copy=True), np.array(policies, copy=True)
+    L, labels = np.array(L, copy=True), np.array(labels, copy=True)
+    n, K = L.shape
+    d = thetas.shape[1]
+    lengths = prob.demos.lengths
+    moves = 0
+    if K < 2:
+        return thetas, policies, L, labels, moves
+    for c in range(K):              # converge the fits first, so that a move's refit gains
+        w = (labels == c).astype(np.float64)   # only from the move
+        thetas[c], policies[c] = prob.m_step(thetas[c], policies[c], w, n_steps=20,
+                                             step_size=step_size, direction=direction)[:2]
+    L = prob.log_likelihoods(policies)
+    improved = True
+    while improved and moves < n:
+        improved = False
+        current = partition_score(L, labels, d, alpha=alpha, lengths=lengths)
+        own = L[np.arange(n), labels]
+        other = np.where(np.arange(K)[None, :] == labels[:, None], -np.inf, L)
+        slack = other.max(axis=1) - own
+        for i in np.argsort(-slack, kind="stable"):
+            if slack[i] < -margin:
+                break
+            j = int(labels[i])
+            if np.count_nonzero(labels == j) < 2:
+                continue
+            for k in np.flatnonzero(L[i] - own[i] >= -margin):
+                if k == j:
+                    continue
+                new_labels = labels.copy()
+                new_labels[i] = k
+                fits = {}
+                for c in (j, int(k)):
+                    w = (new_labels == c).astype(np.float64)
+                    fits[c] = prob.m_step(thetas[c], policies[c], w, n_steps=m_steps,
+                                          step_size=step_size, direction=direction)[:2]
+                pol = np.stack([fits[j][1], fits[int(k)][1]])
+                Lc = prob.log_likelihoods(pol)
+                L_new = L.copy()
+                L_new[:, j], L_new[:, k] = Lc[:, 0], Lc[:, 1]
+                score = partition_score(L_new, new_labels, d, alpha=alpha, lengths=lengths)
+                if score > current:
+                    for c in (j, int(k)):
+                        thetas[c], policies[c] = fits[c]
+                    L, labels = L_new, new_labels
+                    moves += 1
+                    improved = True
+                    break
+            if improved:
+                break
+    return thetas, policies, L, labels, moves

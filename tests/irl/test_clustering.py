@@ -53,7 +53,8 @@ def check_result(res, mdp, demos, d, gamma):
 
 
 
-@pytest.mark.parametrize("seed,m_step", [(0, "maxent"), (1, "maxent"), (2, "likelihood")])
+@pytest.mark.parametrize("seed,m_step", [(0, "scaled"), (3, "scaled"), (1, "maxent"),
+                                         (2, "likelihood")])
 def test_em_log_likelihood_never_decreases(seed, m_step):
     mdp, demos, truth = expert_data(seed, 6, 3, 8, 20)
     res = irl.bcirl(mdp, action_features(mdp.n_states), demos, gamma=0.9, n_clusters=3,
