@@ -43,7 +43,8 @@ import numpy as np
 from ltlrl import irl
 from ltlrl.envs import driving, experts, highway
 
-__all__ = ["gridworld_job", "gridworld_study", "gridworld_maxent_baseline", "driving_study",
+__all__ = ["PARTS", "GRID_ALGORITHMS", "styles_job", "styles_study", "gridworld_job",
+           "gridworld_study", "gridworld_maxent_baseline", "driving_study",
            "highway_study",
            "demonstration_likelihood", "reproduce_chapter3", "summary_lines"]
 
@@ -81,10 +82,16 @@ def _visited_policy(policy: np.ndarray, states: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- grid world
+#: The grid-world algorithm name of non-parametric BCIRL with ``proposal="split-merge"``.
+GRID_SPLIT_MERGE = "nonparametric-split-merge"
+#: The algorithms of the grid-world study.
+GRID_ALGORITHMS = ("parametric", "nonparametric", GRID_SPLIT_MERGE)
+
+
 def gridworld_job(config: dict) -> dict:
     """One run on fresh data (a :func:`~ltlrl.experiments.sweep` job; pure in ``config``).
 
-    ``config``: ``algorithm`` (``"parametric"`` or ``"nonparametric"``), ``seed``, and
+    ``config``: ``algorithm`` (one of :data:`GRID_ALGORITHMS`), ``seed``, and
     optional ``alpha``, ``max_iter``, ``m_step``, ``proposal`` (non-parametric),
     ``n_per_expert``, ``length``.
     """
@@ -106,13 +113,15 @@ def gridworld_job(config: dict) -> dict:
     if algorithm == "parametric":
         res = irl.bcirl(mdp, phi, demos, gamma=GAMMA, n_clusters=4, seed=rng, progress=False,
                         **kw)
-    elif algorithm == "nonparametric":
+    elif algorithm in ("nonparametric", GRID_SPLIT_MERGE):
+        proposal = "split-merge" if algorithm == GRID_SPLIT_MERGE else \
+            str(config.get("proposal", "prior"))
         res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA,
                                       alpha=float(config.get("alpha", 3.0)), seed=rng,
-                                      proposal=str(config.get("proposal", "prior")),
-                                      progress=False, **kw)
+                                      proposal=proposal, progress=False, **kw)
     else:
-        raise ValueError(f"Expected algorithm 'parametric' or 'nonparametric', got {algorithm!r}")
+        raise ValueError(f"Expected algorithm 'parametric', 'nonparametric' or "
+                         f"'{GRID_SPLIT_MERGE}', got {algorithm!r}")
     seconds = time.perf_counter() - t0
     labels = np.asarray(res.labels)
     occupied = np.unique(labels)
@@ -204,11 +213,12 @@ def _plot_responsibilities(resp: np.ndarray, path: Path, *, title: str,
 def _plot_recovery(summ: dict, path: Path, runs: dict[str, list[dict]]) -> Path:
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    width = 0.38
+    runs = {name: res for name, res in runs.items() if res}
+    width = 0.8 / max(len(runs), 1)
     for k, (name, res) in enumerate(runs.items()):
         nc = np.array([r["n_clusters"] for r in res])
         vals = np.arange(1, max(6, nc.max() + 1) + 1)
-        axes[0].bar(vals + (k - 0.5) * width, [np.sum(nc == v) for v in vals], width,
+        axes[0].bar(vals + (k - (len(runs) - 1) / 2) * width, [np.sum(nc == v) for v in vals], width,
                     label=f"{name} ({summ[name]['recovery_rate']:.0%} recovered)")
         ari = np.array([r["ari"] for r in res])
         axes[1].hist(ari, bins=np.linspace(0, 1, 21), alpha=0.6, label=name)
@@ -254,7 +264,7 @@ def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any 
 
     seeds = job_seeds(seed, runs)
     configs = []
-    for algorithm in ("parametric", "nonparametric"):
+    for algorithm in GRID_ALGORITHMS:
         for s in seeds:
             c = {"algorithm": algorithm, "seed": s, "alpha": alpha,
                  "n_per_expert": n_per_expert, "length": length}
@@ -263,7 +273,7 @@ def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any 
             configs.append(c)
     results = sweep(gridworld_job, configs, executor=executor, progress=progress,
                     desc="chapter 3 grid world")
-    by = {"parametric": [], "nonparametric": []}
+    by: dict[str, list[dict]] = {name: [] for name in GRID_ALGORITHMS}
     failed = []
     for c, r in zip(configs, results):
         if isinstance(r, dict):
@@ -289,7 +299,7 @@ def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any 
         files.append(_plot_responsibilities(
             np.array(first["responsibilities"]), out / "gridworld_parametric_responsibilities.png",
             title="Parametric BCIRL (K = 4), same kind of data, first run"))
-    if by["parametric"] and by["nonparametric"]:
+    if sum(bool(res) for res in by.values()) > 1:
         files.append(_plot_recovery(summ, out / "gridworld_recovery.png", by))
     files.append(_plot_policies(summ["nonparametric"].get("learned_policies", {}),
                                 out / "gridworld_policies.png"))
@@ -535,7 +545,105 @@ def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
     return report
 
 
+def styles_job(config: dict) -> dict:
+    """One clustering of fresh driving demonstrations (a sweep job; pure in ``config``).
+
+    ``config``: ``task`` (``"driving"`` or ``"highway"``), ``seed`` (data and clustering),
+    ``features`` (one of :data:`FEATURE_SETS`), optional ``alpha``, ``proposal``
+    (default ``"split-merge"``), ``n_per_style``, ``length`` (grid driving only),
+    ``max_iter`` (sweeps of the clustering and steps of the MaxEnt IRL baseline, default
+    the clustering's own and 300, as in the driving studies).
+    Returns the clusters found, their ARI against the true styles, and the per-step
+    demonstration likelihood of the clustering and of one MaxEnt IRL.
+    """
+    rng = np.random.default_rng(int(config["seed"]))
+    n_per_style = int(config.get("n_per_style", 25))
+    if config["task"] == "driving":
+        task = driving.driving_task()
+        rolls, style = driving.generate_driving_demonstrations(
+            task, n_per_style=n_per_style, length=int(config.get("length", 30)), seed=rng)
+        demos = [irl.Trajectory(r.states, r.actions) for r in rolls]
+    elif config["task"] == "highway":
+        task = highway.highway_task()
+        _rolls, discs, style = highway.generate_highway_demonstrations(
+            task, n_per_style=n_per_style, seed=rng)
+        demos = [irl.Trajectory(d.states, d.actions) for d in discs]
+    else:
+        raise ValueError(f"Expected task 'driving' or 'highway', got {config['task']!r}")
+    phi = _features(task, str(config["features"]))
+    cap = {"max_iter": int(config["max_iter"])} if "max_iter" in config else {}
+    t0 = time.perf_counter()
+    res = irl.nonparametric_bcirl(task.mdp, phi, demos, gamma=GAMMA,
+                                  alpha=float(config.get("alpha", 3.0)), seed=rng,
+                                  proposal=str(config.get("proposal", "split-merge")),
+                                  progress=False, **cap)
+    seconds = time.perf_counter() - t0
+    single = irl.maxent_irl(task.mdp, phi, demos, gamma=GAMMA, seed=rng, progress=False,
+                            **({"max_iter": 300} if not cap else cap))
+    labels = np.asarray(res.labels)
+    occupied = np.unique(labels)
+    ari = float(irl.adjusted_rand_index(style, labels))
+    # purity: the share of demonstrations in a cluster whose majority is their own style
+    purity = float(sum(np.bincount(np.asarray(style)[labels == j]).max() for j in occupied)
+                   / labels.size)
+    return {"task": config["task"], "features": config["features"],
+            "proposal": str(config.get("proposal", "split-merge")), "seed": int(config["seed"]),
+            "n_clusters": int(occupied.size),
+            "sizes": sorted((int(np.sum(labels == j)) for j in occupied), reverse=True),
+            "ari": ari, "purity": purity,
+            "recovered": bool(occupied.size == 2 and ari >= 0.9),
+            "likelihood_bcirl": demonstration_likelihood(task.mdp, res.policies, res.weights,
+                                                         demos),
+            "likelihood_maxent": demonstration_likelihood(task.mdp, single.policy, np.ones(1),
+                                                          demos),
+            "seconds": seconds}
+
+
+def styles_study(*, runs: int = 10, seed: int = 0, executor: Any = None,
+                 progress: bool = True, alpha: float = 3.0, n_per_style: int = 25,
+                 length: int = 30, max_iter: int | None = None) -> dict:
+    """Non-parametric BCIRL, with split-merge moves and as printed (``proposal="prior"``), on
+    ``runs`` fresh data sets of each driving task and feature set: how often the two styles
+    are recovered (exactly two clusters, ARI >= 0.9). The two proposals see the same data."""
+    from ltlrl.experiments.sweep import job_seeds, sweep
+
+    configs = [{"task": t, "features": fs, "proposal": prop, "seed": s, "alpha": alpha,
+                "n_per_style": n_per_style, "length": length,
+                **({} if max_iter is None else {"max_iter": int(max_iter)})}
+               for t in ("driving", "highway") for fs in FEATURE_SETS
+               for prop in ("split-merge", "prior") for s in job_seeds(seed, runs)]
+    results = sweep(styles_job, configs, executor=executor, progress=progress,
+                    desc="chapter 3 driving styles")
+    table: dict[str, dict] = {}
+    failed = []
+    for c, r in zip(configs, results):
+        if not isinstance(r, dict):
+            failed.append({"config": c, "error": str(getattr(r, "message", r))})
+            continue
+        table.setdefault(f"{c['task']}, {c['features']}, {c['proposal']}", []).append(r)
+    summary = {}
+    for key, rs in table.items():
+        nc = np.array([r["n_clusters"] for r in rs])
+        summary[key] = {
+            "runs": len(rs), "recovered": int(sum(r["recovered"] for r in rs)),
+            "n_clusters_histogram": {str(k): int(np.sum(nc == k)) for k in np.unique(nc)},
+            "ari_mean": float(np.mean([r["ari"] for r in rs])),
+            "ari_min": float(np.min([r["ari"] for r in rs])),
+            "purity_mean": float(np.mean([r["purity"] for r in rs])),
+            "likelihood_bcirl_mean": float(np.mean([r["likelihood_bcirl"] for r in rs])),
+            "likelihood_maxent_mean": float(np.mean([r["likelihood_maxent"] for r in rs])),
+            "seconds_mean": float(np.mean([r["seconds"] for r in rs])),
+            "partitions_not_recovered": [r["sizes"] for r in rs if not r["recovered"]]}
+    return {"summary": summary, "runs": table, "failed_jobs": failed,
+            "setup": {"method": f"non-parametric BCIRL (split-merge and prior), alpha {alpha}",
+                      "demonstrations": f"{n_per_style} aggressive + {n_per_style} evasive per "
+                                        f"run, fresh data (job_seeds({seed}, {runs}))"}}
+
+
 # ----------------------------------------------------------------------------- entry point
+#: The parts of :func:`reproduce_chapter3`.
+PARTS = ("gridworld", "gridworld-maxent", "driving", "highway", "styles")
+
 def _jsonable(x: Any) -> Any:
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
@@ -552,8 +660,7 @@ def _jsonable(x: Any) -> Any:
 
 def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100, seed: int = 0,
                        executor: Any = None, progress: bool = True, alpha: float = 3.0,
-                       parts: tuple[str, ...] = ("gridworld", "gridworld-maxent", "driving",
-                                                 "highway"),
+                       parts: tuple[str, ...] = PARTS, style_runs: int | None = None,
                        max_iter: int | None = None, small: bool = False,
                        merge: bool = False) -> dict:
     """Run the chapter-3 experiments and write ``out/chapter3.json`` and the figures.
@@ -566,8 +673,11 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
         executor: where the grid-world runs go (see :func:`ltlrl.experiments.sweep`).
         progress: progress bars.
         alpha: the CRP concentration (thesis: 3).
-        parts: any of ``"gridworld"``, ``"gridworld-maxent"`` (one MaxEnt IRL over the
-            grid-world data), ``"driving"``, ``"highway"``.
+        parts: any of :data:`PARTS`: ``"gridworld"``, ``"gridworld-maxent"`` (one MaxEnt IRL
+            over the grid-world data), ``"driving"``, ``"highway"``, ``"styles"`` (the
+            split-merge clustering on ``style_runs`` fresh data sets of each driving task).
+        style_runs: data sets per driving task and feature set of the ``"styles"`` part
+            (default 10; 1 with ``small``).
         max_iter: cap on EM iterations / sweeps / gradient steps of every algorithm run
             (default: the algorithms' own).
         small: tiny data sets (smoke tests): 5 demonstrations per expert or style, length
@@ -579,10 +689,9 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
     """
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise ValueError(f"Expected a positive number of runs, got {runs!r}")
-    unknown = set(parts) - {"gridworld", "gridworld-maxent", "driving", "highway"}
+    unknown = set(parts) - set(PARTS)
     if unknown:
-        raise ValueError(f"Expected parts among gridworld, gridworld-maxent, driving, highway, "
-                         f"got {sorted(unknown)}")
+        raise ValueError(f"Expected parts among {', '.join(PARTS)}, got {sorted(unknown)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -610,6 +719,12 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
         result["highway"] = highway_study(out, seed=seed, alpha=alpha, progress=progress,
                                           max_iter=max_iter,
                                           **({"n_per_style": 5} if small else {}))
+    if "styles" in parts:
+        if style_runs is None:
+            style_runs = 1 if small else 10
+        result["styles"] = styles_study(runs=int(style_runs), seed=seed, executor=executor,
+                                        progress=progress, alpha=alpha, max_iter=max_iter,
+                                        **({"n_per_style": 5, "length": 15} if small else {}))
     result["seconds"] = time.perf_counter() - t0
     try:
         from importlib.metadata import version
@@ -635,8 +750,8 @@ def summary_lines(result: dict) -> list[str]:
     lines = []
     g = result.get("gridworld")
     if g:
-        for name in ("parametric", "nonparametric"):
-            s = g["summary"][name]
+        for name in GRID_ALGORITHMS:
+            s = g["summary"].get(name, {})
             if s.get("runs"):
                 lines.append(f"grid world, {name} BCIRL: recovered the four behaviours in "
                              f"{s['recovered']}/{s['runs']} runs ({s['recovery_rate']:.0%}), "
@@ -654,4 +769,12 @@ def summary_lines(result: dict) -> list[str]:
                          f"{d['likelihood_bcirl']:.3f} vs MaxEnt {d['likelihood_maxent']:.3f}; "
                          f"best BCIRL: {d['best']['variant']}, sizes {d['best']['sizes']}, ARI "
                          f"{d['best']['ari']:.3f}, likelihood {d['best']['likelihood']:.3f}")
+    st = result.get("styles")
+    if st:
+        for key, v in st["summary"].items():
+            lines.append(f"{key}: recovered the two styles in {v['recovered']}/"
+                         f"{v['runs']} fresh data sets (mean ARI {v['ari_mean']:.2f}, clusters "
+                         f"{v['n_clusters_histogram']}), likelihood "
+                         f"{v['likelihood_bcirl_mean']:.3f} vs MaxEnt "
+                         f"{v['likelihood_maxent_mean']:.3f}")
     return lines

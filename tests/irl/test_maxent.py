@@ -154,3 +154,53 @@ def test_warm_started_soft_vi_gives_the_cold_started_result():
     np.testing.assert_allclose(w.history["log_likelihood"], c.history["log_likelihood"],
                                rtol=1e-8)
     assert sweeps[True] < 0.9 * sweeps[False]
+
+
+def test_scaled_direction_by_hand_and_it_beats_the_plain_gradient():
+    # the diagonally preconditioned M-step direction, recomputed from Algorithms 1-2 with
+    # squared features; then its claim: with sparse features of very different frequencies
+    # it climbs the weighted log-likelihood far faster than the plain MaxEnt gradient
+    rng = np.random.default_rng(3)
+    mdp = grid(5, 5, slip=0.2)
+    S, A = mdp.n_states, mdp.n_actions
+    rare = np.eye(S * A).reshape(S, A, S * A)[:, :, ::3]         # 34 sparse indicators,
+    common = np.tile(np.eye(A), (S, 1, 1))                         # 4 common ones (actions)
+    phi = np.concatenate([rare, common, rng.uniform(size=(S, A, 1))], axis=2)   # a dense one
+    expert = soft_value_iteration(mdp, phi @ rng.normal(0, 2, phi.shape[2]), gamma=0.9).policy
+    demos = rollout(mdp, expert, rng.integers(0, S, 30), 15, rng)
+    prob = irl.maxent.IRLProblem(mdp, phi, demos, gamma=0.9)
+    w = rng.uniform(0.2, 1.0, len(demos))
+    theta = rng.normal(0, 0.5, phi.shape[2])
+    pol = prob.policy(theta)
+    Dd = irl.visitation_from_demonstrations(mdp, demos, gamma=0.9, responsibilities=w)
+    Dp = irl.visitation_from_policy(mdp, pol, demos, gamma=0.9, responsibilities=w,
+                                    horizon="demonstrations")
+    m2 = 0.5 * (irl.feature_expectation(mdp, phi ** 2, Dd) + irl.feature_expectation(mdp, phi ** 2, Dp))
+    want = (irl.feature_expectation(mdp, phi, Dd) - irl.feature_expectation(mdp, phi, Dp)) / \
+        (m2 + 1e-3 * m2.mean())
+    np.testing.assert_allclose(prob.scaled_direction(pol, w), want, rtol=1e-9, atol=1e-12)
+    # the claim, on the chapter-3 driving task (42 situation x action indicators whose
+    # counts differ by orders of magnitude, and the lateral position)
+    from ltlrl.envs import driving
+
+    task = driving.driving_task()
+    rolls, _style = driving.generate_driving_demonstrations(task, n_per_style=10, length=30,
+                                                            seed=0)
+    demos = [irl.Trajectory(r.states, r.actions) for r in rolls]
+    prob = irl.maxent.IRLProblem(task.mdp, task.features, demos, gamma=0.9)
+    ones = np.ones(len(demos))
+    zero = np.zeros(prob.dim)
+    start = prob.weighted_log_likelihood(prob.policy(zero), ones)
+    ends = {}
+    for direction in ("scaled", "maxent"):
+        _t, _p, obj, _s, acc = prob.m_step(zero, prob.policy(zero), ones, n_steps=15,
+                                           step_size=0.5, direction=direction)
+        assert obj >= start and acc >= 1
+        ends[direction] = obj
+    best = irl.maxent_irl(task.mdp, task.features, demos, gamma=0.9, max_iter=500, seed=0,
+                          progress=False).log_likelihood
+    # 15 scaled steps close more than 90% of the gap to a 500-step Adam run (measured: 94%);
+    # 15 plain steps close less than 80% (measured: 77%)
+    gap = best - start
+    assert ends["scaled"] - start > 0.9 * gap
+    assert ends["maxent"] - start < 0.8 * gap

@@ -115,21 +115,66 @@ def test_split_merge_is_reproducible():
     np.testing.assert_array_equal(a.responsibilities, b.responsibilities)
 
 
-@pytest.mark.parametrize("seed", [0, 3])
-def test_split_merge_separates_the_driving_styles(seed):
-    # Algorithm 4's prior proposal leaves these 50 demonstrations in one cluster (plus a
-    # few strays, ARI ~0; docs/chapter3.md); the split-merge moves find the two styles.
-    from ltlrl.envs import driving
+def _styles(kind, seed):
+    from ltlrl.envs import driving, highway
 
-    task = driving.driving_task()
     rng = np.random.default_rng(seed)
-    rolls, style = driving.generate_driving_demonstrations(task, n_per_style=25, length=30,
-                                                           seed=rng)
-    demos = [irl.Trajectory(r.states, r.actions) for r in rolls]
-    res = irl.nonparametric_bcirl(task.mdp, task.features[:, :, :-1], demos, gamma=0.9,
-                                  alpha=3.0, proposal="split-merge", seed=seed, progress=False)
+    if kind == "driving":
+        task = driving.driving_task()
+        rolls, style = driving.generate_driving_demonstrations(task, n_per_style=25,
+                                                               length=30, seed=rng)
+        return task, [irl.Trajectory(r.states, r.actions) for r in rolls], style
+    task = highway.highway_task()
+    _rolls, discs, style = highway.generate_highway_demonstrations(task, n_per_style=25,
+                                                                   seed=rng)
+    return task, [irl.Trajectory(d.states, d.actions) for d in discs], style
+
+
+@pytest.mark.parametrize("kind,features,seed", [("driving", "indicators+x", 0),
+                                                ("driving", "indicators", 3),
+                                                ("highway", "indicators+x", 0)])
+def test_split_merge_separates_the_driving_styles(kind, features, seed):
+    # the split-merge moves find the two styles without being told there are two, on the
+    # thesis's features (situation x action indicators and the lateral position) too
+    # (Algorithm 4 as printed mostly does not: docs/chapter3.md, key "styles")
+    task, demos, style = _styles(kind, seed)
+    phi = task.features if features == "indicators+x" else task.features[:, :, :-1]
+    res = irl.nonparametric_bcirl(task.mdp, phi, demos, gamma=0.9, alpha=3.0,
+                                  proposal="split-merge", seed=seed, progress=False)
     assert res.n_clusters == 2
-    assert irl.adjusted_rand_index(style, res.labels) > 0.8
+    assert irl.adjusted_rand_index(style, res.labels) > 0.9
+
+
+def test_reassign_moves_a_misplaced_demonstration_back():
+    # two behaviours, one demonstration of the second put in the first cluster: the refitted
+    # single-demonstration move puts it back (and moves nothing else)
+    rng = np.random.default_rng(8)
+    mdp = grid(5, 5, slip=0.1)
+    S = mdp.n_states
+    F = action_features(S)
+    a = rollout(mdp, np.tile(EXPERTS[0], (S, 1)), np.full(10, 12), 20, rng)
+    b = rollout(mdp, np.tile(EXPERTS[2], (S, 1)), np.full(10, 12), 20, rng)
+    demos = a + b
+    truth = np.repeat([0, 1], 10)
+    labels = truth.copy()
+    labels[12] = 0
+    prob = irl.maxent.IRLProblem(mdp, F, demos, gamma=0.9)
+    thetas, policies = [], []
+    for c in (0, 1):
+        th, pol, *_ = prob.m_step(np.zeros(4), prob.policy(np.zeros(4)),
+                                  (labels == c).astype(float), n_steps=20, step_size=0.5,
+                                  direction="scaled")
+        thetas.append(th)
+        policies.append(pol)
+    thetas, policies = np.stack(thetas), np.stack(policies)
+    L = prob.log_likelihoods(policies)
+    th2, pol2, L2, lab2, moves = proposals.reassign_demonstrations(
+        prob, thetas, policies, L, labels, alpha=1.0, direction="scaled")
+    np.testing.assert_array_equal(lab2, truth)
+    assert moves == 1
+    assert proposals.partition_score(L2, lab2, 4, alpha=1.0, lengths=prob.demos.lengths) > \
+        proposals.partition_score(L, labels, 4, alpha=1.0, lengths=prob.demos.lengths)
+    np.testing.assert_allclose(L2, prob.log_likelihoods(pol2), rtol=1e-12)
 
 
 def test_merge_clusters_merges_one_behaviour_split_in_two_but_not_two_behaviours():
