@@ -58,16 +58,20 @@ def bench_clustering(seeds: list[int], parametric_seeds: list[int]) -> dict:
     mdp = grid_mdp()
     F = action_features(mdp.n_states)
     rows = []
-    for seed in seeds:
-        data = generate_demonstrations(seed=seed)
-        demos = [irl.Trajectory(*p) for p in data.pairs()]
-        res, wall, cpu = _timed(lambda: irl.nonparametric_bcirl(
-            mdp, F, demos, gamma=0.9, alpha=3.0, seed=seed, progress=False))
-        rows.append({"seed": seed, "wall_s": wall, "cpu_s": cpu, "clusters": res.n_clusters,
-                     "ari": irl.adjusted_rand_index(data.expert, res.labels),
-                     "sweeps": len(res.history["n_clusters"])})
-        print(f"non-parametric BCIRL seed {seed}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
-              f"{res.n_clusters} clusters, ARI {rows[-1]['ari']:.3f}", flush=True)
+    for proposal in ("prior", "split-merge"):
+        for seed in seeds:
+            data = generate_demonstrations(seed=seed)
+            demos = [irl.Trajectory(*p) for p in data.pairs()]
+            res, wall, cpu = _timed(lambda: irl.nonparametric_bcirl(
+                mdp, F, demos, gamma=0.9, alpha=3.0, seed=seed, proposal=proposal,
+                progress=False))
+            rows.append({"proposal": proposal, "seed": seed, "wall_s": wall, "cpu_s": cpu,
+                         "clusters": res.n_clusters,
+                         "ari": irl.adjusted_rand_index(data.expert, res.labels),
+                         "sweeps": len(res.history["n_clusters"])})
+            print(f"non-parametric BCIRL ({proposal}) seed {seed}: {wall:.1f} s wall, "
+                  f"{cpu:.1f} s CPU, {res.n_clusters} clusters, ARI {rows[-1]['ari']:.3f}",
+                  flush=True)
     prow = []
     for seed in parametric_seeds:
         data = generate_demonstrations(seed=seed)

@@ -140,9 +140,10 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder for clusters.json, rewards.npz, "
                                                "policies.npz, responsibilities.png")
-    p.add_argument("--proposal", choices=["prior", "split-merge"], default="prior",
-                   help="how a new cluster is opened: prior (Algorithm 4, default) or "
-                        "split-merge (data-driven split and merge moves)")
+    p.add_argument("--proposal", choices=["prior", "split-merge"], default="split-merge",
+                   help="how clusters are opened: split-merge (default: split, merge and "
+                        "reassignment moves, needed with many features) or prior (Algorithm "
+                        "4 as printed: a new cluster drawn from the prior each sweep)")
     p.add_argument("--restarts", type=int, default=1,
                    help="independent chains; the most likely clustering is kept (default 1)")
     p.add_argument("--executor", type=parse_executor_spec, default=None,

@@ -583,6 +583,9 @@ def styles_job(config: dict) -> dict:
     labels = np.asarray(res.labels)
     occupied = np.unique(labels)
     ari = float(irl.adjusted_rand_index(style, labels))
+    diagnosis = _partition_diagnosis(task, phi, demos, labels, np.asarray(style),
+                                     held_out=_held_out(config, task),
+                                     alpha=float(config.get("alpha", 3.0)))
     # purity: the share of demonstrations in a cluster whose majority is their own style
     purity = float(sum(np.bincount(np.asarray(style)[labels == j]).max() for j in occupied)
                    / labels.size)
@@ -596,7 +599,54 @@ def styles_job(config: dict) -> dict:
                                                          demos),
             "likelihood_maxent": demonstration_likelihood(task.mdp, single.policy, np.ones(1),
                                                           demos),
-            "seconds": seconds}
+            "seconds": seconds, "diagnosis": diagnosis}
+
+
+def _held_out(config: dict, task: Any) -> list:
+    """Fresh demonstrations of both styles (50 each) from a stream independent of the job's."""
+    rng = np.random.default_rng([int(config["seed"]), 1])
+    if config["task"] == "driving":
+        rolls, _s = driving.generate_driving_demonstrations(
+            task, n_per_style=50, length=int(config.get("length", 30)), seed=rng)
+        return [irl.Trajectory(r.states, r.actions) for r in rolls]
+    _r, discs, _s = highway.generate_highway_demonstrations(task, n_per_style=50, seed=rng)
+    return [irl.Trajectory(d.states, d.actions) for d in discs]
+
+
+def _partition_diagnosis(task: Any, phi: np.ndarray, demos: list, labels: np.ndarray,
+                         style: np.ndarray, *, held_out: list, alpha: float) -> dict:
+    """Is a partition the search ended in worse than the true styles' partition by the
+    clustering's own score, and by the likelihood of new demonstrations?
+
+    Both partitions are refitted the same way (40 scaled M-steps per cluster from zero); the
+    score is :func:`~ltlrl.irl.proposals.partition_score` (CRP prior + log-likelihood - AICc),
+    the held-out value the mixture log-likelihood ``sum log sum_j Psi_j P(tau|theta_j)`` of
+    ``held_out`` demonstrations. A run whose partition scores higher than the truth in-sample
+    but lower held-out shows the limit of the score, not of the search.
+    """
+    from scipy.special import logsumexp
+
+    from ltlrl.irl.maxent import IRLProblem
+    from ltlrl.irl.proposals import partition_score
+
+    prob = IRLProblem(task.mdp, phi, demos, gamma=GAMMA)
+    test = IRLProblem(task.mdp, phi, held_out, gamma=GAMMA)
+    out = {}
+    for name, lab in (("found", labels), ("styles", style)):
+        occ, lab = np.unique(lab, return_inverse=True)
+        pols = []
+        for k in range(occ.size):
+            w = (lab == k).astype(np.float64)
+            theta = np.zeros(prob.dim)
+            pols.append(prob.m_step(theta, prob.policy(theta), w, n_steps=40, step_size=0.5,
+                                    direction="scaled")[1])
+        pols = np.stack(pols)
+        psi = np.bincount(lab) / lab.size
+        out[f"score_{name}"] = partition_score(prob.log_likelihoods(pols), lab, prob.dim,
+                                               alpha=alpha, lengths=prob.demos.lengths)
+        out[f"held_out_{name}"] = float(logsumexp(test.log_likelihoods(pols) + np.log(psi),
+                                                  axis=1).sum())
+    return out
 
 
 def styles_study(*, runs: int = 10, seed: int = 0, executor: Any = None,
@@ -633,7 +683,16 @@ def styles_study(*, runs: int = 10, seed: int = 0, executor: Any = None,
             "likelihood_bcirl_mean": float(np.mean([r["likelihood_bcirl"] for r in rs])),
             "likelihood_maxent_mean": float(np.mean([r["likelihood_maxent"] for r in rs])),
             "seconds_mean": float(np.mean([r["seconds"] for r in rs])),
-            "partitions_not_recovered": [r["sizes"] for r in rs if not r["recovered"]]}
+            "partitions_not_recovered": [r["sizes"] for r in rs if not r["recovered"]],
+            # of the runs that did not recover the styles: how many ended in a partition that
+            # the score ranks at least as high as the styles' (then the search is not what
+            # failed), and how many of those predict new demonstrations worse than the styles
+            "not_recovered_scoring_at_least_the_styles": int(sum(
+                (not r["recovered"]) and d["score_found"] >= d["score_styles"]
+                for r in rs for d in [r["diagnosis"]])),
+            "not_recovered_predicting_new_demos_better": int(sum(
+                (not r["recovered"]) and d["held_out_found"] > d["held_out_styles"]
+                for r in rs for d in [r["diagnosis"]]))}
     return {"summary": summary, "runs": table, "failed_jobs": failed,
             "setup": {"method": f"non-parametric BCIRL (split-merge and prior), alpha {alpha}",
                       "demonstrations": f"{n_per_style} aggressive + {n_per_style} evasive per "
