@@ -585,7 +585,8 @@ def styles_job(config: dict) -> dict:
     ari = float(irl.adjusted_rand_index(style, labels))
     diagnosis = _partition_diagnosis(task, phi, demos, labels, np.asarray(style),
                                      held_out=_held_out(config, task),
-                                     alpha=float(config.get("alpha", 3.0)))
+                                     alpha=float(config.get("alpha", 3.0)),
+                                     n_steps=int(config.get("max_iter", 40)))
     # purity: the share of demonstrations in a cluster whose majority is their own style
     purity = float(sum(np.bincount(np.asarray(style)[labels == j]).max() for j in occupied)
                    / labels.size)
@@ -603,22 +604,25 @@ def styles_job(config: dict) -> dict:
 
 
 def _held_out(config: dict, task: Any) -> list:
-    """Fresh demonstrations of both styles (50 each) from a stream independent of the job's."""
+    """Fresh demonstrations of both styles (twice as many as the job's: 50 each by default)
+    from a stream independent of the job's."""
     rng = np.random.default_rng([int(config["seed"]), 1])
+    n = 2 * int(config.get("n_per_style", 25))
     if config["task"] == "driving":
         rolls, _s = driving.generate_driving_demonstrations(
-            task, n_per_style=50, length=int(config.get("length", 30)), seed=rng)
+            task, n_per_style=n, length=int(config.get("length", 30)), seed=rng)
         return [irl.Trajectory(r.states, r.actions) for r in rolls]
-    _r, discs, _s = highway.generate_highway_demonstrations(task, n_per_style=50, seed=rng)
+    _r, discs, _s = highway.generate_highway_demonstrations(task, n_per_style=n, seed=rng)
     return [irl.Trajectory(d.states, d.actions) for d in discs]
 
 
 def _partition_diagnosis(task: Any, phi: np.ndarray, demos: list, labels: np.ndarray,
-                         style: np.ndarray, *, held_out: list, alpha: float) -> dict:
+                         style: np.ndarray, *, held_out: list, alpha: float,
+                         n_steps: int = 40) -> dict:
     """Is a partition the search ended in worse than the true styles' partition by the
     clustering's own score, and by the likelihood of new demonstrations?
 
-    Both partitions are refitted the same way (40 scaled M-steps per cluster from zero); the
+    Both partitions are refitted the same way (``n_steps`` scaled M-steps per cluster from zero); the
     score is :func:`~ltlrl.irl.proposals.partition_score` (CRP prior + log-likelihood - AICc),
     the held-out value the mixture log-likelihood ``sum log sum_j Psi_j P(tau|theta_j)`` of
     ``held_out`` demonstrations. A run whose partition scores higher than the truth in-sample
@@ -638,8 +642,8 @@ def _partition_diagnosis(task: Any, phi: np.ndarray, demos: list, labels: np.nda
         for k in range(occ.size):
             w = (lab == k).astype(np.float64)
             theta = np.zeros(prob.dim)
-            pols.append(prob.m_step(theta, prob.policy(theta), w, n_steps=40, step_size=0.5,
-                                    direction="scaled")[1])
+            pols.append(prob.m_step(theta, prob.policy(theta), w, n_steps=n_steps,
+                                    step_size=0.5, direction="scaled")[1])
         pols = np.stack(pols)
         psi = np.bincount(lab) / lab.size
         out[f"score_{name}"] = partition_score(prob.log_likelihoods(pols), lab, prob.dim,

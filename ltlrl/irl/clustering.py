@@ -224,15 +224,17 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         proposal: ``"prior"`` (default: Algorithm 4 as printed) or ``"split-merge"``: after
             each sweep's M-step, a merge move (the smallest cluster, not younger than
             ``MERGE_GRACE`` sweeps, is merged into the cluster that explains its members best
-            and refitted) and a data-driven split move (two random demonstrations of one
-            cluster seed two children, fitted by a restricted EM), each accepted when it
-            raises the CRP prior of the partition plus the log-likelihood minus an AICc price
-            per cluster; before the final refinement, merges are repeated until none is
-            accepted. See :mod:`ltlrl.irl.proposals` for what this approximates. Needed with
-            many features (the driving tasks, 42-43), where a prior draw never explains a
-            demonstration well enough to open a new cluster.
-        proposal_steps: ascent steps that fit a split child to its seed demonstration and a
-            merged cluster to its members (``"split-merge"`` only).
+            and refitted) and a split move (the cluster of two random demonstrations is
+            split by the best of ``split_proposals`` soft EMs restricted to its members, from
+            random responsibilities), each accepted when it raises the CRP prior of the
+            partition plus the log-likelihood minus an AICc price per cluster; after the
+            sweeps, single demonstrations are moved between clusters (with refits) while that
+            raises the same score, and merges are repeated until none is accepted. See
+            :mod:`ltlrl.irl.proposals` for what this approximates. Needed with many features
+            (the driving tasks, 42-43), where a prior draw rarely explains a demonstration
+            well enough to open a new cluster.
+        proposal_steps: ascent steps that fit a merged cluster to its members
+            (``"split-merge"`` only).
         m_step: ``"auto"`` (default): ``"maxent"`` with ``proposal="prior"`` (Algorithm 4
             as printed, one step along Eq. 3.27 per sweep: its clusters form while the
             rewards are still rough, and with the faster ``"scaled"`` steps the first cluster

@@ -13,11 +13,14 @@ reward can beat.)
 The standard remedy (Jain and Neal 2004) keeps the Gibbs re-seating and adds moves that change
 the partition by whole groups of demonstrations:
 
-- :func:`split_cluster`: two demonstrations chosen at random; if they share a cluster, two
-  children are started from its reward fitted to each of them (a data-driven proposal) and
-  refined by a restricted EM over the cluster's members;
+- :func:`split_cluster`: two demonstrations chosen at random; if they share a cluster, it
+  is split by the best of several soft EMs restricted to its members, each from random
+  responsibilities (Jain and Neal's restricted Gibbs scans, with EM in place of Gibbs);
 - :func:`merge_clusters` (with refitting) and :func:`dissolve_clusters` (without): a small
-  cluster is merged into the cluster that explains its members best.
+  cluster is merged into the cluster that explains its members best;
+- :func:`reassign_demonstrations`: single demonstrations moved between clusters, both
+  refitted (a demonstration has helped fit its own cluster, so Gibbs re-seating against the
+  point estimates rarely moves it).
 
 A move is accepted when it raises :func:`partition_score`: the log CRP probability of the
 partition, plus the demonstrations' log-likelihoods under the clusters' point-estimated

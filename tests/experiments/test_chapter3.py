@@ -14,7 +14,9 @@ from ltlrl.experiments import chapter3
 def test_reproduce_chapter3_tiny(tmp_path):
     out = tmp_path / "c3"
     res = chapter3.reproduce_chapter3(out, runs=1, executor="serial", progress=False,
-                                      max_iter=3, small=True)
+                                      max_iter=3, small=True,
+                                      parts=("gridworld", "gridworld-maxent", "driving",
+                                             "highway"))
     data = json.loads((out / "chapter3.json").read_text())
     assert data["gridworld"]["summary"]["parametric"]["runs"] == 1
     assert data["gridworld"]["summary"]["nonparametric"]["runs"] == 1
@@ -30,6 +32,28 @@ def test_reproduce_chapter3_tiny(tmp_path):
                  "driving_responsibilities.png", "highway_responsibilities.png"):
         assert (out / name).stat().st_size > 1000, name
     assert chapter3.summary_lines(res)
+
+
+def test_styles_study_tiny_and_its_diagnosis():
+    res = chapter3.styles_study(runs=1, seed=2, executor="serial", progress=False,
+                                n_per_style=4, length=12, max_iter=3)
+    assert set(res["summary"]) == {f"{t}, {f}, {p}" for t in ("driving", "highway")
+                                   for f in chapter3.FEATURE_SETS
+                                   for p in ("split-merge", "prior")}
+    for rs in res["runs"].values():
+        (r,) = rs
+        assert sum(r["sizes"]) == 8 and 0 < r["purity"] <= 1
+        d = r["diagnosis"]
+        # the styles' partition refitted: new demonstrations have finite, negative
+        # log-likelihoods under both partitions
+        assert np.isfinite(d["score_styles"]) and d["held_out_styles"] < 0
+        assert np.isfinite(d["score_found"]) and d["held_out_found"] < 0
+    # the same config gives the same run
+    cfg = {"task": "driving", "features": "indicators", "seed": 5, "n_per_style": 4,
+           "length": 12, "max_iter": 3}
+    assert chapter3.styles_job(cfg) | {"seconds": 0} == chapter3.styles_job(cfg) | {"seconds": 0}
+    with pytest.raises(ValueError, match="task"):
+        chapter3.styles_job({**cfg, "task": "racing"})
 
 
 def test_gridworld_job_is_a_pure_function_of_its_config():
