@@ -145,15 +145,20 @@ def test_split_merge_separates_the_driving_styles(kind, features, seed):
     assert irl.adjusted_rand_index(style, res.labels) > 0.9
 
 
+def _two_behaviours(seed, per_expert):
+    """Demonstrations of experts 1 and 3 on a 5 x 5 grid (20 steps from the centre)."""
+    rng = np.random.default_rng(seed)
+    mdp = grid(5, 5, slip=0.1)
+    S = mdp.n_states
+    a = rollout(mdp, np.tile(EXPERTS[0], (S, 1)), np.full(per_expert, 12), 20, rng)
+    b = rollout(mdp, np.tile(EXPERTS[2], (S, 1)), np.full(per_expert, 12), 20, rng)
+    return mdp, action_features(S), a, b
+
+
 def test_reassign_moves_a_misplaced_demonstration_back():
     # two behaviours, one demonstration of the second put in the first cluster: the refitted
     # single-demonstration move puts it back (and moves nothing else)
-    rng = np.random.default_rng(8)
-    mdp = grid(5, 5, slip=0.1)
-    S = mdp.n_states
-    F = action_features(S)
-    a = rollout(mdp, np.tile(EXPERTS[0], (S, 1)), np.full(10, 12), 20, rng)
-    b = rollout(mdp, np.tile(EXPERTS[2], (S, 1)), np.full(10, 12), 20, rng)
+    mdp, F, a, b = _two_behaviours(8, 10)
     demos = a + b
     truth = np.repeat([0, 1], 10)
     labels = truth.copy()
@@ -178,12 +183,7 @@ def test_reassign_moves_a_misplaced_demonstration_back():
 
 
 def test_merge_clusters_merges_one_behaviour_split_in_two_but_not_two_behaviours():
-    rng = np.random.default_rng(4)
-    mdp = grid(5, 5, slip=0.1)
-    S = mdp.n_states
-    F = action_features(S)
-    a = rollout(mdp, np.tile(EXPERTS[0], (S, 1)), np.full(12, 12), 20, rng)
-    b = rollout(mdp, np.tile(EXPERTS[2], (S, 1)), np.full(12, 12), 20, rng)
+    mdp, F, a, b = _two_behaviours(4, 12)
     fit = [irl.maxent_irl(mdp, F, part, gamma=0.9, seed=0, progress=False, max_iter=200)
            for part in (a[:6], a[6:], b)]
     prob = irl.maxent.IRLProblem(mdp, F, a + b, gamma=0.9)
