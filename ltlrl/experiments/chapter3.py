@@ -3,7 +3,8 @@
 1. Grid world (15 x 15, four state-independent experts, :mod:`ltlrl.envs.experts`):
    Fig. 3.1 (responsibilities ``P(c_j | tau^i)`` against the demonstration index), and
    ``runs`` runs each of parametric BCIRL (``K = 4``, Algorithm 3) and non-parametric BCIRL
-   (``alpha = 3``, Algorithm 4), every run on freshly generated data, reporting how often each
+   (``alpha = 3``, Algorithm 4, as printed and with split-merge moves), every run on freshly
+   generated data (the same data for the three), reporting how often each
    recovers the four behaviours (thesis: parametric about 25%, non-parametric always) and the
    learned policies with their spread over runs (thesis: ``[0.5, 0, 0, 0.5]`` with variance
    ``[0.05, 0, 0, 0.05]``).
@@ -17,6 +18,10 @@
    potential-field demonstrations of each style, discretised into 4.6 m x 4 m cells, then
    clustered (thesis: five clusters of 21, 19, 5, 4 and 1 demonstrations; likelihood 0.28
    for BCIRL against 0.09 for MaxEnt IRL).
+4. Driving styles (``styles``): non-parametric BCIRL with both proposals on 10 fresh data sets
+   of each driving task and feature set, how often the two styles are recovered, and for
+   every miss whether the clustering's own score or the likelihood of new demonstrations
+   prefers the partition found to the styles' (a search failure or the score's).
 
 A run "recovers the four behaviours" when it ends with exactly four occupied clusters, the
 adjusted Rand index of its assignment against the true experts is at least 0.9, and the
@@ -384,7 +389,7 @@ def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progre
         variants[f"nonparametric BCIRL, {fs}"] = rep
         fitted[f"nonparametric BCIRL, {fs}"] = res
         # the same with split-merge moves (ltlrl.irl.proposals): Algorithm 4's prior draw of
-        # the new cluster never opens one with 42-43 features
+        # the new cluster rarely opens one with 42-43 features
         t0 = time.perf_counter()
         res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA, alpha=alpha, seed=rng,
                                       progress=progress, proposal="split-merge", **cap)

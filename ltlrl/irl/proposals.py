@@ -6,9 +6,9 @@ from the prior, ``theta_new ~ G_0 = N(0, prior_scale^2 I)``, and re-seats each d
 P(tau^i | theta_j)`` (Eqs. 3.40, A.11): Neal's (2000) Algorithm 8 with ``m = 1`` auxiliary
 component. With ``d`` features a prior draw is a poor explanation of any demonstration: on the
 chapter-3 driving tasks (``d = 42-43``, 30 steps) about ``e^-27`` times less likely than the
-fitted cluster, so the new table is never taken and the styles are never separated. (On the
-15 x 15 grid, ``d = 4``, the single fitted cluster is the uniform policy, which a random
-reward can beat.)
+fitted cluster, so the new table is practically never taken (the styles were recovered in 2
+of 40 runs, docs/chapter3.md). (On the 15 x 15 grid, ``d = 4``, the single fitted cluster is
+the uniform policy, which a random reward can beat.)
 
 The standard remedy (Jain and Neal 2004) keeps the Gibbs re-seating and adds moves that change
 the partition by whole groups of demonstrations:
