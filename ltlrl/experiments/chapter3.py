@@ -229,9 +229,11 @@ def _plot_recovery(summ: dict, path: Path, runs: dict[str, list[dict]]) -> Path:
         axes[1].hist(ari, bins=np.linspace(0, 1, 21), alpha=0.6, label=name)
     axes[0].set_xlabel("clusters found")
     axes[0].set_ylabel("runs")
-    axes[0].legend(fontsize=8)
+    top = max(len(res) for res in runs.values()) if runs else 1
+    axes[0].set_ylim(0, 1.45 * top)            # room for the legend above the bars
+    axes[0].legend(fontsize=8, loc="upper left")
     axes[1].set_xlabel("adjusted Rand index vs. true experts")
-    axes[1].legend(fontsize=8)
+    axes[1].legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
