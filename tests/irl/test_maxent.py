@@ -204,3 +204,25 @@ def test_scaled_direction_by_hand_and_it_beats_the_plain_gradient():
     gap = best - start
     assert ends["scaled"] - start > 0.9 * gap
     assert ends["maxent"] - start < 0.8 * gap
+
+
+def test_scaled_direction_with_sparse_and_state_features_matches_dense():
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(0)
+    mdp = grid(4, 4, slip=0.1)
+    S, A = mdp.n_states, mdp.n_actions
+    demos = rollout(mdp, np.full((S, A), 0.25), rng.integers(0, S, 10), 8, rng)
+    Fs = rng.uniform(size=(S, 3)) * (rng.uniform(size=(S, 3)) > 0.5)
+    Fsa = rng.uniform(size=(S, A, 5)) * (rng.uniform(size=(S, A, 5)) > 0.6)
+    w = rng.uniform(size=10)
+    pol = rng.dirichlet(np.ones(A), size=S)
+    for dense, sparse in ((Fs, sp.csr_matrix(Fs)), (Fsa, sp.csr_matrix(Fsa.reshape(S * A, 5)))):
+        a = irl.maxent.IRLProblem(mdp, dense, demos, gamma=0.9).scaled_direction(pol, w)
+        b = irl.maxent.IRLProblem(mdp, sparse, demos, gamma=0.9).scaled_direction(pol, w)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+    # state features broadcast over actions equal the same features given per action
+    a = irl.maxent.IRLProblem(mdp, Fs, demos, gamma=0.9).scaled_direction(pol, w)
+    b = irl.maxent.IRLProblem(mdp, np.repeat(Fs[:, None], A, axis=1), demos,
+                              gamma=0.9).scaled_direction(pol, w)
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
