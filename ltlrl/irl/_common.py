@@ -10,6 +10,7 @@ count matrices so that the algorithms are sparse matrix products.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any
 
@@ -102,6 +103,13 @@ class Features:
             X = flat.reshape(flat.shape[0], -1)       # (K, S*A)
         out = np.asarray((self.matrix.T @ X.T)).T     # (K, d)
         return out.reshape(*lead, self.dim)
+
+    def squared(self) -> "Features":
+        """The element-wise squares ``phi_k(s, a)^2``, same kind and storage."""
+        out = copy.copy(self)
+        M = self.matrix
+        out.matrix = M.multiply(M).tocsr() if sp.issparse(M) else M * M
+        return out
 
     def per_pair(self) -> np.ndarray:
         """Dense ``(S*A, d)`` features (small models only)."""

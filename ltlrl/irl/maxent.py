@@ -109,8 +109,9 @@ class IRLProblem:
         self.n_sweeps = 0
 
     # ----------------------------------------------------------------- pieces
-    def _count_features(self, C: sp.csr_matrix) -> np.ndarray:
-        F = self.features
+    def _count_features(self, C: sp.csr_matrix, F: Features | None = None) -> np.ndarray:
+        """``C @ phi`` for counts ``C`` ``(n, S*A)``: ``(n, d)`` (``F`` default: the features)."""
+        F = self.features if F is None else F
         S, A = self.model.n_states, self.model.n_actions
         if F.kind == "state":
             agg = sp.csr_matrix((np.ones(S * A), (np.arange(S * A), np.repeat(np.arange(S), A))),
@@ -179,17 +180,8 @@ class IRLProblem:
         log-likelihood about 75 nats below this direction's).
         """
         if self._squared is None:
-            M = self.features.matrix
-            sq = M.multiply(M).tocsr() if sp.issparse(M) else M * M
-            F2 = Features.__new__(Features)
-            F2.__dict__.update(self.features.__dict__)
-            F2.matrix = sq
-            old, self.features = self.features, F2
-            try:
-                demo_sq = self._count_features(self._Cd)
-            finally:
-                self.features = old
-            self._squared = (F2, demo_sq)
+            F2 = self.features.squared()
+            self._squared = (F2, self._count_features(self._Cd, F2))
         F2, demo_sq = self._squared
         D = self.prop.visitation(policy, self.demos, weights / self.n, self.gamma, self.horizon)
         phi_pi = self.features.expectation(D)

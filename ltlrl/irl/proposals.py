@@ -394,8 +394,8 @@ def reassign_demonstrations(prob: Any, thetas: np.ndarray, policies: np.ndarray,
             every cluster ``0..K-1`` occupied.
 
     Returns:
-        ``(thetas, policies, L, labels, n_moves)`` (new arrays; a cluster emptied by a move
-        is not removed here: its column of ``L`` stays, its label no longer occurs).
+        ``(thetas, policies, L, labels, n_moves)`` (new arrays; no move empties a cluster:
+        a demonstration alone in its cluster is not moved).
     """
     thetas, policies = np.array(thetas, copy=True), np.array(policies, copy=True)
     L, labels = np.array(L, copy=True), np.array(labels, copy=True)
