@@ -564,19 +564,13 @@ def styles_job(config: dict) -> dict:
     demonstration likelihood of the clustering and of one MaxEnt IRL.
     """
     rng = np.random.default_rng(int(config["seed"]))
-    n_per_style = int(config.get("n_per_style", 25))
     if config["task"] == "driving":
         task = driving.driving_task()
-        rolls, style = driving.generate_driving_demonstrations(
-            task, n_per_style=n_per_style, length=int(config.get("length", 30)), seed=rng)
-        demos = [irl.Trajectory(r.states, r.actions) for r in rolls]
     elif config["task"] == "highway":
         task = highway.highway_task()
-        _rolls, discs, style = highway.generate_highway_demonstrations(
-            task, n_per_style=n_per_style, seed=rng)
-        demos = [irl.Trajectory(d.states, d.actions) for d in discs]
     else:
         raise ValueError(f"Expected task 'driving' or 'highway', got {config['task']!r}")
+    demos, style = _style_demonstrations(config, task, int(config.get("n_per_style", 25)), rng)
     phi = _features(task, str(config["features"]))
     cap = {"max_iter": int(config["max_iter"])} if "max_iter" in config else {}
     t0 = time.perf_counter()
@@ -590,12 +584,12 @@ def styles_job(config: dict) -> dict:
     labels = np.asarray(res.labels)
     occupied = np.unique(labels)
     ari = float(irl.adjusted_rand_index(style, labels))
-    diagnosis = _partition_diagnosis(task, phi, demos, labels, np.asarray(style),
+    diagnosis = _partition_diagnosis(task, phi, demos, labels, style,
                                      held_out=_held_out(config, task),
                                      alpha=float(config.get("alpha", 3.0)),
                                      n_steps=int(config.get("max_iter", 40)))
     # purity: the share of demonstrations in a cluster whose majority is their own style
-    purity = float(sum(np.bincount(np.asarray(style)[labels == j]).max() for j in occupied)
+    purity = float(sum(np.bincount(style[labels == j]).max() for j in occupied)
                    / labels.size)
     return {"task": config["task"], "features": config["features"],
             "proposal": str(config.get("proposal", "split-merge")), "seed": int(config["seed"]),
@@ -610,17 +604,24 @@ def styles_job(config: dict) -> dict:
             "seconds": seconds, "diagnosis": diagnosis}
 
 
+def _style_demonstrations(config: dict, task: Any, n_per_style: int,
+                          rng: np.random.Generator) -> tuple[list, np.ndarray]:
+    """``n_per_style`` demonstrations of each style of ``config["task"]`` (grid driving of
+    ``config["length"]`` steps, or discretised highway drives) and their true styles."""
+    if config["task"] == "driving":
+        rolls, style = driving.generate_driving_demonstrations(
+            task, n_per_style=n_per_style, length=int(config.get("length", 30)), seed=rng)
+        return [irl.Trajectory(r.states, r.actions) for r in rolls], np.asarray(style)
+    _rolls, discs, style = highway.generate_highway_demonstrations(
+        task, n_per_style=n_per_style, seed=rng)
+    return [irl.Trajectory(d.states, d.actions) for d in discs], np.asarray(style)
+
+
 def _held_out(config: dict, task: Any) -> list:
     """Fresh demonstrations of both styles (twice as many as the job's: 50 each by default)
     from a stream independent of the job's."""
     rng = np.random.default_rng([int(config["seed"]), 1])
-    n = 2 * int(config.get("n_per_style", 25))
-    if config["task"] == "driving":
-        rolls, _s = driving.generate_driving_demonstrations(
-            task, n_per_style=n, length=int(config.get("length", 30)), seed=rng)
-        return [irl.Trajectory(r.states, r.actions) for r in rolls]
-    _r, discs, _s = highway.generate_highway_demonstrations(task, n_per_style=n, seed=rng)
-    return [irl.Trajectory(d.states, d.actions) for d in discs]
+    return _style_demonstrations(config, task, 2 * int(config.get("n_per_style", 25)), rng)[0]
 
 
 def _partition_diagnosis(task: Any, phi: np.ndarray, demos: list, labels: np.ndarray,
