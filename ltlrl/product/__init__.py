@@ -2,8 +2,9 @@
 
 from ltlrl.product.mdp import LabelledMDP
 from ltlrl.product.compose import ProductMDP, compose
-from ltlrl.product.satisfaction import Satisfaction, evaluate_policy, max_satisfaction
+from ltlrl.product.satisfaction import (Satisfaction, evaluate_policy, evaluate_time_policy,
+                                       max_satisfaction)
 from ltlrl.product.env import ProductEnv
 
 __all__ = ["LabelledMDP", "ProductMDP", "compose", "Satisfaction", "max_satisfaction",
-           "evaluate_policy", "ProductEnv"]
+           "evaluate_policy", "evaluate_time_policy", "ProductEnv"]

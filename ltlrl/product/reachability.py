@@ -42,7 +42,9 @@ from scipy.sparse.csgraph import connected_components
 
 from .graph import SparseGraph, attractor, gather_rows, prob1_max
 
-__all__ = ["ReachabilityResult", "max_reachability", "evaluate_reachability"]
+__all__ = ["ReachabilityResult", "max_reachability", "evaluate_reachability",
+           "BoundedReachabilityResult", "max_bounded_reachability",
+           "evaluate_bounded_reachability", "check_horizon", "action_dtype"]
 
 #: A policy switch needs an improvement of more than this (guards against round-off cycles).
 IMPROVEMENT_TOLERANCE = 1e-12
@@ -370,3 +372,170 @@ def evaluate_reachability(graph: SparseGraph, policy: np.ndarray, target: np.nda
         local[rest] = np.arange(rest.size)
         values[rest] = _solve_policy(graph, rest, policy, values.copy(), local)
     return values
+
+
+# ---------------------------------------------------------------- step-bounded reachability
+
+
+def check_horizon(horizon: object) -> int:
+    """``horizon`` as an ``int`` if it is a positive integer (a number of steps), else a
+    ``ValueError`` naming what was given (``0``, negative numbers, floats such as ``3.0`` and
+    ``bool`` are refused)."""
+    if isinstance(horizon, (bool, np.bool_)) or not isinstance(horizon, (int, np.integer)):
+        raise ValueError(f"Expected horizon to be a positive int (a number of steps), got "
+                         f"{horizon!r} of type {type(horizon).__name__}")
+    if horizon < 1:
+        raise ValueError(f"Expected horizon to be a positive int (a number of steps), got "
+                         f"{int(horizon)}")
+    return int(horizon)
+
+
+def action_dtype(n_actions: int) -> np.dtype:
+    """The smallest signed integer dtype holding the actions ``0..n_actions-1`` (``int8`` up
+    to 127 actions): the dtype of time-dependent policies ``(T, S)``, which can be large."""
+    for dtype in (np.int8, np.int16, np.int32):
+        if n_actions - 1 <= np.iinfo(dtype).max:
+            return np.dtype(dtype)
+    return np.dtype(np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class BoundedReachabilityResult:
+    """Result of :func:`max_bounded_reachability`.
+
+    Attributes:
+        values: float ``(S,)``: ``Pmax(F<=T target)`` from each state at step 0.
+        policy: int ``(T, S)`` (dtype :func:`action_dtype`): row ``t`` is an optimal action at
+            step ``t``, i.e. with ``T - t`` steps left; ``0`` where every action is as good
+            (target, and states that cannot reach the target in time).
+        prob0: bool ``(S,)``: the states that cannot reach the target at all (value 0 for
+            every horizon).
+        horizon: ``T``.
+    """
+
+    values: np.ndarray
+    policy: np.ndarray
+    prob0: np.ndarray
+    horizon: int
+
+
+def _bounded_backward(graph: SparseGraph, target: np.ndarray, active: np.ndarray,
+                      horizon: int, choose) -> np.ndarray:
+    """Backward induction on the ``m`` non-target states ``active`` that can reach ``target``.
+
+    For ``k = 1..T`` steps left, ``Q`` ``(m, A)`` holds ``sum_s' P(s'|s,a) v_{k-1}(s')`` and
+    ``choose(t, Q)`` (``t = T - k``: the step) returns the new values ``(m,)`` of ``active``;
+    the target keeps value 1 and every other state 0. Returns ``v_T`` ``(S,)``.
+    """
+    A = graph.n_actions
+    values = target.astype(np.float64)
+    m = active.size
+    if m == 0:
+        return values
+    rows = (active[:, None] * A + np.arange(A)[None, :]).ravel()
+    P = graph.T[rows]                    # (m*A, S) CSR: the choices of the active states
+    for k in range(1, horizon + 1):
+        q = (P @ values).reshape(m, A)   # from v_{k-1}; assigned only after the product
+        values[active] = choose(horizon - k, q)
+    np.clip(values, 0.0, 1.0, out=values)
+    return values
+
+
+def _target_and_active(graph: SparseGraph, target: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(target, positive, active)``: the checked mask, the states that can reach it
+    (:func:`~ltlrl.product.graph.attractor`) and the non-target ones among them."""
+    S = graph.n_states
+    target = np.asarray(target, dtype=bool)
+    if target.shape != (S,):
+        raise ValueError(f"Expected a target mask of shape ({S},), got {target.shape}")
+    positive, _, _ = attractor(graph, target)
+    return target, positive, np.flatnonzero(positive & ~target)
+
+
+def max_bounded_reachability(graph: SparseGraph, target: np.ndarray, horizon: int
+                             ) -> BoundedReachabilityResult:
+    """``Pmax(F<=T target)`` for ``T = horizon`` and an optimal time-dependent policy.
+
+    Finite-horizon backward induction (see the module docstring): ``T`` sparse matrix-vector
+    products of the active rows of the CSR ``(S*A, S)`` transition matrix (row ``s*A + a``)
+    with the current values, each followed by a max over actions (ties: the lowest action).
+
+    Args:
+        graph: :class:`~ltlrl.product.graph.SparseGraph` of the MDP (``S`` states, ``A``
+            actions).
+        target: bool ``(S,)``.
+        horizon: ``T``, a positive int (:func:`check_horizon`).
+    """
+    horizon = check_horizon(horizon)
+    target, positive, active = _target_and_active(graph, target)
+    policy = np.zeros((horizon, graph.n_states), dtype=action_dtype(graph.n_actions))
+
+    def best(t: int, q: np.ndarray) -> np.ndarray:
+        a = q.argmax(axis=1)
+        policy[t, active] = a
+        return q[np.arange(q.shape[0]), a]
+
+    values = _bounded_backward(graph, target, active, horizon, best)
+    return BoundedReachabilityResult(values=values, policy=policy, prob0=~positive,
+                                     horizon=horizon)
+
+
+def _check_time_policy(policy: np.ndarray, S: int, A: int) -> np.ndarray:
+    """A ``(T, S)`` int or ``(T, S, A)`` stochastic policy, checked; a broadcast stationary
+    policy (stride 0 over time) is checked through its first row only."""
+    policy = np.asarray(policy)
+    if policy.ndim not in (2, 3) or policy.shape[1:] not in ((S,), (S, A)) or \
+            policy.shape[0] < 1:
+        raise ValueError(f"Expected a policy of shape (T, {S}) or (T, {S}, {A}) with T >= 1, "
+                         f"got {policy.shape}")
+    rows = policy[:1] if policy.strides[0] == 0 else policy
+    if policy.ndim == 2:
+        if not np.issubdtype(policy.dtype, np.integer):
+            raise ValueError(f"Expected integer actions in a (T, {S}) policy, got dtype "
+                             f"{policy.dtype}")
+        if rows.min() < 0 or rows.max() >= A:
+            raise ValueError(f"Expected actions in [0, {A}), got values in "
+                             f"[{rows.min()}, {rows.max()}]")
+        return policy
+    if not np.issubdtype(policy.dtype, np.floating) and \
+            not np.issubdtype(policy.dtype, np.integer):
+        raise ValueError(f"Expected action probabilities, got dtype {policy.dtype}")
+    if not np.all(np.isfinite(rows)) or rows.min() < 0:
+        raise ValueError("Expected non-negative finite action probabilities")
+    sums = rows.sum(axis=2)
+    bad = np.abs(sums - 1.0) > 1e-9
+    if bad.any():
+        t, s = (int(x[0]) for x in np.nonzero(bad))
+        raise ValueError(f"Expected the action probabilities of every state to sum to 1, got "
+                         f"{sums[t, s]!r} for state {s}")
+    return policy
+
+
+def evaluate_bounded_reachability(graph: SparseGraph, policy: np.ndarray, target: np.ndarray
+                                  ) -> np.ndarray:
+    """Probability of reaching ``target`` within ``T`` steps under a time-dependent policy.
+
+    Args:
+        graph: :class:`~ltlrl.product.graph.SparseGraph` (``S`` states, ``A`` actions).
+        policy: int ``(T, S)`` (row ``t``: the action at step ``t``, i.e. with ``T - t`` steps
+            left) or float ``(T, S, A)`` (row ``t``: a distribution over the actions of each
+            state at step ``t``; rows sum to 1). ``T`` is the horizon. A stationary policy is
+            ``np.broadcast_to(pi, (T,) + pi.shape)`` (no copy, checked once).
+        target: bool ``(S,)``.
+
+    Returns:
+        float ``(S,)``: the probability from each state at step 0 (the backward recursion of
+        :func:`max_bounded_reachability` with the policy's actions instead of the max).
+    """
+    S, A = graph.n_states, graph.n_actions
+    policy = _check_time_policy(policy, S, A)
+    target, _, active = _target_and_active(graph, target)
+    idx = np.arange(active.size)
+    if policy.ndim == 2:
+        def follow(t: int, q: np.ndarray) -> np.ndarray:
+            return q[idx, policy[t, active]]
+    else:
+        def follow(t: int, q: np.ndarray) -> np.ndarray:
+            return np.einsum("ma,ma->m", q, policy[t, active])
+    return _bounded_backward(graph, target, active, policy.shape[0], follow)

@@ -25,6 +25,19 @@ component's good states (accepting, or priority ``p``), so the run stays in the 
 visits good states infinitely often with probability 1 (an arbitrary action inside the MEC would
 not ensure that). :func:`evaluate_policy` checks any product policy exactly (bottom strongly
 connected components of the induced Markov chain).
+
+**Step bound** (``horizon=T``): the maximal probability of satisfying the task *within T
+steps*, which is what an episode cut at ``T`` steps can reach (an optimal policy of the
+unbounded problem may be slow). It is defined where satisfaction is decided by a finite
+prefix: finite semantics (reach an accepting product state within ``T`` steps) and co-safe
+tasks over infinite words (automata whose accepting cycles all lie in accepting sinks: reach an
+accepting sink within ``T`` steps, i.e. the first ``T + 1`` labels are a good prefix). Any
+other infinite-words task is refused. Solved by finite-horizon backward induction
+(:func:`~ltlrl.product.reachability.max_bounded_reachability`); the optimal policy then
+depends on the steps left, and is returned as a ``(T, S_p)`` table. With the Storm/PRISM
+convention of :func:`~ltlrl.product.compose` the label of the initial state counts as step 0,
+so the value equals Storm's ``Pmax=? [ F<=T "accept" ]`` on the product, and an episode of
+``T`` actions (``T + 1`` observations) succeeds with that probability under the time policy.
 """
 
 from __future__ import annotations
@@ -33,15 +46,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .compose import ProductMDP, compose
 from .graph import SparseGraph, attractor, maximal_end_components
 from .mdp import LabelledMDP
-from .reachability import evaluate_reachability, max_reachability
+from .reachability import (check_horizon, evaluate_bounded_reachability,
+                           evaluate_reachability, max_bounded_reachability, max_reachability)
 
 __all__ = ["Satisfaction", "max_satisfaction", "solve_product", "winning_states",
-           "evaluate_policy"]
+           "evaluate_policy", "evaluate_time_policy"]
 
 _SEMANTICS = ("infinite", "finite")
 
@@ -60,7 +75,17 @@ class Satisfaction:
         product: the :class:`~ltlrl.product.ProductMDP` everything refers to.
         semantics: ``"infinite"`` or ``"finite"`` -- which reading of LTL the result uses.
         target: bool ``(S_p,)``: the product states reduced to (accepting automaton states for
-            finite semantics; the winning end components for infinite semantics).
+            finite semantics; the winning end components for infinite semantics; with a
+            ``horizon``, the accepting states or accepting sinks to reach in time).
+        horizon: ``None`` for the unbounded probability; else the step bound ``T``:
+            ``probability`` and ``values`` are then the maximal probabilities of satisfying
+            the task within ``T`` steps (from step 0), and ``policy`` is row 0 of
+            ``time_policy``.
+        time_policy: ``None`` unless ``horizon`` is set; then int ``(T, S_p)`` (dtype
+            :func:`~ltlrl.product.reachability.action_dtype`, ``int8`` for up to 127
+            actions -- cast before arithmetic): row ``t`` is an optimal action per product
+            state at step ``t``, i.e. with ``T - t`` steps left (see
+            :func:`evaluate_time_policy`).
     """
 
     probability: float
@@ -69,10 +94,13 @@ class Satisfaction:
     product: ProductMDP
     semantics: str = "infinite"
     target: np.ndarray | None = None
+    horizon: int | None = None
+    time_policy: np.ndarray | None = None
 
     def __repr__(self) -> str:
+        bound = "" if self.horizon is None else f", horizon={self.horizon}"
         return (f"Satisfaction(probability={self.probability:.12g}, semantics="
-                f"{self.semantics!r}, product={self.product!r})")
+                f"{self.semantics!r}{bound}, product={self.product!r})")
 
 
 def _priorities(automaton: Any) -> np.ndarray:
@@ -129,12 +157,52 @@ def winning_states(product: ProductMDP, graph: SparseGraph | None = None
     return win, policy
 
 
-def solve_product(product: ProductMDP, *, semantics: str | None = None) -> Satisfaction:
-    """:func:`max_satisfaction` on an already built product.
+def _has_accepting_cycle_outside_sinks(automaton: Any) -> bool:
+    """Whether an infinite-words automaton has an accepting cycle (least priority even;
+    Büchi: through an accepting state) among the states that are not accepting sinks. If it
+    has none, a run is accepted iff it reaches an accepting sink: the task is co-safe."""
+    Q = int(automaton.n_states)
+    prio = _priorities(automaton)
+    free = np.ones(Q, dtype=bool)
+    free[list(automaton.accepting_sinks())] = False
+    src, dst = [], []
+    for q in np.flatnonzero(free).tolist():
+        for guard, v in automaton.successors(q):
+            if free[v] and guard.op != "false":
+                src.append(q)
+                dst.append(v)
+    src_a, dst_a = np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64)
+    for p in np.unique(prio[free]):
+        if p % 2:
+            continue
+        keep = prio >= p
+        sel = keep[src_a] & keep[dst_a]
+        G = sp.csr_matrix((np.ones(int(sel.sum())), (src_a[sel], dst_a[sel])), shape=(Q, Q))
+        _, scc = connected_components(G, directed=True, connection="strong")
+        size = np.bincount(scc, minlength=Q)
+        loop = np.zeros(Q, dtype=bool)
+        loop[src_a[sel & (src_a == dst_a)]] = True
+        on_cycle = (size[scc] > 1) | loop
+        if np.any(on_cycle & free & (prio == p)):
+            return True
+    return False
 
-    ``semantics`` defaults to ``"finite"`` if the automaton's acceptance is ``"finite"``,
-    otherwise ``"infinite"``.
-    """
+
+def _bounded_target(product: ProductMDP, semantics: str) -> np.ndarray:
+    """The product states to reach within a step bound (see the module docstring)."""
+    automaton = product.automaton
+    if semantics == "infinite" and _has_accepting_cycle_outside_sinks(automaton):
+        raise ValueError(
+            "Expected a co-safe task (every accepting run reaches an accepting sink, e.g. "
+            "'F(a & F b)', 'a U b') or semantics='finite' for a step bound (horizon): a task "
+            f"over infinite words whose {automaton.acceptance} automaton accepts by cycling "
+            "outside its accepting sinks (e.g. 'G !b', 'G F a') is not decided within a "
+            "number of steps")
+    return np.asarray(product.accepting, dtype=bool)
+
+
+def _check_semantics(product: ProductMDP, semantics: str | None) -> str:
+    """``semantics`` checked against the product's automaton (default: from its acceptance)."""
     acceptance = product.automaton.acceptance
     if semantics is None:
         semantics = "finite" if acceptance == "finite" else "infinite"
@@ -143,10 +211,33 @@ def solve_product(product: ProductMDP, *, semantics: str | None = None) -> Satis
     if (semantics == "finite") != (acceptance == "finite"):
         raise ValueError(f"Expected an automaton for {semantics} semantics, got acceptance "
                          f"{acceptance!r}")
+    return semantics
+
+
+def solve_product(product: ProductMDP, *, semantics: str | None = None,
+                  horizon: int | None = None) -> Satisfaction:
+    """:func:`max_satisfaction` on an already built product.
+
+    ``semantics`` defaults to ``"finite"`` if the automaton's acceptance is ``"finite"``,
+    otherwise ``"infinite"``. ``horizon``: see :func:`max_satisfaction`.
+    """
+    if horizon is not None:
+        horizon = check_horizon(horizon)
+    semantics = _check_semantics(product, semantics)
     if product.violation != "sink":
         raise ValueError("Expected a product built with violation='sink' (a violation must "
                          f"end the task to compute its probability), got {product.violation!r}")
     graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
+    if horizon is not None:
+        target = _bounded_target(product, semantics)
+        bounded = max_bounded_reachability(graph, target, horizon)
+        values, time_policy = bounded.values, bounded.policy
+        policy = time_policy[0].astype(np.int64)
+        for arr in (values, policy, target, time_policy):
+            arr.flags.writeable = False
+        return Satisfaction(probability=float(values[product.initial]), values=values,
+                            policy=policy, product=product, semantics=semantics,
+                            target=target, horizon=horizon, time_policy=time_policy)
     if semantics == "finite":
         target = np.asarray(product.accepting, dtype=bool)
         inner = np.zeros(product.n_states, dtype=np.int64)
@@ -162,7 +253,7 @@ def solve_product(product: ProductMDP, *, semantics: str | None = None) -> Satis
 
 
 def max_satisfaction(mdp: LabelledMDP, spec: Any, *, semantics: str = "infinite",
-                     backend: str = "auto") -> Satisfaction:
+                     backend: str = "auto", horizon: int | None = None) -> Satisfaction:
     """Maximal probability of satisfying ``spec`` on ``mdp`` and a policy achieving it.
 
     Args:
@@ -172,12 +263,20 @@ def max_satisfaction(mdp: LabelledMDP, spec: Any, *, semantics: str = "infinite"
         semantics: ``"infinite"`` (LTL over infinite words, what Storm/PRISM check) or
             ``"finite"`` (LTLf: reach an accepting state of the DFA; the episode may stop).
         backend: passed to ``ltlrl.ltl.translate``.
+        horizon: ``None`` (default): the unbounded probability. A positive int ``T``: the
+            maximal probability of satisfying the task within ``T`` steps (an episode of ``T``
+            actions; the initial state's label is step 0), with an optimal time-dependent
+            policy ``.time_policy`` ``(T, S_p)``. Needs ``semantics="finite"`` or a co-safe
+            task (see the module docstring); otherwise a ``ValueError``.
 
     Returns:
-        :class:`Satisfaction`; ``.probability`` is exact (up to the linear solves' round-off).
+        :class:`Satisfaction`; ``.probability`` is exact (up to the linear solves' round-off;
+        with a horizon, up to the round-off of ``T`` matrix-vector products).
     """
     if semantics not in _SEMANTICS:
         raise ValueError(f"Expected semantics='infinite' or 'finite', got {semantics!r}")
+    if horizon is not None:
+        horizon = check_horizon(horizon)
     if hasattr(spec, "transition_table") and hasattr(spec, "acceptance"):
         automaton = spec
     else:
@@ -185,19 +284,46 @@ def max_satisfaction(mdp: LabelledMDP, spec: Any, *, semantics: str = "infinite"
 
         automaton = translate(spec, semantics=semantics, backend=backend)
     product = compose(mdp, automaton)
-    return solve_product(product, semantics=semantics)
+    return solve_product(product, semantics=semantics, horizon=horizon)
 
 
 def evaluate_policy(product: ProductMDP, policy: np.ndarray, *,
-                    semantics: str | None = None) -> np.ndarray:
+                    semantics: str | None = None, horizon: int | None = None) -> np.ndarray:
     """Exact satisfaction probability of a memoryless product ``policy`` from every state.
 
     Finite semantics: probability of reaching an accepting state. Infinite semantics: the
     induced Markov chain's bottom SCCs are accepting iff they lie in accepting sinks or their
     least priority is even (Büchi: they contain an accepting state); the value is the
     probability of reaching an accepting bottom SCC.
+
+    With ``horizon=T`` (a positive int): the probability of satisfying the task within ``T``
+    steps under the stationary ``policy`` (finite semantics or a co-safe task, as for
+    :func:`max_satisfaction`), by the exact backward recursion of
+    :func:`~ltlrl.product.reachability.evaluate_bounded_reachability`. Then ``policy`` may
+    be int ``(S_p,)`` (one action per product state) or float ``(S_p, A)`` (a distribution
+    over actions per product state, rows summing to 1); without a horizon only ``(S_p,)``.
+
+    Returns:
+        float ``(S_p,)``: the probability from every product state (with a horizon: at step 0).
     """
     S, A = product.n_states, product.n_actions
+    if horizon is not None:
+        horizon = check_horizon(horizon)
+        semantics = _check_semantics(product, semantics)
+        target = _bounded_target(product, semantics)
+        pi = np.asarray(policy)
+        if pi.shape not in ((S,), (S, A)):
+            raise ValueError(f"Expected a policy of shape ({S},) (actions) or ({S}, {A}) "
+                             f"(action probabilities), got shape {pi.shape}")
+        graph = SparseGraph.from_transitions(product.transitions, A)
+        return evaluate_bounded_reachability(graph, np.broadcast_to(pi, (horizon,) + pi.shape),
+                                             target)
+    if np.ndim(policy) == 2:
+        raise ValueError(f"Expected a policy of shape ({S},) (one action per product state); "
+                         f"a stochastic policy of shape {np.shape(policy)} is evaluated only "
+                         "with a horizon")
+    if semantics is not None and semantics not in _SEMANTICS:
+        raise ValueError(f"Expected semantics='infinite' or 'finite', got {semantics!r}")
     policy = np.asarray(policy, dtype=np.int64)
     if policy.shape != (S,) or policy.min(initial=0) < 0 or policy.max(initial=0) >= A:
         raise ValueError(f"Expected a policy of {S} actions in [0, {A}), got shape "
@@ -227,3 +353,24 @@ def evaluate_policy(product: ProductMDP, policy: np.ndarray, *,
     good_scc &= ~rej_scc
     target = good_scc[scc]
     return evaluate_reachability(graph, policy, target)
+
+
+def evaluate_time_policy(product: ProductMDP, time_policy: np.ndarray, *,
+                         semantics: str | None = None) -> np.ndarray:
+    """Exact probability of satisfying the task within ``T`` steps under a time-dependent
+    policy, e.g. :attr:`Satisfaction.time_policy`.
+
+    Args:
+        product: the product the policy refers to.
+        time_policy: int ``(T, S_p)`` (row ``t``: the action of each product state at step
+            ``t``, with ``T - t`` steps left) or float ``(T, S_p, A)`` (action probabilities).
+            ``T`` is the horizon.
+        semantics: as for :func:`evaluate_policy` (finite, or a co-safe task).
+
+    Returns:
+        float ``(S_p,)``: the probability from every product state at step 0.
+    """
+    semantics = _check_semantics(product, semantics)
+    target = _bounded_target(product, semantics)
+    graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
+    return evaluate_bounded_reachability(graph, time_policy, target)
