@@ -11,6 +11,10 @@ needed by the rest of ltlrl. ``stormpy`` is imported lazily.
   ``G``, ``!``, ``&``, ``|``.
 - :func:`storm_pmax` checks ``Pmax=? [ phi ]`` with topological value iteration at absolute
   precision ``1e-12`` (Storm's default solver can stall on LTL products).
+- :func:`product_to_stormpy` hands a :class:`~ltlrl.product.ProductMDP` to Storm as it is
+  (same CSR arrays, product states as Storm states) with a mask of product states as one
+  label, e.g. to check the step-bounded ``Pmax=? [ F<=T "accept" ]`` (Storm computes bounded
+  reachability by ``T`` steps of value iteration, with no precision parameter).
 
 Storm's LTL semantics reads the label of the initial state, like :func:`ltlrl.product.compose`.
 """
@@ -21,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["to_stormpy", "to_stormpy_dtmc", "storm_formula", "storm_pmax", "storm_probability",
-           "storm_environment"]
+__all__ = ["to_stormpy", "to_stormpy_dtmc", "product_to_stormpy", "storm_formula", "storm_pmax",
+           "storm_probability", "storm_environment"]
 
 
 def _stormpy():
@@ -75,6 +79,28 @@ def to_stormpy(mdp: Any, labels: Any = None) -> Any:
     components = md.SparseModelComponents[float](transition_matrix=matrix,
                                                  state_labeling=labelling)
     return md.SparseMdp[float](components)
+
+
+def product_to_stormpy(product: Any, mask: np.ndarray, *, label: str = "accept") -> Any:
+    """A ``stormpy`` sparse MDP of ``product`` itself, labelled ``label`` on ``mask``.
+
+    ``product``: a :class:`~ltlrl.product.ProductMDP` (anything with ``n_states``,
+    ``n_actions``, ``transitions`` CSR ``(S_p*A, S_p)`` and ``initial``); Storm state ``i`` is
+    product state ``i``. ``mask``: bool ``(S_p,)``, e.g. ``Satisfaction.target``. The label
+    is declared even if ``mask`` is empty (so a formula naming it still parses).
+    """
+    from types import SimpleNamespace
+
+    S = int(product.n_states)
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != (S,):
+        raise ValueError(f"Expected a mask of shape ({S},), got {mask.shape}")
+    marked = frozenset([label])
+    labels = [marked if m else frozenset() for m in mask.tolist()]
+    view = SimpleNamespace(n_states=S, n_actions=int(product.n_actions),
+                           transitions=product.transitions, initial=int(product.initial),
+                           labels=labels, atoms=(label,))
+    return to_stormpy(view)
 
 
 def storm_formula(f: Any) -> str:

@@ -6,6 +6,11 @@ absolute precision 1e-12. Finite semantics (LTLf) is compared with Storm on the 
 co-safe formula. The returned product policies are checked by Storm too: the Markov chain
 they induce on the product, labelled with the automaton's priorities, must satisfy the
 parity condition with probability ``.probability``.
+
+Step-bounded values (``horizon=T``) are checked against Storm's ``Pmax=? [ F<=T "accept" ]``
+on the product handed over as it is (``product_to_stormpy``), against Storm's bounded until
+``Pmax=? [ phi U<=T psi ]`` on the MDP itself (no product on Storm's side), and the
+time-dependent policies by Storm on the chain they induce, unrolled over the ``T`` steps.
 """
 
 from __future__ import annotations
@@ -19,10 +24,11 @@ pytest.importorskip("spot")
 from ltlrl.envs import chapter4_world  # noqa: E402
 from ltlrl.envs.gridworld import GridWorld  # noqa: E402
 from ltlrl.ltl import translate  # noqa: E402
-from ltlrl.product import LabelledMDP, compose, max_satisfaction  # noqa: E402
+from ltlrl.product import (LabelledMDP, compose, evaluate_policy,  # noqa: E402
+                           evaluate_time_policy, max_satisfaction)
 from ltlrl.product.satisfaction import _priorities, solve_product  # noqa: E402
-from ltlrl.product.storm import (storm_formula, storm_pmax, storm_probability,  # noqa: E402
-                                 to_stormpy, to_stormpy_dtmc)
+from ltlrl.product.storm import (product_to_stormpy, storm_formula, storm_pmax,  # noqa: E402
+                                 storm_probability, to_stormpy, to_stormpy_dtmc)
 
 TOL = 1e-6
 
@@ -208,3 +214,149 @@ def test_frozenlake_matches_storm():
     fin = max_satisfaction(mdp, "F g & G !h", semantics="finite")
     assert fin.probability == pytest.approx(ref, abs=TOL)
     assert storm_policy_value(fin) == pytest.approx(fin.probability, abs=TOL)
+
+
+# ---------------------------------------------------------------- step-bounded (horizon=T)
+
+BOUNDED_TOL = 1e-9
+#: finite semantics is defined for every formula; over infinite words only co-safe ones
+BOUNDED_FINITE = ["F(a & F b)", "a U b", "G F a", "F G a", "F a & G !b", "(F a) & X !b"]
+
+
+def bounded_mdp(rng: np.random.Generator, n_states: int, n_actions: int) -> LabelledMDP:
+    """A random MDP with 2-4 successors per choice, ``a`` on half the states and ``b`` on a
+    quarter (so bounded values are often strictly between 0 and 1)."""
+    P = np.zeros((n_states, n_actions, n_states))
+    for s in range(n_states):
+        for a in range(n_actions):
+            k = int(rng.integers(2, min(4, n_states) + 1))
+            P[s, a, rng.choice(n_states, k, replace=False)] = rng.dirichlet(np.ones(k))
+    labels = [{x for x, p in (("a", 0.5), ("b", 0.25)) if rng.random() < p}
+              for _ in range(n_states)]
+    return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms={"a", "b"})
+
+
+@pytest.mark.parametrize("formula,semantics", [(f, "infinite") for f in COSAFE]
+                         + [(f, "finite") for f in BOUNDED_FINITE])
+def test_bounded_values_match_storm_on_the_product(formula, semantics):
+    """All product states, T in (1, 2, 7, 30), on random MDPs until 4 of them had values
+    that are strictly between 0 and 1 and still change between T = 2 and T = 30."""
+    rng = np.random.default_rng(sum(map(ord, formula)) + len(semantics))
+    automaton = translate(formula, semantics=semantics)
+    nontrivial = 0
+    for _ in range(60):
+        mdp = bounded_mdp(rng, int(rng.integers(3, 10)), int(rng.integers(1, 4)))
+        product = compose(mdp, automaton)
+        model = None
+        values = []
+        for T in (1, 2, 7, 30):
+            sat = solve_product(product, horizon=T)
+            if model is None:
+                model = product_to_stormpy(product, sat.target)
+            ref = storm_pmax(model, f'Pmax=? [ F<={T} "accept" ]', all_states=True)
+            np.testing.assert_allclose(sat.values, ref, rtol=0, atol=BOUNDED_TOL,
+                                       err_msg=f"{formula} {semantics} T={T}")
+            values.append(sat.values)
+        v2, v30 = values[1], values[-1]
+        nontrivial += bool(np.any((v30 > 1e-6) & (v30 < 1 - 1e-6) & (v30 - v2 > 1e-6)))
+        if nontrivial == 4:
+            break
+    assert nontrivial == 4, f"only {nontrivial} random MDPs with time-dependent values"
+
+
+#: (LTL, semantics, Storm's PCTL path formula with the step bound as {T})
+PCTL = [("F a", "infinite", 'F<={T} "a"'), ("F a", "finite", 'F<={T} "a"'),
+        ("!b U a", "infinite", '!"b" U<={T} "a"'), ("!b U a", "finite", '!"b" U<={T} "a"'),
+        ("F a & G !b", "finite", '!"b" U<={T} ("a" & !"b")')]
+
+
+@pytest.mark.parametrize("formula,semantics,pctl", PCTL)
+def test_bounded_until_matches_storm_on_the_mdp(formula, semantics, pctl):
+    """Storm's bounded until on the MDP itself: checks our step count (the initial state's
+    label is step 0) independently of the product construction."""
+    rng = np.random.default_rng(sum(map(ord, formula + semantics)))
+    for _ in range(8):
+        mdp = bounded_mdp(rng, int(rng.integers(2, 9)), int(rng.integers(1, 4)))
+        model = to_stormpy(mdp)
+        for T in (1, 3, 12):
+            sat = max_satisfaction(mdp, formula, semantics=semantics, horizon=T)
+            ref = storm_pmax(model, f"Pmax=? [ {pctl.format(T=T)} ]")
+            assert sat.probability == pytest.approx(ref, abs=BOUNDED_TOL), (formula, T)
+
+
+def unrolled_chain(product, time_policy):
+    """The Markov chain a time-dependent policy induces, over states ``(t, i)`` for
+    ``t = 0..T`` (``t * S_p + i``); layer ``T`` loops on itself."""
+    import scipy.sparse as sp
+
+    T, S = time_policy.shape
+    A = product.n_actions
+    blocks = [[None] * (T + 1) for _ in range(T + 1)]
+    for t in range(T):
+        blocks[t][t + 1] = product.transitions[np.arange(S) * A + time_policy[t]]
+    for t in range(T):
+        blocks[t][t] = sp.csr_matrix((S, S))
+    blocks[T][T] = sp.identity(S, format="csr")
+    return sp.bmat(blocks, format="csr")
+
+
+@pytest.mark.parametrize("formula,semantics", [("F(a & F b)", "infinite"),
+                                               ("!b U (a & X b)", "infinite"),
+                                               ("G F a", "finite")])
+def test_time_policies_achieve_the_bounded_value_according_to_storm(formula, semantics):
+    """Random MDPs until 3 had a value strictly between 0 and 1 from the initial state and
+    a time policy that changes over time."""
+    rng = np.random.default_rng(sum(map(ord, formula)) + 5)
+    automaton = translate(formula, semantics=semantics)
+    nontrivial = 0
+    for _ in range(60):
+        if nontrivial == 3:
+            break
+        mdp = bounded_mdp(rng, int(rng.integers(3, 9)), int(rng.integers(2, 4)))
+        product = compose(mdp, automaton)
+        T = int(rng.integers(2, 12))
+        sat = solve_product(product, horizon=T)
+        nontrivial += bool(1e-6 < sat.probability < 1 - 1e-6
+                           and np.any(sat.time_policy != sat.time_policy[0]))
+        chain = unrolled_chain(product, sat.time_policy)
+        acc = np.tile(np.asarray(sat.target), T + 1)
+        dtmc = to_stormpy_dtmc(chain, {"acc": acc}, product.initial)
+        assert storm_probability(dtmc, 'P=? [ F "acc" ]') == pytest.approx(
+            sat.probability, abs=BOUNDED_TOL)
+        assert evaluate_time_policy(product, sat.time_policy)[product.initial] == \
+            pytest.approx(sat.probability, abs=1e-13)
+        # a stationary policy, by Storm on its (not unrolled) chain
+        pi = rng.integers(0, product.n_actions, size=product.n_states)
+        dtmc = to_stormpy_dtmc(product.transitions[np.arange(product.n_states)
+                                                   * product.n_actions + pi],
+                               {"acc": np.asarray(sat.target)}, product.initial)
+        ref = storm_probability(dtmc, f'P=? [ F<={T} "acc" ]')
+        assert evaluate_policy(product, pi, horizon=T)[product.initial] == pytest.approx(
+            ref, abs=BOUNDED_TOL)
+    assert nontrivial == 3, f"only {nontrivial} random MDPs with a time-dependent optimum"
+
+
+def test_frozenlake_bounded_matches_storm():
+    """FrozenLake 4x4 (slippery), cut at 200 steps as in examples/04_product_env.py."""
+    gym = pytest.importorskip("gymnasium")
+    env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True)
+    desc = env.unwrapped.desc.astype(str).ravel()
+
+    def labeller(s):
+        atoms = {"g"} if desc[s] == "G" else {"h"} if desc[s] == "H" else set()
+        return atoms | ({"k"} if s == 2 else set())
+
+    mdp = LabelledMDP.from_gymnasium(env, labeller, atoms={"g", "h", "k"})
+    model = to_stormpy(mdp)
+    for T in (20, 200):
+        ref = storm_pmax(model, f'Pmax=? [ !"h" U<={T} "g" ]')
+        assert max_satisfaction(mdp, "!h U g", horizon=T).probability == pytest.approx(
+            ref, abs=BOUNDED_TOL)
+        fin = max_satisfaction(mdp, "F g & G !h", semantics="finite", horizon=T)
+        assert fin.probability == pytest.approx(ref, abs=BOUNDED_TOL)
+        task = max_satisfaction(mdp, "F(k & F g) & G !h", semantics="finite", horizon=T)
+        on_product = storm_pmax(product_to_stormpy(task.product, task.target),
+                                f'Pmax=? [ F<={T} "accept" ]')
+        assert task.probability == pytest.approx(on_product, abs=BOUNDED_TOL)
+    unbounded = max_satisfaction(mdp, "F(k & F g) & G !h", semantics="finite").probability
+    assert 0.8 < task.probability < unbounded - 0.01  # 200 steps cut the slow optimum
