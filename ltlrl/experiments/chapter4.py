@@ -228,7 +228,7 @@ def reproduce_chapter4(out_dir: str | Path, *, runs: int = 20,
                 None, None, runs=runs, iterations=iterations, seed=seed, out=out / name,
                 variants=variants, violation=violation,
                 penalty=penalty if violation == "penalty" else -5.0, progress=progress,
-                executor=ex)
+                executor=ex, preset="thesis")
     for name, run in comparison_runs.items():
         files.extend(run.files)
         res, setup = run.result, run.setup

@@ -30,10 +30,26 @@
 exact probability that the run's final (stochastic) policy satisfies the task, by policy
 evaluation on the product.
 
-Variants (:data:`VARIANTS`):
+Variants (:data:`VARIANTS`) come in two presets (:data:`PRESETS`). ``preset="ltlrl"`` (the
+default of ``ltlrl compare``; ours, chosen on the generated suite of
+:mod:`ltlrl.experiments.suite`, see docs/shaping_suite.md):
+
+- ``shaped``: the actor-critic with an action-value critic ``Q`` (``critic="action"``)
+  initialised by one step of the model on the risk-aware heuristic
+  ``critic_init(method="risk")`` times the accept reward, the all-actions natural-gradient
+  actor, a slow critic (``beta = 0.001``), and the discount, horizon and advantage scale
+  derived from the product (:func:`ltlrl.learners.episode_settings.episode_settings`);
+- ``unshaped``: the same learner from a zero critic;
+- ``product``: the same learner from the product-graph heuristic ``method="product"``;
+- ``thesis``: the thesis's method exactly as printed (below);
+- ``q-learning``: epsilon-greedy tabular Q-learning from zero with the same derived discount
+  and horizon.
+
+``preset="thesis"`` (the chapter-4 reproduction; the settings chosen on the chapter-4 world):
 
 - ``shaped``: actor-critic from the Eq. 4.33 critic (:func:`ltlrl.shaping.critic_init`,
-  ``method="thesis"``, Manhattan distance on grids), the thesis's method;
+  ``method="thesis"``, Manhattan distance on grids), the thesis's method (Sec. 4.4 updates,
+  gamma 0.95, 100 steps; ``thesis`` is the same variant in both presets);
 - ``unshaped``: actor-critic from a zero critic;
 - ``product``: actor-critic from the product-graph critic (``method="product"``);
 - ``potential``: actor-critic from a zero critic with potential-based reward shaping (Eq. 4.1)
@@ -56,12 +72,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["VARIANTS", "DEFAULT_VARIANTS", "DEFAULT_ITERATIONS", "AC_HYPERPARAMETERS",
+__all__ = ["VARIANTS", "DEFAULT_VARIANTS", "DEFAULT_ITERATIONS", "AC_HYPERPARAMETERS", "PRESETS",
+           "LTLRL_AC_HYPERPARAMETERS", "risk_critic",
            "ComparisonRun", "build_task", "make_variants", "run_comparison", "results_schema",
            "thesis_critic", "product_critic"]
 
 #: Variant names understood by :func:`make_variants` (and ``ltlrl compare --variants``).
-VARIANTS = ("shaped", "unshaped", "product", "potential", "q-learning")
+VARIANTS = ("shaped", "unshaped", "product", "potential", "q-learning", "thesis")
+#: ``"ltlrl"``: our defaults (work across the generated suite); ``"thesis"``: Sec. 4.4 as
+#: printed with the settings chosen on the chapter-4 world.
+PRESETS = ("ltlrl", "thesis")
 DEFAULT_VARIANTS = ("shaped", "unshaped")
 #: Iterations of 10 episodes: 2,000 episodes per run.
 DEFAULT_ITERATIONS = 200
@@ -75,6 +95,16 @@ AC_HYPERPARAMETERS = {"gamma": 0.95, "alpha": 3.0, "beta": 0.05, "rollouts": 10,
 #: Q-learning hyperparameters (epsilon-greedy, same budget and discount).
 QL_HYPERPARAMETERS = {"gamma": 0.95, "alpha": 0.5, "epsilon": 0.1, "rollouts": 10,
                       "horizon": 100}
+#: Our actor-critic (preset ``"ltlrl"``): action-value critic, natural-gradient actor on the
+#: advantages divided by ``accept * (1 - gamma)``, slow critic; discount, horizon and
+#: advantage scale derived from the product (``"auto"``, see
+#: :mod:`ltlrl.learners.episode_settings`). Chosen on the suite's tuning seeds
+#: (docs/shaping_suite.md).
+LTLRL_AC_HYPERPARAMETERS = {"gamma": "auto", "alpha": 0.5, "beta": 0.001, "rollouts": 10,
+                            "horizon": "auto", "critic": "action", "advantage_scale": "auto"}
+#: Q-learning with the derived discount and horizon (preset ``"ltlrl"``).
+LTLRL_QL_HYPERPARAMETERS = {"gamma": "auto", "alpha": 0.5, "epsilon": 0.1, "rollouts": 10,
+                            "horizon": "auto"}
 
 
 def thesis_critic(product: Any, gamma: float) -> np.ndarray:
@@ -87,6 +117,13 @@ def thesis_critic(product: Any, gamma: float) -> np.ndarray:
                        distance="manhattan" if has_pos else "shortest_path")
 
 
+def risk_critic(product: Any, gamma: float) -> np.ndarray:
+    """The risk-aware heuristic (``critic_init(method="risk")``)."""
+    from ltlrl.shaping import critic_init
+
+    return critic_init(product, gamma=gamma, method="risk")
+
+
 def product_critic(product: Any, gamma: float) -> np.ndarray:
     """The product-graph critic (``critic_init(method="product")``)."""
     from ltlrl.shaping import critic_init
@@ -94,9 +131,9 @@ def product_critic(product: Any, gamma: float) -> np.ndarray:
     return critic_init(product, gamma=gamma, method="product")
 
 
-def make_variants(names: Sequence[str] = DEFAULT_VARIANTS) -> list:
-    """The :class:`ltlrl.learners.Variant` objects of the named variants (see the module
-    docstring). Raises ``ValueError`` naming an unknown variant."""
+def make_variants(names: Sequence[str] = DEFAULT_VARIANTS, *, preset: str = "ltlrl") -> list:
+    """The :class:`ltlrl.learners.Variant` objects of the named variants of ``preset`` (see the
+    module docstring). Raises ``ValueError`` naming an unknown variant or preset."""
     from ltlrl.learners.compare import Variant
 
     names = list(names)
@@ -108,8 +145,26 @@ def make_variants(names: Sequence[str] = DEFAULT_VARIANTS) -> list:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ValueError(f"Expected each variant once, got {dup} more than once")
+    if preset not in PRESETS:
+        raise ValueError(f"Expected a preset among {list(PRESETS)}, got {preset!r}")
     ac = dict(AC_HYPERPARAMETERS)
+    if preset == "ltlrl":
+        ours = dict(LTLRL_AC_HYPERPARAMETERS)
+        table = {
+            "shaped": lambda: Variant("shaped", critic_init=risk_critic, scale_critic=True,
+                                      hyperparameters=ours),
+            "unshaped": lambda: Variant("unshaped", critic_init=None, hyperparameters=ours),
+            "product": lambda: Variant("product", critic_init=product_critic,
+                                       scale_critic=True, hyperparameters=ours),
+            "potential": lambda: Variant("potential", critic_init=None, potential=risk_critic,
+                                         hyperparameters=ours),
+            "q-learning": lambda: Variant("q-learning", learner="q_learning",
+                                          hyperparameters=dict(LTLRL_QL_HYPERPARAMETERS)),
+            "thesis": lambda: Variant("thesis", critic_init=thesis_critic, hyperparameters=ac),
+        }
+        return [table[n]() for n in names]
     table = {
+        "thesis": lambda: Variant("thesis", critic_init=thesis_critic, hyperparameters=ac),
         "shaped": lambda: Variant("shaped", critic_init=thesis_critic, hyperparameters=ac),
         "unshaped": lambda: Variant("unshaped", critic_init=None, hyperparameters=ac),
         "product": lambda: Variant("product", critic_init=product_critic, hyperparameters=ac),
@@ -224,7 +279,9 @@ class ComparisonRun:
     seconds: float
 
     def summary(self) -> str:
-        lines = [f"task: {self.setup.spec}  (finite semantics: LTLf over the episode)",
+        backend = getattr(self.setup.automaton, "backend", None) or "unknown"
+        lines = [f"task: {self.setup.spec}  (finite semantics: LTLf over the episode; "
+                 f"translated by {backend})",
                  self.result.summary(), f"wall time {self.seconds:.1f} s"]
         lines += [f"wrote {p}" for p in self.files]
         return "\n".join(lines)
@@ -235,7 +292,8 @@ def run_comparison(map_source: Any = None, spec: str | None = None, *, runs: int
                    out: str | Path | None = "results/compare",
                    variants: Sequence[str] = DEFAULT_VARIANTS, violation: str = "terminate",
                    penalty: float = -5.0, accept: float = 10.0, slip: float = 0.1,
-                   progress: bool = True, executor: Any = None) -> ComparisonRun:
+                   progress: bool = True, executor: Any = None,
+                   preset: str = "ltlrl") -> ComparisonRun:
     """Compare learner variants on a task (the library function behind ``ltlrl compare``).
 
     Args:
@@ -254,6 +312,13 @@ def run_comparison(map_source: Any = None, spec: str | None = None, *, runs: int
             specification of :func:`ltlrl.experiments.sweep.resolve_executor` (``"local"``,
             ``"local:N"``, ``"serial"``, ``"dask://HOST:PORT"``; default: a local process
             pool).
+        preset: ``"ltlrl"`` (default: our learner, settings derived from the product) or
+            ``"thesis"`` (Sec. 4.4 as printed with the chapter-4 settings); see the module
+            docstring.
+
+    The optimum an episode can reach is ``Pmax`` within the episode's horizon (the derived
+    horizon of the ``"ltlrl"`` preset, 100 steps for ``"thesis"``): it is computed exactly
+    (``max_satisfaction(..., horizon=T)``) and is the reference of the "90% of Pmax" columns.
     """
     import time
 
@@ -262,14 +327,29 @@ def run_comparison(map_source: Any = None, spec: str | None = None, *, runs: int
     from ltlrl.learners.compare import compare
 
     t0 = time.perf_counter()
-    vs = make_variants(variants)
+    from ltlrl.learners.episode_settings import episode_settings
+    from ltlrl.product import max_satisfaction
+
+    vs = make_variants(variants, preset=preset)
     setup = build_task(map_source, spec, violation=violation, slip=slip)
     reward = TaskReward(accept=float(accept), violation=violation,
                         penalty=float(penalty) if violation == "penalty" else 0.0)
+    if setup.pmax == 0.0:
+        raise ValueError(f"bad task: {setup.spec!r} cannot be satisfied on this map "
+                         "(Pmax = 0): there is nothing to learn")
+    try:
+        horizons = {int(v.resolved(setup.product, reward).get("horizon", 100)) for v in vs}
+    except ValueError as exc:
+        raise ValueError(f"bad task: {_one_line(exc)}") from None
+    horizon = max(horizons)
+    pmax_bounded = float(max_satisfaction(setup.mdp, setup.automaton, semantics="finite",
+                                          horizon=horizon).probability)
     with executor_scope(executor, n_jobs=max(1, int(runs)) * len(vs)) as ex:
         result = compare(setup.product, vs, runs=runs, iterations=iterations, seed=seed,
                          executor=ex, reward=reward, pmax=setup.pmax, spec=setup.spec,
-                         map=setup.map_text, semantics="finite", progress=progress)
+                         map=setup.map_text, semantics="finite", progress=progress,
+                         pmax_bounded=pmax_bounded, horizon=horizon,
+                         backend=getattr(setup.automaton, "backend", None))
     files: list[Path] = []
     if out is not None:
         out = Path(out)

@@ -40,10 +40,12 @@ from ltlrl.learners._task import episode_stats, make_task
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.sampling import _run, start_states
 
-__all__ = ["ActorCritic", "softmax", "CRITIC_UPDATES"]
+__all__ = ["ActorCritic", "softmax", "CRITIC_UPDATES", "CRITICS"]
 
 #: The batched forms of the critic update (step 4 of Sec. 4.4), see the module docstring.
 CRITIC_UPDATES = ("sequential", "mean")
+#: The critics: ``"state"`` (``V(z)``, thesis Sec. 4.4) or ``"action"`` (``Q(z, a)``, ours).
+CRITICS = ("state", "action")
 
 
 def softmax(theta: np.ndarray) -> np.ndarray:
@@ -92,7 +94,8 @@ class ActorCritic:
                  alpha: float = 3.0, beta: float = 0.05, rollouts: int = 10, horizon: int = 100,
                  critic_init: Any = None, potential: Any = None, terminal: Any = None,
                  success: Any = None, seed: SeedLike = None,
-                 critic_update: str = "sequential") -> None:
+                 critic_update: str = "sequential", critic: str = "state",
+                 advantage_scale: float | None = None) -> None:
         self.task = make_task(product, reward, terminal=terminal, success=success)
         S, A = self.task.model.n_states, self.task.model.n_actions
         self.gamma = check_gamma(gamma)
@@ -103,6 +106,11 @@ class ActorCritic:
         if critic_update not in CRITIC_UPDATES:
             raise ValueError(f"Expected critic_update in {CRITIC_UPDATES}, got {critic_update!r}")
         self.critic_update = critic_update
+        if critic not in CRITICS:
+            raise ValueError(f"Expected critic in {CRITICS}, got {critic!r}")
+        self.critic = critic
+        self.advantage_scale = (1.0 if advantage_scale is None
+                                else check_positive(advantage_scale, "advantage_scale"))
         self.rollouts = check_count(rollouts, "rollouts")
         self.horizon = check_count(horizon, "horizon")
         self.rng = as_generator(seed)
@@ -113,6 +121,8 @@ class ActorCritic:
         phi = np.zeros(S) if potential is None else state_array(potential, self.task.model, "potential")
         self.potential = phi.copy()
         self.potential[self.task.terminal] = 0.0
+        if critic == "action":
+            self.q = self._action_values(self.value)
         self.steps = 0
         self._records: list[dict[str, float]] = []
 
@@ -134,27 +144,80 @@ class ActorCritic:
         a = ro.actions[act]
         z1 = ro.states[:, 1:][act]
         r = task.step_rewards(z, a, z1)
+        if self.critic == "state":
+            self._state_critic_step(pi, z, a, z1, r)
+        else:
+            self._action_critic_step(pi, z, a, z1, r)
+        self.steps += ro.steps
+        rec = episode_stats(task, ro, r, g)
+        self._records.append(rec)
+        return rec
+
+    def _rates(self, visits: np.ndarray) -> np.ndarray | float:
+        """``c_k`` of the batched critic update for visit counts ``k`` (module docstring)."""
+        if self.critic_update == "sequential":
+            if self.beta >= 1.0:
+                return np.ones(visits.size)
+            return -np.expm1(visits * np.log1p(-self.beta))
+        return self.beta
+
+    def _state_critic_step(self, pi: np.ndarray, z: np.ndarray, a: np.ndarray, z1: np.ndarray,
+                           r: np.ndarray) -> None:
+        """Steps 3-4 of Sec. 4.4 with the state critic ``V`` (TD-error actor, TD(0) critic)."""
+        task, g = self.task, self.gamma
+        S, A = task.model.n_states, task.model.n_actions
         live1 = ~task.terminal[z1]
         shaped = r + g * self.potential[z1] * live1 - self.potential[z]
         delta = shaped + g * self.value[z1] * live1 - self.value[z]
         # step 3: grad log pi(a|z) = onehot(a) - pi(.|z)
-        sum_delta = np.bincount(z, weights=delta, minlength=S)
-        grad = np.bincount(z * A + a, weights=delta, minlength=S * A).reshape(S, A)
-        grad -= pi * sum_delta[:, None]
+        adv = delta / self.advantage_scale
+        sum_adv = np.bincount(z, weights=adv, minlength=S)
+        grad = np.bincount(z * A + a, weights=adv, minlength=S * A).reshape(S, A)
+        grad -= pi * sum_adv[:, None]
         self.theta += (self.alpha / self.rollouts) * grad
         # step 4: batched TD(0) critic update (mean TD error per visited state, times c_k)
         visits = np.bincount(z, minlength=S)
         seen = visits > 0
         k = visits[seen]
-        if self.critic_update == "sequential":
-            c = -np.expm1(k * np.log1p(-self.beta)) if self.beta < 1.0 else np.ones(k.size)
-        else:
-            c = self.beta
-        self.value[seen] += c * sum_delta[seen] / k
-        self.steps += ro.steps
-        rec = episode_stats(task, ro, r, g)
-        self._records.append(rec)
-        return rec
+        sum_delta = np.bincount(z, weights=delta, minlength=S)
+        self.value[seen] += self._rates(k) * sum_delta[seen] / k
+
+    def _action_critic_step(self, pi: np.ndarray, z: np.ndarray, a: np.ndarray,
+                            z1: np.ndarray, r: np.ndarray) -> None:
+        """Steps 3-4 with the action critic ``Q``: the all-actions policy gradient
+        ``theta[z] += alpha/m * k_z * pi(.|z) * (Q(z, .) - V(z))`` (``k_z`` visits of ``z``,
+        ``V(z) = sum_a pi(a|z) Q(z, a)``; Allen et al. 2017, mean actor-critic) and the
+        expected-SARSA critic ``Q(z, a) += c_k * mean(r + gamma (phi + V)(z') - phi(z) -
+        Q(z, a))`` over the ``k`` samples of ``(z, a)``."""
+        task, g = self.task, self.gamma
+        S, A = task.model.n_states, task.model.n_actions
+        q = self.q
+        v = (pi * q).sum(axis=1)
+        visits = np.bincount(z, minlength=S)
+        seen = np.flatnonzero(visits)
+        adv = (q[seen] - v[seen, None]) / self.advantage_scale
+        self.theta[seen] += self.alpha * adv
+        live1 = ~task.terminal[z1]
+        target = r + g * (self.potential[z1] + v[z1]) * live1 - self.potential[z]
+        za = z * A + a
+        delta = target - q.reshape(-1)[za]
+        n_sa = np.bincount(za, minlength=S * A)
+        hit = np.flatnonzero(n_sa)
+        sum_delta = np.bincount(za, weights=delta, minlength=S * A)
+        q.reshape(-1)[hit] += self._rates(n_sa[hit]) * sum_delta[hit] / n_sa[hit]
+        self.value = (softmax(self.theta) * q).sum(axis=1)
+
+    def _action_values(self, v: np.ndarray) -> np.ndarray:
+        """``Q(z, a) = E[r + gamma * (phi + V)(z')]`` ``(S, A)``: one step of the model on the
+        state values ``v`` (the initial action-value critic); 0 in terminal states."""
+        task, g = self.task, self.gamma
+        S, A = task.model.n_states, task.model.n_actions
+        live = ~task.terminal
+        after = task.enter + g * (self.potential + v) * live
+        q = task.r_sa + np.asarray(task.model.P @ after).reshape(S, A)
+        q -= self.potential[:, None]
+        q[task.terminal] = 0.0
+        return q
 
     def train(self, iterations: int, *, progress: bool = True) -> TrainingHistory:
         """Run ``iterations`` iterations (continuing from the current parameters).

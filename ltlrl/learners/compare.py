@@ -36,6 +36,7 @@ from tqdm.auto import tqdm
 from ltlrl.learners._common import check_count, check_mdp
 from ltlrl.learners.actor_critic import ActorCritic
 from ltlrl.learners.dp import max_reachability_probability, reachability_probability
+from ltlrl.learners.episode_settings import AUTO, episode_settings
 from ltlrl.learners.policy_gradient import reinforce
 from ltlrl.learners.q_learning import QLearning
 from ltlrl.learners.reward import TaskReward
@@ -45,7 +46,8 @@ __all__ = ["Variant", "VariantResult", "ComparisonResult", "compare", "LEARNERS"
 LEARNERS = ("actor_critic", "q_learning", "reinforce")
 
 _HYPER = {
-    "actor_critic": {"gamma", "alpha", "beta", "rollouts", "horizon", "critic_update"},
+    "actor_critic": {"gamma", "alpha", "beta", "rollouts", "horizon", "critic_update", "critic",
+                     "advantage_scale"},
     "q_learning": {"gamma", "alpha", "epsilon", "rollouts", "horizon"},
     "reinforce": {"gamma", "alpha", "beta", "rollouts", "horizon", "baseline"},
 }
@@ -68,10 +70,15 @@ class Variant:
             :func:`ltlrl.shaping.critic_init` method name, or ``f(product, gamma)``.
         potential: optional shaping potential (Eq. 4.1), same forms as ``critic_init``.
         reward: the :class:`TaskReward` (``None``: the one given to :func:`compare`).
+        scale_critic: multiply the critic initialisation by the reward's ``accept`` (the
+            heuristics of :func:`ltlrl.shaping.critic_init` are on the scale ``[0, 1]``).
         hyperparameters: learner keyword arguments: ``gamma``, ``alpha``, ``beta``,
             ``rollouts`` (episodes per iteration), ``horizon``, ``critic_update``
             (actor-critic: ``"sequential"`` or ``"mean"``), ``epsilon`` (Q-learning),
-            ``baseline`` (REINFORCE).
+            ``baseline`` (REINFORCE), ``critic`` (actor-critic: ``"state"`` or ``"action"``),
+            ``advantage_scale``. ``gamma``, ``horizon`` and ``advantage_scale`` may be
+            ``"auto"``: derived from the product by
+            :func:`ltlrl.learners.episode_settings.episode_settings`.
     """
 
     name: str
@@ -80,6 +87,7 @@ class Variant:
     potential: StateValues = None
     reward: TaskReward | None = None
     hyperparameters: Mapping[str, Any] = field(default_factory=dict)
+    scale_critic: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -101,7 +109,24 @@ class Variant:
 
     @property
     def gamma(self) -> float:
-        return float(self.hyperparameters.get("gamma", 0.95))
+        """The discount (0.95 when not given); ``"auto"`` is resolved by :func:`compare`."""
+        g = self.hyperparameters.get("gamma", 0.95)
+        return g if g == AUTO else float(g)
+
+    def resolved(self, product: Any, reward: TaskReward) -> dict[str, Any]:
+        """The hyperparameters with every ``"auto"`` value derived from ``product``
+        (:func:`~ltlrl.learners.episode_settings.episode_settings`)."""
+        hyper = dict(self.hyperparameters)
+        auto = [k for k, v in hyper.items() if isinstance(v, str) and v == AUTO]
+        if auto:
+            unknown = sorted(set(auto) - {"gamma", "horizon", "advantage_scale"})
+            if unknown:
+                raise ValueError(f"Expected 'auto' only for gamma, horizon and advantage_scale "
+                                 f"in variant {self.name!r}, got it for {unknown}")
+            st = episode_settings(product, accept=reward.accept)
+            for k in auto:
+                hyper[k] = getattr(st, k)
+        return hyper
 
     def describe(self) -> dict[str, Any]:
         """JSON-friendly description (arrays and callables by kind)."""
@@ -112,6 +137,7 @@ class Variant:
                 return getattr(x, "__name__", "callable")
             return "array"
         return {"learner": self.learner, "critic_init": kind(self.critic_init),
+                "scale_critic": self.scale_critic,
                 "potential": kind(self.potential),
                 "reward": None if self.reward is None else self.reward.to_dict(),
                 "hyperparameters": {k: (v if isinstance(v, (int, float, str)) else str(v))
@@ -169,33 +195,83 @@ def _resolve(values: StateValues, product: Any, gamma: float, what: str,
     return arr
 
 
+def bounded_success_probability(model: _ProductArrays, policy: np.ndarray,
+                                horizon: int) -> float:
+    """Exact probability that the stationary ``policy`` ``(S, A)`` reaches an accepting product
+    state within ``horizon`` steps from the start without entering a rejecting or violating
+    one (``horizon`` sparse matrix-vector products with ``P_pi``, ``(S, S)`` CSR)."""
+    S, A = model.n_states, model.n_actions
+    pick = sp.csr_matrix((np.asarray(policy, dtype=np.float64).reshape(-1),
+                          (np.repeat(np.arange(S), A), np.arange(S * A))), shape=(S, S * A))
+    P_pi = sp.csr_matrix(pick @ model.transitions)
+    acc = model.accepting
+    dead = (model.rejecting | model.violating) & ~acc
+    v = acc.astype(np.float64)
+    for _ in range(int(horizon)):
+        v = P_pi @ v
+        v[acc] = 1.0
+        v[dead] = 0.0
+    return float(v[int(model.initial)])
+
+
+def _policy_of(agent: Any) -> np.ndarray:
+    pi = agent.policy
+    if pi.ndim == 1:  # greedy actions
+        out = np.zeros((pi.shape[0], agent.task.model.n_actions))
+        out[np.arange(pi.shape[0]), pi] = 1.0
+        return out
+    return pi
+
+
 def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
              critic: np.ndarray | None, potential: np.ndarray | None,
              hyper: dict[str, Any], iterations: int,
-             seed: np.random.SeedSequence) -> dict[str, Any]:
-    """Train one run and score its final policy (executed in a worker)."""
+             seed: np.random.SeedSequence, eval_every: int = 0) -> dict[str, Any]:
+    """Train one run and score its final policy (executed in a worker). With
+    ``eval_every > 0`` the exact success probability within the run's horizon of the current
+    policy is also recorded every ``eval_every`` iterations (and at the end)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    if learner == "actor_critic":
-        agent = ActorCritic(model, reward, critic_init=critic, potential=potential, seed=rng,
-                            **hyper)
-        hist = agent.train(iterations, progress=False)
-    elif learner == "q_learning":
-        q_init = None if critic is None else np.repeat(critic[:, None], model.n_actions, axis=1)
-        agent = QLearning(model, reward, q_init=q_init, potential=potential, seed=rng, **hyper)
-        hist = agent.train(iterations, progress=False)
-    else:
+    horizon = int(hyper.get("horizon", 100))
+    curve: list[float] = []
+    at: list[int] = []
+    if learner == "reinforce":
         hist = reinforce(model, reward, iterations=iterations, seed=rng, progress=False,
                          **{"gamma": 0.95, **hyper})
+    else:
+        if learner == "actor_critic":
+            agent = ActorCritic(model, reward, critic_init=critic, potential=potential,
+                                seed=rng, **hyper)
+        else:
+            q_init = (None if critic is None
+                      else np.repeat(critic[:, None], model.n_actions, axis=1))
+            agent = QLearning(model, reward, q_init=q_init, potential=potential, seed=rng,
+                              **hyper)
+        if eval_every > 0:
+            curve.append(bounded_success_probability(model, _policy_of(agent), horizon))
+            at.append(0)
+            done = 0
+            while done < iterations:
+                k = min(eval_every, iterations - done)
+                agent.train(k, progress=False)
+                done += k
+                curve.append(bounded_success_probability(model, _policy_of(agent), horizon))
+                at.append(done)
+            hist = agent.history()
+        else:
+            hist = agent.train(iterations, progress=False)
     fail = model.rejecting | model.violating
     init = int(model.initial)
     p = reachability_probability(model, hist.policy, model.accepting, avoid=fail)[init]
     greedy = np.zeros_like(hist.policy)
     greedy[np.arange(model.n_states), hist.policy.argmax(axis=1)] = 1.0
     pg = reachability_probability(model, greedy, model.accepting, avoid=fail)[init]
+    pb = bounded_success_probability(model, hist.policy, horizon)
     return {"mean_return": hist.mean_return, "success_rate": hist.success_rate,
             "violation_rate": hist.violation_rate, "first_success": hist.first_success,
             "final_success_probability": float(p), "final_greedy_success_probability": float(pg),
+            "final_bounded_success_probability": pb,
+            "success_probability_curve": np.array(curve), "curve_iterations": np.array(at),
             "final_value": hist.value, "steps": hist.steps,
             "seconds": time.perf_counter() - t0}
 
@@ -214,7 +290,14 @@ class VariantResult:
         final_greedy_success_probability: ``(runs,)`` same for its greedy (argmax) version.
         final_value: ``(runs, S)`` final critic / ``max_a Q`` (or ``None``).
         steps: ``(runs,)`` environment steps; seconds: ``(runs,)`` wall time per run.
-        description: the variant's :meth:`Variant.describe`.
+        description: the variant's :meth:`Variant.describe` (with the resolved
+            hyperparameters).
+        final_bounded_success_probability: ``(runs,)`` exact probability that the final policy
+            succeeds within the variant's horizon (what an episode can reach).
+        success_probability_curve: ``(runs, n_evals)`` exact success probability within the
+            horizon of the policy after ``curve_iterations[k]`` iterations (or ``None``).
+        curve_iterations: ``(n_evals,)`` iterations of the curve's points.
+        horizon: steps per episode of the variant.
     """
 
     mean_return: np.ndarray
@@ -227,10 +310,35 @@ class VariantResult:
     steps: np.ndarray
     seconds: np.ndarray
     description: dict[str, Any] = field(default_factory=dict)
+    final_bounded_success_probability: np.ndarray | None = None
+    success_probability_curve: np.ndarray | None = None
+    curve_iterations: np.ndarray | None = None
+    horizon: int | None = None
+
+    def episodes_to_reach(self, level: float) -> list[int | None]:
+        """Per run, the episodes until the curve's exact success probability first reaches
+        ``level`` (``None`` if it never does, or there is no curve)."""
+        if self.success_probability_curve is None or self.curve_iterations is None:
+            return [None] * len(self.first_success)
+        per = int(self.description.get("hyperparameters", {}).get("rollouts", 10))
+        out: list[int | None] = []
+        for row in self.success_probability_curve:
+            hit = np.flatnonzero(row >= level)
+            out.append(None if hit.size == 0 else int(self.curve_iterations[hit[0]]) * per)
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         def rows(a: np.ndarray) -> list:
             return [[None if not np.isfinite(x) else float(x) for x in r] for r in a]
+        extra: dict[str, Any] = {}
+        if self.final_bounded_success_probability is not None:
+            extra["final_bounded_success_probability"] = [
+                float(x) for x in self.final_bounded_success_probability]
+        if self.success_probability_curve is not None:
+            extra["success_probability_curve"] = rows(self.success_probability_curve)
+            extra["curve_iterations"] = [int(x) for x in self.curve_iterations]
+        if self.horizon is not None:
+            extra["horizon"] = int(self.horizon)
         return {"mean_return": rows(self.mean_return), "success_rate": rows(self.success_rate),
                 "first_success": list(self.first_success),
                 "final_success_probability": [float(x) for x in self.final_success_probability],
@@ -239,7 +347,7 @@ class VariantResult:
                 "violation_rate": rows(self.violation_rate),
                 "steps": [int(x) for x in self.steps],
                 "seconds": [float(x) for x in self.seconds],
-                "description": self.description}
+                "description": self.description, **extra}
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,7 +355,10 @@ class ComparisonResult:
     """All variants of a comparison; :meth:`save_json` writes the issue-4 schema.
 
     Attributes: ``spec``, ``map`` (strings or ``None``), ``pmax``, ``runs``, ``iterations``,
-    ``seed``, ``variants`` (name -> :class:`VariantResult`), ``semantics``, ``reward``.
+    ``seed``, ``variants`` (name -> :class:`VariantResult`), ``semantics``, ``reward``;
+    ``pmax_bounded``: the maximal probability of success within ``horizon`` steps (what an
+    episode of that length can reach; the "90% of Pmax" goals are measured against it when
+    given); ``backend``: the LTL translator that served (``"spot"`` or ``"builtin"``).
     """
 
     spec: str | None
@@ -259,10 +370,20 @@ class ComparisonResult:
     variants: dict[str, VariantResult]
     semantics: str | None = None
     reward: dict[str, Any] | None = None
+    pmax_bounded: float | None = None
+    horizon: int | None = None
+    backend: str | None = None
+
+    @property
+    def reference(self) -> float:
+        """The optimum results are measured against: ``pmax_bounded`` if known, else ``pmax``."""
+        return float(self.pmax if self.pmax_bounded is None else self.pmax_bounded)
 
     def to_dict(self) -> dict[str, Any]:
         return {"spec": self.spec, "map": self.map, "semantics": self.semantics,
                 "pmax": float(self.pmax), "runs": self.runs, "iterations": self.iterations,
+                "pmax_bounded": None if self.pmax_bounded is None else float(self.pmax_bounded),
+                "horizon": self.horizon, "backend": self.backend,
                 "seed": self.seed, "reward": self.reward,
                 "variants": {k: v.to_dict() for k, v in self.variants.items()}}
 
@@ -299,32 +420,68 @@ class ComparisonResult:
                     v.get("final_greedy_success_probability", [np.nan] * runs), dtype=float),
                 final_value=None, steps=np.array(v.get("steps", [0] * runs)),
                 seconds=np.array(v.get("seconds", [np.nan] * runs), dtype=float),
-                description=v.get("description", {}))
+                description=v.get("description", {}),
+                final_bounded_success_probability=(
+                    None if "final_bounded_success_probability" not in v else
+                    np.array(v["final_bounded_success_probability"], dtype=float)),
+                success_probability_curve=(None if "success_probability_curve" not in v
+                                           else arr(v["success_probability_curve"])),
+                curve_iterations=(None if "curve_iterations" not in v
+                                  else np.array(v["curve_iterations"], dtype=int)),
+                horizon=v.get("horizon"))
+        pb = d.get("pmax_bounded")
         return cls(spec=d.get("spec"), map=d.get("map"), pmax=float(d["pmax"]),
                    runs=int(d["runs"]), iterations=int(d["iterations"]), seed=d.get("seed"),
-                   variants=variants, semantics=d.get("semantics"), reward=d.get("reward"))
+                   variants=variants, semantics=d.get("semantics"), reward=d.get("reward"),
+                   pmax_bounded=None if pb is None else float(pb), horizon=d.get("horizon"),
+                   backend=d.get("backend"))
 
     def summary(self) -> str:
-        """A small text table: per variant the final success probability (mean, min), the
-        number of runs reaching 90% of ``pmax``, the median first success."""
-        lines = [f"pmax = {self.pmax:.4f}  ({self.runs} runs x {self.iterations} iterations)",
-                 f"{'variant':<16} {'P(final) mean':>13} {'min':>7} {'>=0.9 pmax':>10} "
-                 f"{'first success (median)':>23}"]
+        """A small text table: per variant the final exact success probability within the
+        horizon (mean, min), the runs reaching 90% of the reference optimum, the median
+        episodes until the exact success probability first reached it, the median first
+        success; and a warning when no run of a variant ever succeeded."""
+        ref = self.reference
+        head = f"pmax = {self.pmax:.4f}"
+        if self.pmax_bounded is not None:
+            head += (f", within {self.horizon} steps {self.pmax_bounded:.4f} (the reference "
+                     "of the 90% column)")
+        runs_word = "run" if self.runs == 1 else "runs"
+        it_word = "iteration" if self.iterations == 1 else "iterations"
+        lines = [head + f"  ({self.runs} {runs_word} x {self.iterations} {it_word})",
+                 f"{'variant':<16} {'P(final) mean':>13} {'min':>7} {'>=0.9 ref':>10} "
+                 f"{'episodes to 0.9 ref':>20} {'first success':>16}"]
+        warn = []
         for name, v in self.variants.items():
-            p = v.final_success_probability
-            hits = int(np.sum(p >= 0.9 * self.pmax))
+            p = (v.final_bounded_success_probability
+                 if v.final_bounded_success_probability is not None
+                 else v.final_success_probability)
+            hits = int(np.sum(p >= 0.9 * ref))
             fs = [x for x in v.first_success if x is not None]
-            med = f"{np.median(fs):.0f} ({len(fs)}/{len(v.first_success)} runs)" if fs else "never"
+            med = f"{np.median(fs):.1f} ({len(fs)}/{len(v.first_success)})" if fs else "never"
+            ep = [x for x in v.episodes_to_reach(0.9 * ref) if x is not None]
+            eps = (f"{np.median(ep):.0f} ({len(ep)}/{len(v.first_success)})" if ep else
+                   ("never" if v.success_probability_curve is not None else "-"))
             lines.append(f"{name:<16} {p.mean():>13.4f} {p.min():>7.4f} "
-                         f"{hits:>5}/{len(p):<4} {med:>23}")
+                         f"{hits:>5}/{len(p):<4} {eps:>20} {med:>16}")
+            if not fs:
+                warn.append(name)
+        for name in warn:
+            lines.append(f"warning: no run of {name!r} ever reached the goal in "
+                         f"{self.iterations} iterations; try more iterations, a longer horizon "
+                         "(hyperparameter 'horizon'), or a shaped variant ('shaped' uses the "
+                         "risk-aware critic of ltlrl.shaping.critic_init(method='risk'))")
         return "\n".join(lines)
 
     def plot(self, path: str | os.PathLike, *, title: str | None = None,
              smooth: int = 1) -> Path:
         """Learning curves as thesis Fig. 4.3: mean return and success rate per iteration,
-        mean over runs with the 10-90% band of the runs; ``pmax`` dashed. ``smooth > 1``
-        averages each run over a trailing window of that many iterations first. Saved as
-        PNG."""
+        mean over runs with the 10-90% band of the runs; where recorded, a third panel with the
+        exact success probability of the current policy (within the horizon) against the
+        optimum (dashed: ``pmax`` within the horizon, dotted: 90% of it). Every panel has a
+        legend; the labels give each variant's mean exact final success probability.
+        ``smooth > 1`` averages each run over a trailing window of that many iterations
+        first. Saved as PNG."""
         smooth = check_count(smooth, "smooth")
         import matplotlib
         matplotlib.use("Agg")
@@ -332,27 +489,47 @@ class ComparisonResult:
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+        curves = any(v.success_probability_curve is not None for v in self.variants.values())
+        n = 3 if curves else 2
+        fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2))
+        ref = self.reference
+        ref_label = (f"$P_{{max}}$ within {self.horizon} steps = {ref:.3f}"
+                     if self.pmax_bounded is not None else f"$P_{{max}}$ = {ref:.3f}")
         for i, (name, v) in enumerate(self.variants.items()):
             colour = f"C{i}"
+            p = (v.final_bounded_success_probability
+                 if v.final_bounded_success_probability is not None
+                 else v.final_success_probability)
+            label = f"{name} (final P = {np.mean(p):.3f})"
             for ax, data in ((axes[0], v.mean_return), (axes[1], v.success_rate)):
                 data = _trailing_mean(data, smooth)
                 x = np.arange(data.shape[1])
                 mean = np.nanmean(data, axis=0)
                 lo, hi = np.nanpercentile(data, [10, 90], axis=0)
-                ax.plot(x, mean, color=colour, label=name, lw=1.5)
+                ax.plot(x, mean, color=colour, label=label, lw=1.5)
                 ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
-        axes[1].axhline(self.pmax, color="k", ls="--", lw=1, label="$P_{max}$")
+            if curves and v.success_probability_curve is not None:
+                c = v.success_probability_curve
+                x = v.curve_iterations
+                lo, hi = np.nanpercentile(c, [10, 90], axis=0)
+                axes[2].plot(x, np.nanmean(c, axis=0), color=colour, label=label, lw=1.5,
+                             marker=".")
+                axes[2].fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
+        for ax in axes[1:]:
+            ax.axhline(ref, color="k", ls="--", lw=1, label=ref_label)
+            ax.set_ylim(-0.02, 1.02)
+        if curves:
+            axes[2].axhline(0.9 * ref, color="k", ls=":", lw=1, label="90% of it")
+            axes[2].set_ylabel("exact success probability of the policy")
         axes[0].set_ylabel("mean return per episode")
-        axes[1].set_ylabel("success rate")
-        axes[1].set_ylim(-0.02, 1.02)
+        axes[1].set_ylabel("success rate (episodes)")
         per = {v.description.get("hyperparameters", {}).get("rollouts", 10)
                for v in self.variants.values()}
         xlabel = (f"iteration ({per.pop()} episodes each)" if len(per) == 1 else "iteration")
         for ax in axes:
             ax.set_xlabel(xlabel)
             ax.grid(alpha=0.3)
-        axes[1].legend(loc="best", fontsize=8)
+            ax.legend(loc="best", fontsize=8)
         note = f"{self.runs} runs; mean and 10-90% band"
         if smooth > 1:
             note += f"; trailing mean over {smooth} iterations"
@@ -383,7 +560,9 @@ def _default_executor(n_tasks: int) -> ProcessPoolExecutor:
 def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations: int,
             seed: int | None, executor: Executor | None = None, reward: TaskReward | None = None,
             pmax: float | None = None, spec: str | None = None, map: str | None = None,
-            semantics: str | None = None, progress: bool = True) -> ComparisonResult:
+            semantics: str | None = None, progress: bool = True,
+            pmax_bounded: float | None = None, horizon: int | None = None,
+            backend: str | None = None, eval_every: int = 10) -> ComparisonResult:
     """Train every variant ``runs`` times for ``iterations`` iterations and score the runs.
 
     Args:
@@ -400,8 +579,17 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
             ``TaskReward()``: +10 on acceptance, violations terminate).
         pmax: the maximal success probability if known (e.g. from
             ``ltlrl.product.max_satisfaction``); by default computed on ``product``.
-        spec, map, semantics: recorded in the result.
+        spec, map, semantics, backend: recorded in the result.
         progress: show a progress bar over finished runs.
+        pmax_bounded, horizon: the maximal success probability within ``horizon`` steps (e.g.
+            ``max_satisfaction(..., horizon=T).probability``), the reference of the "90% of
+            Pmax" columns when given.
+        eval_every: record the exact success probability (within the variant's horizon) of
+            every run's current policy every ``eval_every`` iterations (0: only at the end).
+
+    Hyperparameters given as ``"auto"`` are derived from the product
+    (:func:`~ltlrl.learners.episode_settings.episode_settings`); the result's descriptions
+    record the values used.
 
     Returns:
         :class:`ComparisonResult`.
@@ -426,23 +614,28 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
     if pmax is None:
         pmax = float(max_reachability_probability(model, model.accepting,
                                                   avoid=fail)[0][int(model.initial)])
+    eval_every = check_count(eval_every, "eval_every", minimum=0)
     jobs = []
     for v in variants:
         r = v.reward or reward
         r.arrays(product)  # validates the reward/product combination before any work
-        critic = _resolve(v.critic_init, product, v.gamma, "critic_init", v.name)
-        pot = _resolve(v.potential, product, v.gamma, "potential", v.name)
-        jobs.append((v, r, critic, pot))
+        hyper = v.resolved(product, r)
+        gamma = float(hyper.get("gamma", 0.95))
+        critic = _resolve(v.critic_init, product, gamma, "critic_init", v.name)
+        if critic is not None and v.scale_critic:
+            critic = critic * float(r.accept)
+        pot = _resolve(v.potential, product, gamma, "potential", v.name)
+        jobs.append((v, r, critic, pot, hyper))
     seeds = np.random.SeedSequence(seed).spawn(runs)
     own = executor is None
     pool = _default_executor(len(jobs) * runs) if own else executor
     out: dict[tuple[int, int], dict[str, Any]] = {}
     try:
         futures = {}
-        for i, (v, r, critic, pot) in enumerate(jobs):
+        for i, (v, r, critic, pot, hyper) in enumerate(jobs):
             for j in range(runs):
                 fut = pool.submit(_run_one, model, v.learner, r, critic, pot,
-                                  dict(v.hyperparameters), iterations, seeds[j])
+                                  dict(hyper), iterations, seeds[j], eval_every)
                 futures[fut] = (i, j)
         bar = tqdm(total=len(futures), desc="compare", disable=not progress)
         failures = []
@@ -463,8 +656,12 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
         raise RuntimeError(f"{len(failures)} of {len(futures)} runs failed (the other runs "
                            f"finished):\n  " + "\n  ".join(lines)) from failures[0][1]
     results = {}
-    for i, (v, r, _, _) in enumerate(jobs):
+    for i, (v, r, _, _, hyper) in enumerate(jobs):
         rs = [out[(i, j)] for j in range(runs)]
+        has_curve = bool(eval_every) and rs[0]["success_probability_curve"].size > 0
+        desc = v.describe()
+        desc["hyperparameters"] = {k: (x if isinstance(x, (int, float, str)) else str(x))
+                                   for k, x in hyper.items()}
         vals = [x["final_value"] for x in rs]
         results[v.name] = VariantResult(
             mean_return=np.stack([x["mean_return"] for x in rs]),
@@ -477,7 +674,15 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
             final_value=None if any(x is None for x in vals) else np.stack(vals),
             steps=np.array([x["steps"] for x in rs]),
             seconds=np.array([x["seconds"] for x in rs]),
-            description={**v.describe(), "reward": r.to_dict()})
+            description={**desc, "reward": r.to_dict()},
+            final_bounded_success_probability=np.array(
+                [x["final_bounded_success_probability"] for x in rs]),
+            success_probability_curve=(np.stack([x["success_probability_curve"] for x in rs])
+                                       if has_curve else None),
+            curve_iterations=rs[0]["curve_iterations"] if has_curve else None,
+            horizon=int(hyper.get("horizon", 100)))
     return ComparisonResult(spec=spec, map=map, pmax=float(pmax), runs=runs,
                             iterations=iterations, seed=seed, variants=results,
-                            semantics=semantics, reward=reward.to_dict())
+                            semantics=semantics, reward=reward.to_dict(),
+                            pmax_bounded=None if pmax_bounded is None else float(pmax_bounded),
+                            horizon=None if horizon is None else int(horizon), backend=backend)

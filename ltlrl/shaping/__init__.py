@@ -10,13 +10,14 @@ The chapter-4 shaping of the thesis, made automatic:
   shaping (Eq. 4.1).
 """
 
-from ltlrl.shaping.critic import cell_distances, critic_init, goal_cells, transition_graph
+from ltlrl.shaping.critic import (cell_distances, critic_init, goal_cells, product_distances,
+                                  transition_graph)
 from ltlrl.shaping.decompose import (ReachAvoid, decompose, distance_to_acceptance,
                                      minimal_dnf, recurrent_targets)
 from ltlrl.shaping.potential import PotentialShapingWrapper, potential_shaping, shaped_reward
 
 __all__ = [
     "ReachAvoid", "decompose", "distance_to_acceptance", "recurrent_targets", "minimal_dnf",
-    "critic_init", "goal_cells", "cell_distances", "transition_graph",
+    "critic_init", "goal_cells", "cell_distances", "transition_graph", "product_distances",
     "potential_shaping", "shaped_reward", "PotentialShapingWrapper",
 ]

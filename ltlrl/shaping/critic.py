@@ -49,7 +49,8 @@ from scipy.sparse import csgraph
 
 from ltlrl.shaping.decompose import decompose, recurrent_targets
 
-__all__ = ["critic_init", "goal_cells", "cell_distances", "transition_graph"]
+__all__ = ["critic_init", "goal_cells", "cell_distances", "transition_graph",
+           "product_distances"]
 
 _CHUNK = 1 << 22  # max entries of the (states x goals) block of Manhattan distances
 
@@ -158,8 +159,70 @@ def _positions(product, positions) -> np.ndarray | None:
     return pos
 
 
+def product_distances(product) -> np.ndarray:
+    """Hop distance ``(product.n_states,)`` from every product state to the targets of
+    ``critic_init(method="product")`` (accepting product states; for Büchi/parity automata also
+    the recurrent targets), on paths of the product graph that never enter a violating
+    product state; ``inf`` where no target is reachable, ``0`` on the targets. It is the number
+    of steps of the shortest route to acceptance if no move ever slipped."""
+    accepting = np.asarray(product.accepting, dtype=bool)
+    rejecting = np.asarray(product.rejecting, dtype=bool)
+    q_of = np.asarray(product.automaton_state, dtype=np.int64)
+    target = accepting | np.isin(q_of, sorted(recurrent_targets(product.automaton)))
+    target &= ~rejecting
+    violating = np.asarray(getattr(product, "violating", rejecting), dtype=bool)
+    return _bfs_to(transition_graph(product), target, violating)
+
+
+def determinised_log_values(product, gamma: float) -> np.ndarray:
+    """``log V`` ``(product.n_states,)`` of the most-likely-outcome determinisation of the
+    product with one-step risks (beyond the thesis; the heuristic of ``method="risk"``).
+
+    Every action ``a`` of a product state ``z`` becomes one deterministic move to its most
+    likely successor, surviving with probability ``1 - risk(z, a)``, where ``risk`` is the
+    probability that the action's next state is violating or rejecting. ``V(z)`` is the best
+    product over a path of moves of ``gamma * (1 - risk)`` until a target of
+    ``method="product"`` (a Dijkstra search with edge weights ``-log gamma - log(1 - risk)``),
+    so routes that run along obstacles of a slippery map are worth less than safe ones.
+    ``-inf`` where no target is reachable, ``0`` on the targets.
+    """
+    n, A = int(product.n_states), int(product.n_actions)
+    T = sp.csr_matrix(product.transitions)
+    accepting = np.asarray(product.accepting, dtype=bool)
+    rejecting = np.asarray(product.rejecting, dtype=bool)
+    violating = np.asarray(getattr(product, "violating", rejecting), dtype=bool)
+    q_of = np.asarray(product.automaton_state, dtype=np.int64)
+    target = accepting | np.isin(q_of, sorted(recurrent_targets(product.automaton)))
+    target &= ~rejecting
+    bad = (violating | rejecting) & ~target
+    risk = np.asarray(T @ bad.astype(np.float64)).ravel()          # (n*A,)
+    # most likely successor of every row (ties: the first)
+    coo = T.tocoo()
+    order = np.lexsort((-coo.data, coo.row))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = coo.row[order][1:] != coo.row[order][:-1]
+    rows, cols = coo.row[order][first], coo.col[order][first]
+    src = rows // A
+    keep = ~bad[cols] & ~(bad[src] | target[src])
+    # edge weights (> 0: csgraph reads stored zeros as missing edges)
+    w = np.maximum(-np.log(gamma) - np.log(np.maximum(1.0 - risk[rows], 1e-300)), 1e-12)
+    src, dst, w = src[keep], cols[keep], w[keep]
+    # several actions may reach the same successor: keep the cheapest edge
+    key = src.astype(np.int64) * n + dst
+    order = np.lexsort((w, key))
+    uniq = np.ones(order.size, dtype=bool)
+    uniq[1:] = key[order][1:] != key[order][:-1]
+    sel = order[uniq]
+    g = sp.csr_matrix((w[sel], (src[sel], dst[sel])), shape=(n, n))
+    idx = np.flatnonzero(target)
+    if idx.size == 0:
+        return np.full(n, -np.inf)
+    d = csgraph.dijkstra(g.T.tocsr(), directed=True, indices=idx, min_only=True)
+    return -d
+
+
 def critic_init(product, *, gamma: float,
-                method: Literal["thesis", "product"] = "thesis",
+                method: Literal["thesis", "product", "risk"] = "thesis",
                 distance: Literal["manhattan", "shortest_path"] = "manhattan",
                 positions: np.ndarray | None = None) -> np.ndarray:
     """Initial critic values, one per product state, shape ``(product.n_states,)``.
@@ -174,8 +237,8 @@ def critic_init(product, *, gamma: float,
     the methods).
     """
     g = _check_gamma(gamma)
-    if method not in ("thesis", "product"):
-        raise ValueError(f"Expected method 'thesis' or 'product', got {method!r}")
+    if method not in ("thesis", "product", "risk"):
+        raise ValueError(f"Expected method 'thesis', 'product' or 'risk', got {method!r}")
     if distance not in ("manhattan", "shortest_path"):
         raise ValueError(f"Expected distance 'manhattan' or 'shortest_path', got {distance!r}")
     accepting = np.asarray(product.accepting, dtype=bool)
@@ -183,11 +246,10 @@ def critic_init(product, *, gamma: float,
     q_of = np.asarray(product.automaton_state, dtype=np.int64)
     s_of = np.asarray(product.mdp_state, dtype=np.int64)
 
-    if method == "product":
-        target = accepting | np.isin(q_of, sorted(recurrent_targets(product.automaton)))
-        target &= ~rejecting
-        violating = np.asarray(getattr(product, "violating", rejecting), dtype=bool)
-        d = _bfs_to(transition_graph(product), target, violating)
+    if method == "risk":
+        values = np.exp(determinised_log_values(product, g))
+    elif method == "product":
+        d = product_distances(product)
         values = np.where(np.isfinite(d), g ** np.where(np.isfinite(d), d, 0.0), 0.0)
     else:
         mdp = product.mdp

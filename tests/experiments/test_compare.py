@@ -77,7 +77,8 @@ def test_potential_shaping_is_the_critic_initialisation():
 def test_chapter4_learning_claim_with_automatic_decomposition():
     """Shaped (Eq. 4.33 from the automatic decomposition) reaches 90% of Pmax within 2,000
     episodes in at least 3 of 4 runs; unshaped never gets above 0.5 (it finds no reward)."""
-    r = run_comparison(runs=4, iterations=200, seed=0, out=None, progress=False).result
+    r = run_comparison(runs=4, iterations=200, seed=0, out=None, progress=False,
+                       preset="thesis").result
     shaped = r.variants["shaped"].final_success_probability
     unshaped = r.variants["unshaped"].final_success_probability
     assert np.sum(shaped >= 0.9 * r.pmax) >= 3, (shaped, r.pmax)
@@ -92,15 +93,39 @@ def test_chapter4_learning_claim_in_the_thesis_penalty_setting():
     critic update reach it in about half of the runs, and in 0 of these 5); unshaped never
     gets close."""
     r = run_comparison(runs=5, iterations=200, seed=11, out=None, progress=False,
-                       violation="penalty", penalty=-5.0).result
+                       violation="penalty", penalty=-5.0, preset="thesis").result
     shaped = r.variants["shaped"].final_success_probability
     unshaped = r.variants["unshaped"].final_success_probability
     assert np.sum(shaped >= 0.9 * r.pmax) >= 4, (shaped, r.pmax)
     assert unshaped.max() < 0.5, unshaped
 
 
+@pytest.mark.parametrize("violation", ["terminate", "penalty"])
+def test_default_shaped_learner_on_the_chapter4_world(violation):
+    """The default (preset "ltlrl") shaped learner: every run within 90% of the step-bounded
+    Pmax after 2,000 episodes in both reward settings, and the exact success-probability
+    curve reaches it within 500 episodes (measured: 100); the record says which translator
+    served and which derived settings were used."""
+    r = run_comparison(runs=4, iterations=200, seed=3, out=None, progress=False,
+                       variants=["shaped"], violation=violation).result
+    v = r.variants["shaped"]
+    assert r.pmax_bounded is not None and r.horizon == v.horizon >= 100
+    assert r.pmax_bounded <= r.pmax + 1e-12
+    assert np.all(v.final_bounded_success_probability >= 0.9 * r.pmax_bounded), (
+        v.final_bounded_success_probability, r.pmax_bounded)
+    eps = v.episodes_to_reach(0.9 * r.pmax_bounded)
+    assert all(e is not None and e <= 500 for e in eps), eps
+    assert v.success_probability_curve.shape == (4, 21)
+    assert r.backend in ("spot", "builtin")
+    hyper = v.description["hyperparameters"]
+    assert 0.95 <= hyper["gamma"] < 1 and hyper["critic"] == "action"
+
+
 def test_variants_and_errors():
     assert [v.name for v in make_variants(VARIANTS)] == list(VARIANTS)
+    assert [v.name for v in make_variants(VARIANTS, preset="thesis")] == list(VARIANTS)
+    with pytest.raises(ValueError, match="preset"):
+        make_variants(["shaped"], preset="magic")
     with pytest.raises(ValueError, match="Expected variants among"):
         make_variants(["shaped", "magic"])
     with pytest.raises(ValueError, match="more than once"):
@@ -166,7 +191,15 @@ def test_cli_compare_bad_map_and_unknown_atom(tmp_path, capsys):
     mp.write_text(SMALL_MAP)
     code = main(["compare", "--quiet", "--map", str(mp), "--spec", "F r1 & F r8", "--runs", "1",
                  "--iterations", "1", "--out", str(tmp_path / "o"), "--variants", "unshaped"])
-    assert code == 0
+    assert code == 2  # r8 never holds: Pmax = 0, nothing to learn -- said before any training
     err = capsys.readouterr().err
-    assert "warning" in err and "r8" in err
+    assert "warning" in err and "r8" in err and "cannot be satisfied" in err
+    for spec in ("true", "false", "F r1 & G !r1"):  # decided at the start / unsatisfiable
+        assert main(["compare", "--quiet", "--map", str(mp), "--spec", spec, "--runs", "1",
+                     "--iterations", "1", "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert "bad task" in err and len(err.strip().splitlines()) <= 2, err
+    code = main(["compare", "--quiet", "--map", str(mp), "--spec", "F r1", "--runs", "1",
+                 "--iterations", "1", "--out", str(tmp_path / "o"), "--variants", "unshaped"])
+    assert code == 0
     assert main(["compare", "--quiet", "--runs", "0"]) == 2
