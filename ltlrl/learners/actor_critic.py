@@ -115,6 +115,14 @@ class ActorCritic:
         self.horizon = check_count(horizon, "horizon")
         self.rng = as_generator(seed)
         self.theta = np.zeros((S, A))
+        q_given = None
+        if critic == "action" and critic_init is not None and np.ndim(critic_init) == 2:
+            q_given = np.array(critic_init, dtype=np.float64)
+            if q_given.shape != (S, A) or not np.all(np.isfinite(q_given)):
+                raise ValueError(f"Expected critic_init of shape ({S},) or ({S}, {A}) with "
+                                 f"finite entries for critic='action', got shape "
+                                 f"{q_given.shape}")
+            critic_init = None
         v0 = np.zeros(S) if critic_init is None else state_array(critic_init, self.task.model, "critic_init")
         self.value = v0.copy()
         self.value[self.task.terminal] = 0.0
@@ -122,23 +130,53 @@ class ActorCritic:
         self.potential = phi.copy()
         self.potential[self.task.terminal] = 0.0
         if critic == "action":
-            self.q = self._action_values(self.value)
+            if q_given is None:
+                self.q = self._action_values(self.value)
+            else:
+                self.q = q_given
+                self.q[self.task.terminal] = 0.0
+            self.value = (self.policy * self.q).sum(axis=1)
         self.steps = 0
         self._records: list[dict[str, float]] = []
 
     @property
     def policy(self) -> np.ndarray:
         """The current softmax policy ``(S, A)`` (Eq. 4.34)."""
-        return softmax(self.theta)
+        return self._cached_policy()[0].copy()
+
+    def _cached_policy(self) -> tuple[np.ndarray, np.ndarray]:
+        """The policy ``(S, A)`` and its row CDFs, recomputed only on the rows whose ``theta``
+        changed since the last call (an iteration changes the visited rows only)."""
+        cache = getattr(self, "_cache", None)
+        if cache is None or cache[0].shape != self.theta.shape:
+            pi = softmax(self.theta)
+            self._cache = (self.theta.copy(), pi, np.cumsum(pi, axis=1))
+        else:
+            old, pi, cdf = cache
+            rows = np.flatnonzero((old != self.theta).any(axis=1))
+            if rows.size:
+                pi[rows] = softmax(self.theta[rows])
+                cdf[rows] = np.cumsum(pi[rows], axis=1)
+                old[rows] = self.theta[rows]
+        return self._cache[1], self._cache[2]
+
+    def _check_finite(self) -> None:
+        """Raise a named error if the parameters stopped being finite numbers."""
+        if not (np.all(np.isfinite(self.theta)) and np.all(np.isfinite(self.value))):
+            raise FloatingPointError(
+                "Expected finite actor-critic parameters, got inf/NaN after "
+                f"{len(self._records)} iterations: the rewards (scale "
+                f"{float(np.max(np.abs(self.task.enter), initial=0.0)):.3g}) or the step sizes "
+                f"(alpha={self.alpha}, beta={self.beta}) are too large")
 
     def iterate(self) -> dict[str, float]:
         """One iteration (steps 2-4); returns the iteration's episode statistics."""
         task, g = self.task, self.gamma
         S, A = task.model.n_states, task.model.n_actions
-        pi = self.policy
+        pi, cdf = self._cached_policy()
+        pi = pi.copy()
         starts = start_states(task.model, None, self.rollouts, self.rng)
-        ro = _run(task.sampler, np.cumsum(pi, axis=1), starts, self.horizon, task.terminal,
-                  self.rng)
+        ro = _run(task.sampler, cdf, starts, self.horizon, task.terminal, self.rng)
         act = ro.active
         z = ro.states[:, :-1][act]
         a = ro.actions[act]
@@ -148,6 +186,7 @@ class ActorCritic:
             self._state_critic_step(pi, z, a, z1, r)
         else:
             self._action_critic_step(pi, z, a, z1, r)
+        self._check_finite()
         self.steps += ro.steps
         rec = episode_stats(task, ro, r, g)
         self._records.append(rec)
@@ -205,7 +244,8 @@ class ActorCritic:
         hit = np.flatnonzero(n_sa)
         sum_delta = np.bincount(za, weights=delta, minlength=S * A)
         q.reshape(-1)[hit] += self._rates(n_sa[hit]) * sum_delta[hit] / n_sa[hit]
-        self.value = (softmax(self.theta) * q).sum(axis=1)
+        rows = np.unique(z)
+        self.value[rows] = (softmax(self.theta[rows]) * q[rows]).sum(axis=1)
 
     def _action_values(self, v: np.ndarray) -> np.ndarray:
         """``Q(z, a) = E[r + gamma * (phi + V)(z')]`` ``(S, A)``: one step of the model on the

@@ -187,3 +187,45 @@ def test_chapter4_world_shapes_and_ranges():
         assert v.shape == (p.n_states,)
         assert np.all((v >= 0) & (v <= 1))
         assert 0 < v[p.initial] < 1
+
+
+def _ledge(slip: float):
+    """A 4 x 2 ledge: the top row ``S . . a`` above a row of obstacles. Moving right along the
+    top slips down into an obstacle with probability slip/4 (one of four uniform moves)."""
+    g = GridWorld.from_ascii("S..a\n####", slip=slip)
+    return compose(g.to_mdp(), translate("F a & G !o", semantics="finite"), violation="sink"), g
+
+
+@pytest.mark.parametrize("slip", [0.0, 0.2])
+def test_risk_critic_is_the_determinised_value_with_one_step_risks(slip):
+    """Hand-derived: along the top row every move right survives with 1 - slip/4, so
+    V(x) = (gamma (1 - slip/4)) ** (3 - x); the start's value is (0.9 * (1 - slip/4)) ** 3."""
+    p, g = _ledge(slip)
+    v = critic_init(p, gamma=0.9, method="risk")
+    q0 = p.automaton_state[p.initial]
+    for x in range(3):
+        s = g.state(x, 1)
+        z = int(np.flatnonzero((p.mdp_state == s) & (p.automaton_state == q0))[0])
+        assert v[z] == pytest.approx((0.9 * (1 - slip / 4)) ** (3 - x), rel=1e-12)
+    assert np.all(v[p.rejecting | p.violating] == 0.0)
+    assert np.all(v[p.accepting] == 1.0)
+    # never above the slip-free product-graph heuristic
+    assert np.all(v <= critic_init(p, gamma=0.9, method="product") + 1e-12)
+
+
+def test_risk_critic_prefers_the_safe_route():
+    """Two routes to the goal: a short one along obstacles, a longer one in the open. With
+    slip the risk heuristic values the safe first move more; without slip, the short one."""
+    text = ("....\n"
+            "S..a\n"
+            "####")
+    for slip, safer in ((0.0, False), (0.4, True)):
+        g = GridWorld.from_ascii(text, slip=slip)
+        p = compose(g.to_mdp(), translate("F a & G !o", semantics="finite"), violation="sink")
+        v = critic_init(p, gamma=0.95, method="risk")
+        q0 = p.automaton_state[p.initial]
+
+        def val(x, y):
+            s = g.state(x, y)
+            return v[int(np.flatnonzero((p.mdp_state == s) & (p.automaton_state == q0))[0])]
+        assert (val(0, 2) > val(1, 1)) == safer
