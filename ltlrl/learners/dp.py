@@ -145,6 +145,9 @@ def _check_problem(mdp: Any, reward: Any, gamma: Any, terminal: Any, tol: Any, m
                     check_count(max_iter, "max_iter"), v)
 
 
+_ROUNDING = 8.0 * np.finfo(np.float64).eps
+
+
 def _fixed_point(sweep: Any, v: np.ndarray, gamma: float, tol: float, max_iter: int,
                  what: str) -> tuple[np.ndarray, int]:
     """Iterate ``v <- sweep(v)`` from ``v`` until the values are within ``tol`` of the fixed point.
@@ -153,8 +156,11 @@ def _fixed_point(sweep: Any, v: np.ndarray, gamma: float, tol: float, max_iter: 
     ``||v_n - v*|| <= gamma / (1 - gamma) * ||v_n - v_{n-1}||``: stopping when the right-hand
     side is below ``tol`` bounds the error of the returned ``v_n`` by ``tol`` (one subtraction and
     one reduction per sweep). With ``gamma = 1`` there is no such bound and the rule is
-    ``||v_n - v_{n-1}|| < tol``. A non-finite change (diverging values) raises
-    :class:`ConvergenceError` naming the state.
+    ``||v_n - v_{n-1}|| < tol``. A change at the rounding level of the values
+    (``<= 8 eps max|v|``, where float64 sweeps stall and cannot get closer) also stops: a
+    ``tol`` below what float64 can resolve at the values' magnitude gets the closest values
+    float64 allows instead of a :class:`ConvergenceError`. A non-finite change (diverging
+    values) raises :class:`ConvergenceError` naming the state.
     """
     factor = gamma / (1.0 - gamma) if gamma < 1.0 else 1.0
     delta = np.inf
@@ -167,7 +173,7 @@ def _fixed_point(sweep: Any, v: np.ndarray, gamma: float, tol: float, max_iter: 
             raise ConvergenceError(f"Expected finite values in {what}, got {v_new[s]} at state {s} "
                                    f"after {it} sweeps (gamma={gamma}: the values diverge)")
         v = v_new
-        if factor * delta < tol:
+        if factor * delta < tol or delta <= _ROUNDING * float(np.max(np.abs(v), initial=0.0)):
             return v, it
     raise ConvergenceError(f"Expected {what} to converge to tol={tol:g} within "
                            f"max_iter={max_iter} sweeps, got a last change of {delta:.3g} "
