@@ -235,6 +235,10 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
                    default=list(DEFAULT_VARIANTS), metavar="VARIANT",
                    help=f"learner variants among {', '.join(VARIANTS)} (default: "
                         f"{' '.join(DEFAULT_VARIANTS)})")
+    p.add_argument("--preset", choices=["ltlrl", "thesis"], default="ltlrl",
+                   help="ltlrl (default: our learner, risk-aware critic, discount and horizon "
+                        "derived from the map; docs/shaping_suite.md) or thesis (Sec. 4.4 and "
+                        "Eq. 4.33 as printed, gamma 0.95, 100 steps; the chapter-4 settings)")
     p.add_argument("--violation", choices=["terminate", "penalty"], default="terminate",
                    help="a violation ends the episode (default) or costs --penalty (the "
                         "thesis's soft obstacles)")
@@ -266,7 +270,7 @@ def _run_compare(args: argparse.Namespace) -> int:
                                 iterations=args.iterations, seed=args.seed, out=args.out,
                                 variants=args.variants, violation=args.violation,
                                 penalty=args.penalty, progress=not args.quiet,
-                                executor=args.executor)
+                                executor=args.executor, preset=args.preset)
     if not args.quiet:
         print(result.summary())
     return 0
