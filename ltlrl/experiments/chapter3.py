@@ -98,7 +98,8 @@ def gridworld_job(config: dict) -> dict:
 
     ``config``: ``algorithm`` (one of :data:`GRID_ALGORITHMS`), ``seed``, and
     optional ``alpha``, ``max_iter``, ``m_step``, ``proposal`` (non-parametric),
-    ``n_per_expert``, ``length``.
+    ``split_proposals`` (split-merge; default the algorithm's own), ``n_per_expert``,
+    ``length``.
     """
     seed = int(config["seed"])
     algorithm = config["algorithm"]
@@ -121,6 +122,8 @@ def gridworld_job(config: dict) -> dict:
     elif algorithm in ("nonparametric", GRID_SPLIT_MERGE):
         proposal = "split-merge" if algorithm == GRID_SPLIT_MERGE else \
             str(config.get("proposal", "prior"))
+        if proposal == "split-merge" and "split_proposals" in config:
+            kw["split_proposals"] = int(config["split_proposals"])
         res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA,
                                       alpha=float(config.get("alpha", 3.0)), seed=rng,
                                       proposal=proposal, progress=False, **kw)
@@ -265,8 +268,9 @@ def _plot_policies(pol_summary: dict, path: Path) -> Path:
 def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any = None,
                     progress: bool = True, alpha: float = 3.0,
                     max_iter: int | None = None, n_per_expert: int = 25,
-                    length: int = 30) -> dict:
-    """``runs`` runs of each algorithm on fresh data, Fig. 3.1, recovery rates, policies."""
+                    length: int = 30, split_proposals: int | None = None) -> dict:
+    """``runs`` runs of each algorithm on fresh data, Fig. 3.1, recovery rates, policies
+    (``split_proposals``: of the split-merge runs, default the algorithm's own)."""
     from ltlrl.experiments.sweep import job_seeds, sweep
 
     seeds = job_seeds(seed, runs)
@@ -277,6 +281,8 @@ def gridworld_study(out: Path, *, runs: int = 100, seed: int = 0, executor: Any 
                  "n_per_expert": n_per_expert, "length": length}
             if max_iter is not None:
                 c["max_iter"] = max_iter
+            if split_proposals is not None:
+                c["split_proposals"] = int(split_proposals)
             configs.append(c)
     results = sweep(gridworld_job, configs, executor=executor, progress=progress,
                     desc="chapter 3 grid world")
@@ -373,12 +379,13 @@ def _describe(res, style, style_names, mdp, demos) -> dict:
 
 
 def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progress,
-                    max_iter=None):
+                    max_iter=None, split_proposals=None):
     """Non-parametric BCIRL, parametric BCIRL (K = number of styles) and one MaxEnt IRL, on
     each feature set. The variant reported as "best" is the BCIRL run with the highest
     log-likelihood (an unsupervised choice: the true styles are not used)."""
     rng = np.random.default_rng(seed)
     cap = {} if max_iter is None else {"max_iter": int(max_iter)}
+    splits = {} if split_proposals is None else {"split_proposals": int(split_proposals)}
     variants: dict[str, dict] = {}
     fitted: dict[str, Any] = {}
     for fs in FEATURE_SETS:
@@ -394,7 +401,8 @@ def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progre
         # the new cluster rarely opens one with 42-43 features
         t0 = time.perf_counter()
         res = irl.nonparametric_bcirl(mdp, phi, demos, gamma=GAMMA, alpha=alpha, seed=rng,
-                                      progress=progress, proposal="split-merge", **cap)
+                                      progress=progress, proposal="split-merge", **cap,
+                                      **splits)
         rep = _describe(res, style, style_names, mdp, demos)
         rep["seconds"] = time.perf_counter() - t0
         variants[f"{SPLIT_MERGE}, {fs}"] = rep
@@ -460,8 +468,9 @@ def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progre
 
 def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: bool = True,
                   n_per_style: int = 25, length: int = 30, test_rollouts: int = 50,
-                  max_iter: int | None = None) -> dict:
-    """The grid-world driving task: clustering, likelihoods, behaviours on new traffic."""
+                  max_iter: int | None = None, split_proposals: int | None = None) -> dict:
+    """The grid-world driving task: clustering, likelihoods, behaviours on new traffic
+    (``split_proposals``: of the split-merge clusterings, default the algorithm's own)."""
     rng = np.random.default_rng(seed)
     task = driving.driving_task()
     rolls, style = driving.generate_driving_demonstrations(task, n_per_style=n_per_style,
@@ -470,7 +479,8 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
     names = ("aggressive", "evasive")
     report, res, best, single = _cluster_report(task.mdp, task, demos, style, names,
                                                 alpha=alpha, seed=rng, progress=progress,
-                                                max_iter=max_iter)
+                                                max_iter=max_iter,
+                                                split_proposals=split_proposals)
     # roll out on new traffic: the experts, the best clustering's policies, the single MaxEnt
     traffic = [int(x) for x in rng.integers(0, 2**31, size=test_rollouts)]
     experts_pol = {"aggressive": driving.aggressive_policy(task),
@@ -519,9 +529,10 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
 
 
 def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: bool = True,
-                  n_per_style: int = 25, max_iter: int | None = None) -> dict:
+                  n_per_style: int = 25, max_iter: int | None = None,
+                  split_proposals: int | None = None) -> dict:
     """The continuous highway simulator: potential-field demonstrations, discretised, then
-    clustered."""
+    clustered (``split_proposals`` as in :func:`driving_study`)."""
     rng = np.random.default_rng(seed)
     task = highway.highway_task()
     rolls, discs, style = highway.generate_highway_demonstrations(task, n_per_style=n_per_style,
@@ -529,7 +540,8 @@ def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
     demos = [irl.Trajectory(d.states, d.actions) for d in discs]
     names = ("aggressive", "evasive")
     report, res, _, _ = _cluster_report(task.mdp, task, demos, style, names, alpha=alpha,
-                                        seed=rng, progress=progress, max_iter=max_iter)
+                                        seed=rng, progress=progress, max_iter=max_iter,
+                                        split_proposals=split_proposals)
     steps = sum(len(d.actions) for d in discs)
     report["discretisation_corrections"] = float(sum(d.corrections for d in discs) / steps)
     plt = _plt()
@@ -559,7 +571,8 @@ def styles_job(config: dict) -> dict:
     ``features`` (one of :data:`FEATURE_SETS`), optional ``alpha``, ``proposal``
     (default ``"split-merge"``), ``n_per_style``, ``length`` (grid driving only),
     ``max_iter`` (sweeps of the clustering and steps of the MaxEnt IRL baseline, default
-    the clustering's own and 300, as in the driving studies).
+    the clustering's own and 300, as in the driving studies), ``split_proposals``
+    (split-merge only; default the clustering's own).
     Returns the clusters found, their ARI against the true styles, and the per-step
     demonstration likelihood of the clustering and of one MaxEnt IRL.
     """
@@ -573,11 +586,13 @@ def styles_job(config: dict) -> dict:
     demos, style = _style_demonstrations(config, task, int(config.get("n_per_style", 25)), rng)
     phi = _features(task, str(config["features"]))
     cap = {"max_iter": int(config["max_iter"])} if "max_iter" in config else {}
+    proposal = str(config.get("proposal", "split-merge"))
+    splits = {"split_proposals": int(config["split_proposals"])} \
+        if "split_proposals" in config and proposal == "split-merge" else {}
     t0 = time.perf_counter()
     res = irl.nonparametric_bcirl(task.mdp, phi, demos, gamma=GAMMA,
                                   alpha=float(config.get("alpha", 3.0)), seed=rng,
-                                  proposal=str(config.get("proposal", "split-merge")),
-                                  progress=False, **cap)
+                                  proposal=proposal, progress=False, **cap, **splits)
     seconds = time.perf_counter() - t0
     single = irl.maxent_irl(task.mdp, phi, demos, gamma=GAMMA, seed=rng, progress=False,
                             **({"max_iter": 300} if not cap else cap))
@@ -663,15 +678,19 @@ def _partition_diagnosis(task: Any, phi: np.ndarray, demos: list, labels: np.nda
 
 def styles_study(*, runs: int = 10, seed: int = 0, executor: Any = None,
                  progress: bool = True, alpha: float = 3.0, n_per_style: int = 25,
-                 length: int = 30, max_iter: int | None = None) -> dict:
+                 length: int = 30, max_iter: int | None = None,
+                 split_proposals: int | None = None) -> dict:
     """Non-parametric BCIRL, with split-merge moves and as printed (``proposal="prior"``), on
     ``runs`` fresh data sets of each driving task and feature set: how often the two styles
-    are recovered (exactly two clusters, ARI >= 0.9). The two proposals see the same data."""
+    are recovered (exactly two clusters, ARI >= 0.9). The two proposals see the same data.
+    ``split_proposals``: per split move (default the clustering's own)."""
     from ltlrl.experiments.sweep import job_seeds, sweep
 
     configs = [{"task": t, "features": fs, "proposal": prop, "seed": s, "alpha": alpha,
                 "n_per_style": n_per_style, "length": length,
-                **({} if max_iter is None else {"max_iter": int(max_iter)})}
+                **({} if max_iter is None else {"max_iter": int(max_iter)}),
+                **({} if split_proposals is None else
+                   {"split_proposals": int(split_proposals)})}
                for t in ("driving", "highway") for fs in FEATURE_SETS
                for prop in ("split-merge", "prior") for s in job_seeds(seed, runs)]
     results = sweep(styles_job, configs, executor=executor, progress=progress,
@@ -733,7 +752,7 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
                        executor: Any = None, progress: bool = True, alpha: float = 3.0,
                        parts: tuple[str, ...] = PARTS, style_runs: int | None = None,
                        max_iter: int | None = None, small: bool = False,
-                       merge: bool = False) -> dict:
+                       merge: bool = False, split_proposals: int | None = None) -> dict:
     """Run the chapter-3 experiments and write ``out/chapter3.json`` and the figures.
 
     Args:
@@ -754,6 +773,8 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
         small: tiny data sets (smoke tests): 5 demonstrations per expert or style, length
             15.
         merge: keep the parts of an existing ``out/chapter3.json`` that are not re-run.
+        split_proposals: restricted EMs tried per split move of every split-merge
+            clustering (default: the clustering's own, 4; smoke tests use 1).
 
     Returns:
         The dictionary written to ``chapter3.json``.
@@ -775,6 +796,7 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
     if "gridworld" in parts:
         result["gridworld"] = gridworld_study(out, runs=int(runs), seed=seed, executor=executor,
                                               progress=progress, alpha=alpha, max_iter=max_iter,
+                                              split_proposals=split_proposals,
                                               **({"n_per_expert": 5, "length": 15} if small
                                                  else {}))
     if "gridworld-maxent" in parts:
@@ -783,18 +805,19 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
             **({"n_per_expert": 5, "length": 15} if small else {}))
     if "driving" in parts:
         result["driving"] = driving_study(out, seed=seed, alpha=alpha, progress=progress,
-                                          max_iter=max_iter,
+                                          max_iter=max_iter, split_proposals=split_proposals,
                                           **({"n_per_style": 5, "length": 15,
                                               "test_rollouts": 3} if small else {}))
     if "highway" in parts:
         result["highway"] = highway_study(out, seed=seed, alpha=alpha, progress=progress,
-                                          max_iter=max_iter,
+                                          max_iter=max_iter, split_proposals=split_proposals,
                                           **({"n_per_style": 5} if small else {}))
     if "styles" in parts:
         if style_runs is None:
             style_runs = 1 if small else 10
         result["styles"] = styles_study(runs=int(style_runs), seed=seed, executor=executor,
                                         progress=progress, alpha=alpha, max_iter=max_iter,
+                                        split_proposals=split_proposals,
                                         **({"n_per_style": 5, "length": 15} if small else {}))
     result["seconds"] = time.perf_counter() - t0
     try:

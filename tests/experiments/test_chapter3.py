@@ -9,12 +9,19 @@ from ltlrl import irl
 from ltlrl.cli import main
 from ltlrl.envs import driving, experts
 from ltlrl.experiments import chapter3
+from ltlrl.experiments.sweep import job_seeds
 
 
-def test_reproduce_chapter3_tiny(tmp_path):
+# The smoke runs of the default test run take one sweep with one split proposal per split
+# move (every code path of the parts, a few seconds); the runs with three sweeps and the
+# algorithms' own split proposals (about 40 s each) are marked slow.
+@pytest.mark.parametrize("knobs", [
+    pytest.param({"max_iter": 1, "split_proposals": 1}, id="one-sweep"),
+    pytest.param({"max_iter": 3}, id="three-sweeps", marks=pytest.mark.slow)])
+def test_reproduce_chapter3_tiny(tmp_path, knobs):
     out = tmp_path / "c3"
     res = chapter3.reproduce_chapter3(out, runs=1, executor="serial", progress=False,
-                                      max_iter=3, small=True,
+                                      small=True, **knobs,
                                       parts=("gridworld", "gridworld-maxent", "driving",
                                              "highway"))
     data = json.loads((out / "chapter3.json").read_text())
@@ -34,24 +41,30 @@ def test_reproduce_chapter3_tiny(tmp_path):
     assert chapter3.summary_lines(res)
 
 
-def test_styles_study_tiny_and_its_diagnosis():
-    res = chapter3.styles_study(runs=1, seed=2, executor="serial", progress=False,
-                                n_per_style=4, length=12, max_iter=3)
+@pytest.mark.parametrize("knobs", [
+    pytest.param({"n_per_style": 3, "length": 10, "max_iter": 1, "split_proposals": 1},
+                 id="one-sweep"),
+    pytest.param({"n_per_style": 4, "length": 12, "max_iter": 3}, id="three-sweeps",
+                 marks=pytest.mark.slow)])
+def test_styles_study_tiny_and_its_diagnosis(knobs):
+    res = chapter3.styles_study(runs=1, seed=2, executor="serial", progress=False, **knobs)
     assert set(res["summary"]) == {f"{t}, {f}, {p}" for t in ("driving", "highway")
                                    for f in chapter3.FEATURE_SETS
                                    for p in ("split-merge", "prior")}
     for rs in res["runs"].values():
         (r,) = rs
-        assert sum(r["sizes"]) == 8 and 0 < r["purity"] <= 1
+        assert sum(r["sizes"]) == 2 * knobs["n_per_style"] and 0 < r["purity"] <= 1
         d = r["diagnosis"]
         # the styles' partition refitted: new demonstrations have finite, negative
         # log-likelihoods under both partitions
         assert np.isfinite(d["score_styles"]) and d["held_out_styles"] < 0
         assert np.isfinite(d["score_found"]) and d["held_out_found"] < 0
-    # the same config gives the same run
-    cfg = {"task": "driving", "features": "indicators", "seed": 5, "n_per_style": 4,
-           "length": 12, "max_iter": 3}
-    assert chapter3.styles_job(cfg) | {"seconds": 0} == chapter3.styles_job(cfg) | {"seconds": 0}
+    # the same config gives the same run: a split-merge job of the study, run again on its own
+    (seed,) = job_seeds(2, 1)
+    cfg = {"task": "driving", "features": "indicators", "proposal": "split-merge",
+           "seed": seed, "alpha": 3.0, **knobs}
+    (again,) = res["runs"]["driving, indicators, split-merge"]
+    assert chapter3.styles_job(cfg) | {"seconds": 0} == again | {"seconds": 0}
     with pytest.raises(ValueError, match="task"):
         chapter3.styles_job({**cfg, "task": "racing"})
 
@@ -120,11 +133,13 @@ def test_cluster_command(tmp_path, capsys):
     with np.load(out / "policies.npz", allow_pickle=False) as z:
         assert z["policies"].shape == (data["n_clusters"], 25, 4)
     assert (out / "responsibilities.png").exists()
-    # on the product of a task
+    # on the product of a task (with Algorithm 4 as printed: the split-merge path ran above)
     code = main(["cluster", str(tmp_path / "demos.jsonl"), "--map", str(tmp_path / "map.txt"),
-                 "--spec", "F r1", "--backend", "builtin", "--quiet", "--out", str(tmp_path / "prod")])
+                 "--spec", "F r1", "--backend", "builtin", "--proposal", "prior", "--quiet",
+                 "--out", str(tmp_path / "prod")])
     assert code == 0
-    assert json.loads((tmp_path / "prod" / "clusters.json").read_text())["on_product"]
+    prod = json.loads((tmp_path / "prod" / "clusters.json").read_text())
+    assert prod["on_product"] and prod["proposal"] == "prior" and sum(prod["sizes"]) == 12
     # bad input: one line, exit code 2
     code = main(["cluster", str(tmp_path / "demos.jsonl"), "--map", str(tmp_path / "map.txt"),
                  "--features", "colours", "--quiet"])
@@ -135,3 +150,20 @@ def test_cluster_command(tmp_path, capsys):
 def test_reproduce_cli_rejects_bad_runs(capsys):
     assert main(["reproduce", "chapter3", "--runs", "0", "--quiet"]) == 2
     assert "--runs" in capsys.readouterr().err
+
+
+def test_split_proposals_reach_every_split_merge_clustering(tmp_path):
+    # the smoke tests' knob is passed on (nonparametric_bcirl rejects 0 split proposals)
+    with pytest.raises(ValueError, match="split_proposals"):
+        chapter3.styles_job({"task": "driving", "features": "indicators", "seed": 0,
+                             "n_per_style": 2, "length": 5, "split_proposals": 0})
+    # ... and only to the split-merge ones
+    assert chapter3.styles_job({"task": "driving", "features": "indicators", "seed": 0,
+                                "proposal": "prior", "n_per_style": 2, "length": 5,
+                                "max_iter": 1, "split_proposals": 0})["n_clusters"] >= 1
+    with pytest.raises(ValueError, match="split_proposals"):
+        chapter3.gridworld_job({"algorithm": chapter3.GRID_SPLIT_MERGE, "seed": 0,
+                                "n_per_expert": 2, "length": 5, "split_proposals": 0})
+    with pytest.raises(ValueError, match="split_proposals"):
+        chapter3.reproduce_chapter3(tmp_path, small=True, max_iter=1, progress=False,
+                                    parts=("driving",), split_proposals=0)

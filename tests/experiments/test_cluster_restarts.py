@@ -43,10 +43,13 @@ def test_restarts_keep_the_most_likely_chain_whatever_the_executor(demo_files, t
 def test_cli_restarts_and_bad_value(demo_files, tmp_path, capsys):
     demos, grid_map = demo_files
     out = tmp_path / "cli"
+    # the chains of Algorithm 4 as printed (1 s; the CLI's default split-merge chains take 5 s,
+    # and the split-merge path is run just below)
     code = main(["cluster", str(demos), "--map", str(grid_map), "--restarts", "2",
-                 "--executor", "serial", "--quiet", "--out", str(out)])
+                 "--executor", "serial", "--proposal", "prior", "--quiet", "--out", str(out)])
     assert code == 0
-    assert json.loads((out / "clusters.json").read_text())["restarts"] == 2
+    data = json.loads((out / "clusters.json").read_text())
+    assert data["restarts"] == 2 and data["proposal"] == "prior"
     out = tmp_path / "split-merge"
     code = main(["cluster", str(demos), "--map", str(grid_map), "--proposal", "split-merge",
                  "--quiet", "--out", str(out)])

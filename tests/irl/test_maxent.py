@@ -197,8 +197,10 @@ def test_scaled_direction_by_hand_and_it_beats_the_plain_gradient():
                                            step_size=0.5, direction=direction)
         assert obj >= start and acc >= 1
         ends[direction] = obj
+    # the reference solves its soft VIs to the M-steps' tolerance (1e-6, not maxent_irl's
+    # default 1e-8): the same log-likelihood to 1e-9 relative, in 3/4 of the time
     best = irl.maxent_irl(task.mdp, task.features, demos, gamma=0.9, max_iter=500, seed=0,
-                          progress=False).log_likelihood
+                          progress=False, vi_tol=prob.vi_tol).log_likelihood
     # 15 scaled steps close more than 90% of the gap to a 500-step Adam run (measured: 94%);
     # 15 plain steps close less than 80% (measured: 77%)
     gap = best - start

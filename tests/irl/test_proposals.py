@@ -130,17 +130,28 @@ def _styles(kind, seed):
     return task, [irl.Trajectory(d.states, d.actions) for d in discs], style
 
 
-@pytest.mark.parametrize("kind,features,seed", [("driving", "indicators+x", 0),
-                                                ("driving", "indicators", 3),
-                                                ("highway", "indicators+x", 0)])
-def test_split_merge_separates_the_driving_styles(kind, features, seed):
+#: a short search: at least 3 sweeps, stop after 2 unchanged ones, one restricted EM per
+#: split move (the defaults: 10, 5 and 4); about 3 s instead of 15-30 s
+SHORT_SEARCH = {"min_iter": 3, "patience": 2, "split_proposals": 1}
+
+
+@pytest.mark.parametrize("kind,features,seed,search", [
+    pytest.param("driving", "indicators+x", 0, SHORT_SEARCH, id="driving-indicators+x-0-short"),
+    pytest.param("driving", "indicators+x", 0, {}, id="driving-indicators+x-0",
+                 marks=pytest.mark.slow),
+    pytest.param("driving", "indicators", 3, {}, id="driving-indicators-3",
+                 marks=pytest.mark.slow),
+    pytest.param("highway", "indicators+x", 0, {}, id="highway-indicators+x-0",
+                 marks=pytest.mark.slow)])
+def test_split_merge_separates_the_driving_styles(kind, features, seed, search):
     # the split-merge moves find the two styles without being told there are two, on the
     # thesis's features (situation x action indicators and the lateral position) too
-    # (Algorithm 4 as printed mostly does not: docs/chapter3.md, key "styles")
+    # (Algorithm 4 as printed mostly does not: docs/chapter3.md, key "styles"); with the
+    # default search (slow) and, in the default test run, a short one
     task, demos, style = _styles(kind, seed)
     phi = task.features if features == "indicators+x" else task.features[:, :, :-1]
     res = irl.nonparametric_bcirl(task.mdp, phi, demos, gamma=0.9, alpha=3.0,
-                                  proposal="split-merge", seed=seed, progress=False)
+                                  proposal="split-merge", seed=seed, progress=False, **search)
     assert res.n_clusters == 2
     assert irl.adjusted_rand_index(style, res.labels) > 0.9
 
