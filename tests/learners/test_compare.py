@@ -121,3 +121,46 @@ def test_a_failing_run_is_reported_with_its_variant_after_the_others_finish(prod
     assert message.startswith("2 of 4 runs failed")
     assert "variant 'bad' run 0" in message and "variant 'bad' run 1" in message
     assert "'good'" not in message and "alpha" in message
+
+
+def _synthetic_result(curve, first, pmax=0.8, pmax_bounded=0.5):
+    from ltlrl.learners.compare import ComparisonResult, VariantResult
+
+    runs, n = np.asarray(curve).shape
+    v = VariantResult(
+        mean_return=np.zeros((runs, 40)), success_rate=np.zeros((runs, 40)),
+        violation_rate=np.zeros((runs, 40)), first_success=first,
+        final_success_probability=np.asarray(curve)[:, -1],
+        final_greedy_success_probability=np.asarray(curve)[:, -1], final_value=None,
+        steps=np.zeros(runs, dtype=int), seconds=np.zeros(runs),
+        description={"hyperparameters": {"rollouts": 10}},
+        final_bounded_success_probability=np.asarray(curve)[:, -1],
+        success_probability_curve=np.asarray(curve, dtype=float),
+        curve_iterations=np.arange(n) * 10, horizon=120)
+    return ComparisonResult(spec="F a", map=None, pmax=pmax, runs=runs, iterations=40, seed=0,
+                            variants={"x": v}, pmax_bounded=pmax_bounded, horizon=120,
+                            backend="builtin")
+
+
+def test_episodes_to_reach_summary_warning_plot_and_json_round_trip(tmp_path):
+    """Episodes until the curve first reaches a level (10 episodes per iteration, a point
+    every 10 iterations), the 90% column measured against the bounded Pmax, a warning for a
+    variant that never succeeded, and a lossless JSON round trip of the new fields."""
+    curve = [[0.0, 0.2, 0.46, 0.3, 0.49], [0.0, 0.0, 0.1, 0.2, 0.3]]
+    r = _synthetic_result(curve, first=[3, None])
+    v = r.variants["x"]
+    assert v.episodes_to_reach(0.45) == [200, None]  # point 2 = iteration 20 = 200 episodes
+    assert r.reference == 0.5
+    text = r.summary()
+    assert "within 120 steps 0.5000" in text and "1/2" in text  # 0.49 >= 0.45, 0.3 < 0.45
+    assert "warning" not in text
+    never = _synthetic_result(curve, first=[None, None])
+    assert "warning: no run of 'x' ever reached the goal" in never.summary()
+    png = r.plot(tmp_path / "c.png")
+    assert png.stat().st_size > 10_000
+    back = type(r).load_json(r.save_json(tmp_path / "r.json"))
+    assert back.pmax_bounded == 0.5 and back.horizon == 120 and back.backend == "builtin"
+    bv = back.variants["x"]
+    np.testing.assert_array_equal(bv.success_probability_curve, v.success_probability_curve)
+    np.testing.assert_array_equal(bv.curve_iterations, v.curve_iterations)
+    assert bv.horizon == 120 and bv.episodes_to_reach(0.45) == [200, None]
