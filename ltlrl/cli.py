@@ -2,8 +2,21 @@
 
 The CLI only parses arguments and calls library functions. Every sub-command has one
 ``_add_<name>`` function that declares its arguments and one ``_run_<name>`` function that
-calls the library. Bad user input (a malformed formula, a bad map, an unknown atom) is one
-line on stderr and exit code 2, never a traceback.
+calls the library.
+
+Exit codes and messages (never a traceback unless ``--debug`` is given):
+
+- 0: success;
+- 2: bad user input -- a malformed formula, a bad map, an unknown atom, a missing or
+  unwritable file or folder, a bad experiment file, a model the algorithms cannot solve:
+  one message on stderr, ``ltlrl COMMAND: error: ...`` (the library's ``ValueError``,
+  ``OSError``, ``ImportError`` and named errors);
+- 1: an internal error (a bug in ltlrl): one line naming the exception and asking for a
+  report; ``ltlrl --debug COMMAND ...`` (or ``COMMAND ... --debug``) prints the traceback;
+- 130: interrupted (Ctrl-C): one line; result files are written atomically, so an
+  interrupted command leaves no truncated file;
+- 141: the reader of the output went away (``ltlrl translate ... | head -1``), as for a
+  program killed by ``SIGPIPE``; nothing is printed.
 """
 
 from __future__ import annotations
@@ -13,10 +26,20 @@ import sys
 from collections.abc import Sequence
 
 EXIT_USAGE = 2
+EXIT_INTERNAL = 1
+EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
+REPORT_HINT = "this is a bug in ltlrl: please report it with the command line that caused it"
 
 
 class CLIError(Exception):
     """A user-facing error: printed on stderr without a traceback, exit code 2."""
+
+
+_BACKEND_HELP = ("LTL-to-automaton translator: spot (needs the spot package), builtin, or "
+                 "auto (default: spot when installed, else builtin)")
+_EXECUTOR_HELP = ("where the runs execute: local (default, one process per CPU, at most one "
+                  "per job), local:N, threads[:N], serial, or dask://HOST:PORT")
 
 
 def _print_summary_and_files(report) -> None:
@@ -31,9 +54,14 @@ def _add_translate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("translate", help="translate an LTL formula into a deterministic automaton")
     p.add_argument("spec", nargs="?", default=None,
                    help="LTL formula in Spot syntax (default: the chapter-4 task)")
-    p.add_argument("--semantics", choices=["infinite", "finite"], default="infinite")
-    p.add_argument("--backend", choices=["spot", "builtin", "auto"], default="auto")
-    p.add_argument("--format", choices=["text", "hoa", "dot"], default="text")
+    p.add_argument("--semantics", choices=["infinite", "finite"], default="infinite",
+                   help="infinite (default: LTL over infinite words, a Buchi or parity "
+                        "automaton) or finite (LTLf, a DFA read over an episode)")
+    p.add_argument("--backend", choices=["spot", "builtin", "auto"], default="auto",
+                   help=_BACKEND_HELP)
+    p.add_argument("--format", choices=["text", "hoa", "dot"], default="text",
+                   help="text (default: a readable listing), hoa (Hanoi Omega-Automata "
+                        "format) or dot (Graphviz)")
     p.set_defaults(run=_run_translate)
 
 
@@ -60,7 +88,8 @@ def _add_plan(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--slip", type=float, default=0.1, help="slip probability (default 0.1)")
     p.add_argument("--out", default=None,
                    help="directory for plan.png and plan.json (default: nothing written)")
-    p.add_argument("--backend", choices=["spot", "builtin", "auto"], default="auto")
+    p.add_argument("--backend", choices=["spot", "builtin", "auto"], default="auto",
+                   help=_BACKEND_HELP)
     p.set_defaults(run=_run_plan)
 
 
@@ -68,7 +97,9 @@ def _run_plan(args: argparse.Namespace) -> int:
     from ltlrl.envs import CHAPTER4_TASK
     from ltlrl.experiments.planning import load_map, plan
 
-    result = plan(load_map(args.map_file), args.spec or CHAPTER4_TASK, semantics=args.semantics,
+    # only a missing --spec means the chapter-4 task: --spec "" is an (empty) formula
+    spec = CHAPTER4_TASK if args.spec is None else args.spec
+    result = plan(load_map(args.map_file), spec, semantics=args.semantics,
                   slip=args.slip, out=args.out, backend=args.backend)
     _print_summary_and_files(result)
     return 0
@@ -82,13 +113,12 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
                                    "variants, runs, iterations, seed)")
     p.add_argument("experiment", help="experiment TOML file, e.g. examples/chapter4.toml")
     p.add_argument("--executor", type=parse_executor_spec, default=None,
-                   help="where the runs execute: local (default, one process per CPU), "
-                        "local:N, threads[:N], serial, or dask://HOST:PORT")
+                   help=_EXECUTOR_HELP)
     p.add_argument("--out", default=None,
-                   help="output folder (default: results/<experiment name>)")
+                   help="output folder (default: results/runs/<experiment name>)")
     p.add_argument("--dry-run", action="store_true",
-                   help="check the file, build the product, write the resolved "
-                        "configuration, and stop")
+                   help="check the file only: build the world, the product and every "
+                        "variant's learner, print what a run would do, write nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(run=_run_run)
 
@@ -135,7 +165,8 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
                    help="actions (default), states, state-actions, labels, or a .npy file "
                         "with an (S, A, d) or (S, d) array")
     p.add_argument("--alpha", type=float, default=3.0, help="CRP concentration (default 3)")
-    p.add_argument("--gamma", type=float, default=0.9, help="discount factor (default 0.9)")
+    p.add_argument("--gamma", type=float, default=0.9,
+                   help="discount factor in (0, 1) (default 0.9)")
     p.add_argument("--slip", type=float, default=0.1, help="slip probability (default 0.1)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder for clusters.json, rewards.npz, "
@@ -149,7 +180,8 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--executor", type=parse_executor_spec, default=None,
                    help="where the chains run with --restarts: local (default), local:N, "
                         "threads[:N], serial, or dask://HOST:PORT")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bars (by default one per sweep of the sampler)")
     p.set_defaults(run=_run_cluster)
 
 
@@ -177,7 +209,8 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=int, default=None,
                    help="independent runs (default: the thesis's, 100 for chapter 3, 20 for "
                         "chapter 4)")
-    p.add_argument("--out", default=None, help="output folder (default results/<chapter>)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default results/<chapter>)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--executor", type=parse_executor_spec, default=None,
                    help="where the runs execute: local (default), local:N, threads[:N], "
@@ -189,7 +222,10 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
 def _run_reproduce(args: argparse.Namespace) -> int:
     if args.runs is not None and args.runs < 1:
         raise CLIError(f"Expected --runs >= 1, got {args.runs}")
-    out = args.out or f"results/{args.chapter}"
+    from ltlrl.experiments.files import check_output_folder
+
+    out = args.out if args.out is not None else f"results/{args.chapter}"
+    check_output_folder(out)
     kw = {} if args.runs is None else {"runs": args.runs}
     if args.chapter == "chapter3":
         from ltlrl.experiments.chapter3 import reproduce_chapter3, summary_lines
@@ -244,7 +280,8 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--executor", type=parse_executor_spec, default=None,
                    help="where the runs execute: local (default), local:N, threads[:N], "
                         "serial, or dask://HOST:PORT")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar; print only the one-line result")
     p.set_defaults(run=_run_compare)
 
 
@@ -252,10 +289,13 @@ def _run_compare(args: argparse.Namespace) -> int:
     import warnings
 
     from ltlrl.experiments.comparison import run_comparison
+    from ltlrl.experiments.files import check_output_folder
 
     for name in ("runs", "iterations"):
         if getattr(args, name) < 1:
             raise CLIError(f"Expected --{name} >= 1, got {getattr(args, name)}")
+    check_output_folder(args.out)  # before the training, not after it
+
     def show(message, category, filename, lineno, file=None, line=None):
         print(f"ltlrl compare: warning: {message}", file=sys.stderr)
 
@@ -267,12 +307,31 @@ def _run_compare(args: argparse.Namespace) -> int:
                                 variants=args.variants, violation=args.violation,
                                 penalty=args.penalty, progress=not args.quiet,
                                 executor=args.executor)
-    if not args.quiet:
+    if args.quiet:
+        print(_one_line_result(result, args.out))
+    else:
         print(result.summary())
     return 0
 
 
+def _one_line_result(run, out) -> str:
+    """``compare --quiet``: each variant's mean exact success probability and the folder."""
+    res = getattr(run, "result", run)
+    parts = []
+    for name, v in getattr(res, "variants", {}).items():
+        p = getattr(v, "final_success_probability", None)
+        if p is not None and len(p):
+            parts.append(f"{name} {float(sum(p) / len(p)):.4f}")
+    pmax = getattr(res, "pmax", None)
+    head = f"Pmax {pmax:.4f}; " if isinstance(pmax, float) else ""
+    return (f"{head}mean final success probability: {', '.join(parts)}; "
+            f"results in {out}")
+
+
 COMMANDS = [_add_translate, _add_plan, _add_run, _add_cluster, _add_reproduce, _add_compare]
+
+
+_DEBUG_HELP = "on an error, print the full traceback"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -280,23 +339,111 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ltlrl",
         description="LTL tasks, product MDPs, shaped actor-critic and behaviour-clustering IRL.")
+    parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
     sub = parser.add_subparsers(dest="command", required=True)
     for add in COMMANDS:
         add(sub)
+    for p in sub.choices.values():  # --debug also after the command (SUPPRESS: no override)
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help=_DEBUG_HELP)
     return parser
 
 
+def _user_errors() -> tuple[type[BaseException], ...]:
+    """Exceptions that mean bad input: one message, exit 2.
+
+    ``ValueError`` covers the library's input errors (``LTLSyntaxError``,
+    ``UnsupportedFormulaError``, ``ExperimentConfigError``, ``ExecutorSpecError``,
+    ``DaskConnectionError``, invalid MDPs, maps and demonstrations); ``OSError`` missing,
+    unreadable and unwritable files and folders; ``ImportError`` a missing optional backend
+    (``BackendNotAvailableError``, ``DaskNotAvailableError``, with the install command);
+    ``ConvergenceError`` a model an iterative method could not solve with the given
+    settings.
+    """
+    from ltlrl.learners.dp import ConvergenceError
+
+    return (CLIError, ValueError, OSError, ImportError, ConvergenceError)
+
+
+def _is_user_error(exc: BaseException) -> bool:
+    """A user error (:func:`_user_errors`), or a ``SweepError`` whose failed jobs all raised
+    user errors (their class names are all a user error's or a subclass's)."""
+    from ltlrl.experiments.sweep import SweepError
+
+    kinds = _user_errors()
+    if isinstance(exc, SweepError):
+        names: set[str] = set()
+        stack = list(kinds)
+        while stack:
+            cls = stack.pop()
+            if cls.__name__ not in names:
+                names.add(cls.__name__)
+                stack.extend(cls.__subclasses__())
+        return all(f.error_type in names for f in exc.failures)
+    return isinstance(exc, kinds)
+
+
+def _message(exc: BaseException) -> str:
+    """The text of a user error, on as few lines as it needs."""
+    if isinstance(exc, OSError) and exc.strerror and exc.filename is not None:
+        # "[Errno 2] No such file or directory: 'x'" -> "x: no such file or directory"
+        text = f"{exc.filename}: {exc.strerror[:1].lower()}{exc.strerror[1:]}"
+        if exc.filename2 is not None:
+            text += f" ({exc.filename2})"
+        return text
+    text = str(exc).strip()
+    return text or type(exc).__name__
+
+
+def _quiet_broken_pipe() -> int:
+    """The reader of stdout went away: silence the rest of the output, exit as SIGPIPE."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover - stdout without a file descriptor
+        pass
+    return EXIT_BROKEN_PIPE
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``ltlrl`` console script; returns the exit code."""
+    """Entry point of the ``ltlrl`` console script; returns the exit code (module docstring:
+    0 success, 2 bad input, 1 internal error, 130 interrupted, 141 broken pipe)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    debug = bool(getattr(args, "debug", False))
+    prefix = f"ltlrl {args.command}"
     try:
-        return int(args.run(args) or 0)
-    except (CLIError, ValueError, FileNotFoundError, ImportError) as exc:
-        # LTLSyntaxError, UnsupportedFormulaError and invalid-MDP errors are ValueErrors whose
-        # message says what and where; BackendNotAvailableError is an ImportError.
-        print(f"ltlrl {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        code = int(args.run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
+    except BrokenPipeError:
+        return _quiet_broken_pipe()
+    except KeyboardInterrupt:
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"\n{prefix}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # noqa: BLE001 - every error becomes one message
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        if _is_user_error(exc):
+            print(f"{prefix}: error: {_message(exc)}", file=sys.stderr)
+            return EXIT_USAGE
+        if isinstance(exc, MemoryError):
+            print(f"{prefix}: error: out of memory (the problem is too large for this "
+                  f"machine)", file=sys.stderr)
+            return EXIT_INTERNAL
+        first = (str(exc).strip().splitlines() or [""])[0]
+        print(f"{prefix}: internal error: {type(exc).__name__}"
+              + (f": {first}" if first else "")
+              + f" ({REPORT_HINT}; rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -763,7 +763,9 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
     unknown = set(parts) - set(PARTS)
     if unknown:
         raise ValueError(f"Expected parts among {', '.join(PARTS)}, got {sorted(unknown)}")
-    out = Path(out)
+    from ltlrl.experiments.files import check_output_folder, write_text_atomic
+
+    out = check_output_folder(out)  # before any work
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     result: dict[str, Any] = {"thesis": {
@@ -812,7 +814,7 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
                              else {"earlier": old.get("seconds")}),
                           "+".join(parts): result["seconds"]}
         result = old
-    (out / "chapter3.json").write_text(json.dumps(result, indent=1), encoding="utf-8")
+    write_text_atomic(out / "chapter3.json", json.dumps(result, indent=1))
     return result
 
 

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
 from ltlrl.experiments.comparison import (AC_HYPERPARAMETERS, DEFAULT_ITERATIONS, product_critic,
                                           run_comparison, thesis_critic)
 
@@ -60,8 +61,9 @@ class Chapter4Result:
 
     def summary(self) -> str:
         d = self.data
-        lines = [f"chapter 4: {d['spec']}  (finite semantics), {d['runs']} runs x "
-                 f"{d['iterations']} iterations x {d['episodes_per_iteration']} episodes"]
+        lines = [f"chapter 4: {d['spec']}  (finite semantics), "
+                 f"{_count(d['runs'], 'run')} x {_count(d['iterations'], 'iteration')} x "
+                 f"{_count(d['episodes_per_iteration'], 'episode')}"]
         for name, st in d["settings"].items():
             lines.append(f"[{name}] reward {st['reward']}, Pmax = {st['pmax']:.4f}")
             for v, s in st["variants"].items():
@@ -70,10 +72,15 @@ class Chapter4Result:
                     f"  {v:<10} P(final) mean {s['mean']:.4f} (min {s['min']:.4f}, "
                     f"{s['mean_fraction_of_pmax']:.1%} of Pmax); >= 90% Pmax in "
                     f"{s['runs_reaching_90pct_pmax']}/{len(s['final_success_probability'])}; "
-                    f"first success median {'never' if fs is None else f'{fs:.0f}'} "
-                    f"({s['runs_with_a_success']} runs)")
+                    f"first success median {'never' if fs is None else f'{fs:g}'} "
+                    f"({_count(s['runs_with_a_success'], 'run')})")
         lines += [f"wrote {p}" for p in self.files]
         return "\n".join(lines)
+
+
+def _count(n: int, word: str) -> str:
+    """``"1 run"``, ``"2 runs"``."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def progress_td_errors(product: Any, values: np.ndarray, *, gamma: float,
@@ -159,7 +166,8 @@ def _value_figure(grid: Any, product: Any, initial: np.ndarray, learned: np.ndar
              "violating copies or not at all) and the cells that complete the subtask.",
              ha="center", va="top", fontsize=8, wrap=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -192,7 +200,8 @@ def _reward_figure(runs: dict[str, Any], path: Path) -> Path:
     fig.suptitle(f"Fig. 4.3: mean reward vs iterations ({res.runs} runs; mean and 10-90% band)",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
 
@@ -214,7 +223,7 @@ def reproduce_chapter4(out_dir: str | Path, *, runs: int = 20,
         variants: variant names (must include ``shaped`` for Figs. 4.4/4.5 learned panels).
     """
     t0 = time.perf_counter()
-    out = Path(out_dir)
+    out = check_output_folder(out_dir)  # before any work
     out.mkdir(parents=True, exist_ok=True)
     gamma = float(AC_HYPERPARAMETERS["gamma"])
     comparison_runs: dict[str, Any] = {}
@@ -278,5 +287,5 @@ def reproduce_chapter4(out_dir: str | Path, *, runs: int = 20,
     path = out / "chapter4.json"
     files.append(path)
     data["files"] = [str(p.relative_to(out)) for p in files]
-    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    write_text_atomic(path, json.dumps(data, indent=1) + "\n")
     return Chapter4Result(out=out, data=data, files=tuple(files), runs=comparison_runs)

@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FEATURE_SETS", "ClusterReport", "grid_features", "cluster_demonstrations"]
+__all__ = ["FEATURE_SETS", "ClusterReport", "grid_features", "load_feature_file",
+           "cluster_demonstrations"]
 
 FEATURE_SETS = ("actions", "states", "state-actions", "labels")
 
@@ -67,9 +68,7 @@ def grid_features(mdp: Any, kind: str) -> np.ndarray:
         return np.concatenate([nxt, np.broadcast_to(np.eye(A), (S, A, A))], axis=2)
     path = Path(kind)
     if path.suffix == ".npy":
-        if not path.is_file():
-            raise FileNotFoundError(f"Expected a features file, got {kind!r} (no such file)")
-        arr = np.load(path, allow_pickle=False)
+        arr = load_feature_file(path)
         if arr.ndim == 2 and arr.shape[0] == S:
             arr = np.broadcast_to(arr[:, None, :], (S, A, arr.shape[1])).copy()
         if arr.ndim != 3 or arr.shape[:2] != (S, A):
@@ -80,6 +79,42 @@ def grid_features(mdp: Any, kind: str) -> np.ndarray:
         return arr.astype(float)
     raise ValueError(f"Expected features among {', '.join(FEATURE_SETS)} or a .npy file, "
                      f"got {kind!r}")
+
+
+def load_feature_file(path: str | Path) -> np.ndarray:
+    """A numeric array from a ``.npy`` file (``numpy.save``; never unpickled).
+
+    Raises FileNotFoundError for a missing file and ValueError naming the file for anything
+    but one real-valued array: an ``.npz`` archive (even when named ``.npy``), a pickled
+    object array, text, strings, or complex numbers (whose imaginary parts would be lost).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"Expected a features file (.npy), got {str(path)!r} "
+                                f"({'a folder' if path.is_dir() else 'no such file'})")
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except ValueError as exc:  # pickled data, or not a .npy file at all
+        raise ValueError(f"Expected a numeric array saved with numpy.save in {path}, got a "
+                         f"file numpy cannot read without unpickling ({exc})") from None
+    except (OSError, EOFError) as exc:
+        raise ValueError(f"Expected a numeric array saved with numpy.save in {path}, got an "
+                         f"unreadable file ({exc})") from None
+    if not isinstance(arr, np.ndarray):  # an NpzFile: np.load reads archives by content
+        names = list(getattr(arr, "files", []))
+        close = getattr(arr, "close", None)
+        if callable(close):
+            close()
+        raise ValueError(f"Expected one array (a .npy file written by numpy.save) in {path}, "
+                         f"got an .npz archive of {len(names)} array(s) {names[:5]}; save "
+                         f"the feature array alone with numpy.save")
+    if arr.dtype.kind == "c":
+        raise ValueError(f"Expected real-valued features in {path}, got complex numbers "
+                         f"(dtype {arr.dtype}); pass the real part explicitly if that is meant")
+    if arr.dtype.kind not in "biuf":
+        raise ValueError(f"Expected numeric features in {path}, got dtype {arr.dtype} "
+                         f"({'strings' if arr.dtype.kind in 'US' else 'not numbers'})")
+    return arr
 
 
 def _product_features(phi: np.ndarray, product: Any) -> np.ndarray:
@@ -120,12 +155,14 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         spec: optional LTL task; the clustering then runs on the product MDP.
         features: a feature-set name or a ``.npy`` file (module docstring).
         alpha: CRP concentration (thesis: 3).
-        gamma: discount factor (thesis: 0.9).
+        gamma: discount factor in ``(0, 1)`` (thesis: 0.9; 1 is refused up front: the grid
+            has no terminal states, so soft value iteration would not converge).
         semantics: reading of ``spec`` (``"finite"``: LTLf over the episode; ``"infinite"``).
         backend: LTL translation backend (``"auto"``, ``"spot"``, ``"builtin"``).
         slip: the grid's slip probability.
         seed: random seed.
-        out: output folder (nothing written when ``None``).
+        out: output folder (nothing written when ``None``; checked before any work, files
+            written atomically).
         restarts: independent Gibbs/EM chains (seeds from :func:`~ltlrl.experiments.sweep.
             job_seeds`); the one with the highest log-likelihood is kept (with ``restarts=1``
             the single chain uses ``seed`` itself).
@@ -137,7 +174,17 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
     from ltlrl import irl
     from ltlrl.envs import GridWorld
     from ltlrl.experiments.planning import load_map
+    from ltlrl.irl._common import check_gamma
 
+    if out is not None:  # before any work, not after the clustering
+        from ltlrl.experiments.files import check_output_folder
+
+        out = check_output_folder(out)
+    # gamma = 1 would pass as a discount, then soft value iteration would diverge on the grid
+    # (it has no terminal states) and fail after minutes: refuse it here
+    gamma = check_gamma(gamma, allow_one=False)
+    if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 1:
+        raise ValueError(f"Expected restarts >= 1, got {restarts!r}")
     demos = irl.load_demonstrations(demos_path)
     grid = GridWorld.from_ascii(load_map(map_source), slip=slip)
     mdp = grid.to_mdp()
@@ -152,8 +199,6 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         demos = irl.lift(demos, product)
         phi = _product_features(phi, product)
         model = product
-    if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 1:
-        raise ValueError(f"Expected restarts >= 1, got {restarts!r}")
     if restarts == 1:
         res = _cluster_chain({"model": model, "features": phi, "demos": demos, "gamma": gamma,
                               "alpha": alpha, "seed": seed, "proposal": proposal,
@@ -161,9 +206,11 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
     else:
         from ltlrl.experiments.sweep import job_seeds, sweep
 
+        # each chain shows its per-sweep bar too: with many demonstrations a chain takes
+        # minutes, and the bar over finished chains alone would stand still meanwhile
         configs = [{"model": model, "features": phi, "demos": demos, "gamma": gamma,
                     "alpha": alpha, "seed": chain_seed, "proposal": proposal,
-                    "progress": False}
+                    "progress": progress}
                    for chain_seed in job_seeds(seed, restarts)]
         chains = sweep(_cluster_chain, configs, executor=executor, progress=progress,
                        raise_on_error=True, desc="cluster chains")
@@ -189,18 +236,21 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
             "log_likelihood": float(res.log_likelihood),
             "history": {k: [float(x) for x in v] for k, v in res.history.items()},
         }
-        p = out / "clusters.json"
-        p.write_text(json.dumps(data, indent=1), encoding="utf-8")
-        files.append(p)
+        from ltlrl.experiments.files import atomic_path, write_text_atomic
+
+        files.append(write_text_atomic(out / "clusters.json", json.dumps(data, indent=1)))
         rewards = np.einsum("sad,kd->ksa", phi, np.asarray(res.thetas))
-        np.savez_compressed(out / "rewards.npz", rewards=rewards, thetas=np.asarray(res.thetas))
-        np.savez_compressed(out / "policies.npz", policies=np.asarray(res.policies))
+        with atomic_path(out / "rewards.npz") as tmp:
+            np.savez_compressed(tmp, rewards=rewards, thetas=np.asarray(res.thetas))
+        with atomic_path(out / "policies.npz") as tmp:
+            np.savez_compressed(tmp, policies=np.asarray(res.policies))
         files += [out / "rewards.npz", out / "policies.npz"]
         from ltlrl.experiments.chapter3 import _plot_responsibilities
 
-        files.append(_plot_responsibilities(
-            np.asarray(res.responsibilities), out / "responsibilities.png",
-            title=f"non-parametric BCIRL: {K} clusters, sizes {sizes}"))
+        with atomic_path(out / "responsibilities.png") as tmp:
+            _plot_responsibilities(np.asarray(res.responsibilities), tmp,
+                                   title=f"non-parametric BCIRL: {K} clusters, sizes {sizes}")
+        files.append(out / "responsibilities.png")
     return ClusterReport(n_clusters=int(K), sizes=sizes, labels=labels.tolist(),
                          log_likelihood=float(res.log_likelihood), on_product=on_product,
                          files=files)

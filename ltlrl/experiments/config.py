@@ -8,7 +8,8 @@ to the results, so that a run can be repeated exactly from its output folder alo
 Format (every key except ``variants`` is optional; ``examples/chapter4.toml`` is a complete
 example)::
 
-    name = "chapter4"          # label of the experiment (default: the file's stem)
+    name = "chapter4"          # label of the experiment (default: the file's stem); it
+                               # names the output folder: letters, digits and _ . + -
     runs = 20                  # independent runs per variant
     iterations = 200           # learner iterations per run
     seed = 2026                # root seed; run seeds derive from it
@@ -203,6 +204,10 @@ def load_experiment(path: str | Path) -> ExperimentConfig:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ExperimentConfigError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ExperimentConfigError(f"{path}: Expected an experiment file, got TOML nested "
+                                    f"too deeply to read (arrays or tables inside each other "
+                                    f"thousands of levels deep)") from None
     except UnicodeDecodeError as exc:
         raise ExperimentConfigError(f"{path}: Expected UTF-8 text, got {exc.reason} at byte "
                                     f"{exc.start}") from None
@@ -226,7 +231,7 @@ def parse_experiment(data: Mapping[str, Any], *, path: str | Path | None = None,
                                     f"{type(data).__name__}")
     v.unknown_keys(data, _TOP_KEYS, "")
 
-    name = v.string(data, "name", "", default=path.stem if path is not None else "experiment")
+    name = _experiment_name(data, path, v)
     description = v.string(data, "description", "", default="")
     runs = v.integer(data, "runs", "", default=DEFAULT_RUNS, minimum=1)
     iterations = v.integer(data, "iterations", "", default=DEFAULT_ITERATIONS, minimum=1)
@@ -265,6 +270,22 @@ def parse_experiment(data: Mapping[str, Any], *, path: str | Path | None = None,
                               path=path)
     _warn_unknown_atoms(config, v)
     return config
+
+
+def _experiment_name(data: Mapping[str, Any], path: Path | None, v: _Validator) -> str:
+    """The experiment's name: it names the output folder (``results/runs/<name>``), so it
+    must be one plain folder name (no ``/``, ``..`` or absolute path that would write
+    elsewhere). Without a ``name`` key: the file's stem, with other characters as ``_``."""
+    if "name" in data:
+        name = v.string(data, "name", "")
+        if not _NAME_RE.match(name) or name in (".", ".."):
+            v.fail("", "name", "a name of letters, digits and _ . + - starting with a letter "
+                               "or digit (it names the output folder)", name)
+        return name
+    if path is None:
+        return "experiment"
+    stem = re.sub(r"[^A-Za-z0-9_.+-]", "_", path.stem).lstrip("_.+-")
+    return stem or "experiment"
 
 
 def _parse_world(data: Mapping[str, Any], v: _Validator, base: Path) -> WorldConfig:

@@ -108,12 +108,18 @@ def plan(map_text: str | GridWorld, spec: str = CHAPTER4_TASK, *, semantics: str
         spec: LTL task (Spot syntax); its atoms must label some cell of the map.
         semantics: ``"finite"`` (default here) or ``"infinite"``.
         slip, legend: passed to :meth:`GridWorld.from_ascii`.
-        out: directory for ``plan.png`` and ``plan.json`` (created); nothing is written if
-            ``None``.
-    Raises ValueError on a bad map, a malformed task, or a task atom the map never labels.
+        out: directory for ``plan.png`` and ``plan.json`` (created; checked before any
+            work); nothing is written if ``None``. Both files are written atomically.
+    Raises ValueError on a bad map, a malformed (or empty) task, or a task atom the map never
+    labels; FileExistsError / NotADirectoryError / PermissionError on an ``out`` that cannot
+    be a folder (:func:`ltlrl.experiments.files.check_output_folder`).
     """
     if semantics not in SEMANTICS_TEXT:
         raise ValueError(f"Expected semantics='finite' or 'infinite', got {semantics!r}")
+    if out is not None:
+        from ltlrl.experiments.files import check_output_folder
+
+        out = check_output_folder(out)  # before any work
     grid = map_text if isinstance(map_text, GridWorld) else GridWorld.from_ascii(
         map_text, legend=legend, slip=slip)
     from ltlrl.ltl import translate
@@ -196,12 +202,43 @@ def _draw(grid, automaton, qs, values, policy, sat, spec, semantics, path: Path)
         plot_gridworld(grid, values=values[q], policy=policy[q], ax=ax,
                        title=_state_title(automaton, q, bool(accepting[mask].any()),
                                           bool(rejecting[mask].any())),
-                       value_label="Pmax")
+                       value_label="Pmax (scale 0-1 in every panel)")
     note = ("\nnot drawn: " + "; ".join(decided)) if decided else ""
+    for ax in fig.axes:
+        _readable_panel(ax)
+    fig.subplots_adjust(top=0.97)
     fig.suptitle(f"{spec}\nPmax = {sat.probability:.6f} from the start, "
-                 f"{SEMANTICS_TEXT[semantics]}{note}", fontsize=10)
-    fig.savefig(path, dpi=100, bbox_inches="tight")
+                 f"{SEMANTICS_TEXT[semantics]}{note}", fontsize=11, y=1.0, va="bottom")
+    from ltlrl.experiments.files import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, bbox_inches="tight")
     return path
+
+
+#: Font sizes of the plan picture's tick labels and legend (plot_gridworld draws 7 pt).
+PLAN_FONT_SIZE = 9
+
+
+def _readable_panel(ax: Any) -> None:
+    """One panel of ``plan.png``: the Pmax heat map on the fixed scale [0, 1] (so that the
+    panels of different automaton states compare), both axes labelled, readable ticks and
+    legend."""
+    for image in ax.images:  # the value heat map (its colour bar follows the mappable)
+        image.set_clim(0.0, 1.0)
+    if ax.get_label() == "<colorbar>":
+        ax.tick_params(labelsize=PLAN_FONT_SIZE)
+        ax.yaxis.label.set_fontsize(PLAN_FONT_SIZE)
+        return
+    ax.set_xlabel("x", fontsize=PLAN_FONT_SIZE)
+    ax.set_ylabel("y", fontsize=PLAN_FONT_SIZE)
+    ax.tick_params(which="both", labelsize=PLAN_FONT_SIZE)
+    legend = ax.get_legend()
+    if legend is not None:
+        for text in legend.get_texts():
+            text.set_fontsize(PLAN_FONT_SIZE)
+        legend.set_bbox_to_anchor((0.5, -0.12))
+    ax.title.set_fontsize(PLAN_FONT_SIZE + 1)
 
 
 def _write_json(grid, automaton, qs, values, policy, sat, spec, semantics, path: Path) -> Path:
@@ -235,5 +272,6 @@ def _write_json(grid, automaton, qs, values, policy, sat, spec, semantics, path:
                  "reachable; policy -1 where not reachable or no action matters",
         "per_automaton_state": states,
     }
-    path.write_text(json.dumps(doc, indent=1), encoding="utf-8")
-    return path
+    from ltlrl.experiments.files import write_text_atomic
+
+    return write_text_atomic(path, json.dumps(doc, indent=1))

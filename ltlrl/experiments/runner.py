@@ -1,6 +1,8 @@
 """``ltlrl run EXPERIMENT.toml``: run an experiment file and write a self-contained folder.
 
-The output folder holds everything needed to repeat the run exactly:
+The output folder (default ``results/runs/<name>``; checked before any work, see
+:func:`ltlrl.experiments.files.check_output_folder`) holds everything needed to repeat the
+run exactly:
 
 - ``config.json`` -- the resolved configuration (:meth:`ExperimentConfig.to_dict`: the map
   inlined, every default made explicit), plus the ltlrl version, Python/numpy versions, the
@@ -16,6 +18,10 @@ The output folder holds everything needed to repeat the run exactly:
   through :func:`ltlrl.learners.compare`.
 
 Every stochastic part derives from ``config.seed``; a run does not depend on the executor.
+Files are written atomically (a temporary file moved into place), so an interrupted run
+leaves no truncated JSON. A dry run (``ltlrl run --dry-run``) checks everything and writes
+nothing. A run refuses an output folder that holds the experiment file it reads (``ltlrl run
+results/runs/chapter4/config.toml`` would overwrite its own input): pass another ``--out``.
 """
 
 from __future__ import annotations
@@ -31,19 +37,29 @@ from typing import Any
 from ltlrl.experiments.config import ExperimentConfig, ExperimentConfigError, load_experiment
 
 __all__ = ["RunOutput", "build_task", "make_variants", "run_experiment",
-           "write_resolved_config"]
+           "write_resolved_config", "default_output_folder", "OUTPUT_FILES"]
+
+#: The files a run writes into its output folder.
+OUTPUT_FILES = ("config.json", "config.toml", "VERSION", "results.json", "details.json",
+                "learning_curves.png", "summary.txt")
 
 
 @dataclass(frozen=True)
 class RunOutput:
     """What :func:`run_experiment` wrote: the folder, the files, and the comparison result
-    (``None`` for a dry run)."""
+    (``None`` for a dry run, which writes no file: ``files`` is empty and ``plan`` says what
+    a run would do)."""
 
     out: Path
     files: tuple[Path, ...]
     result: Any = None
+    plan: str = ""
 
     def summary(self) -> str:
+        if self.result is None and not self.files:
+            return (f"{self.plan}\n" if self.plan else "") + (
+                f"dry run: the experiment file is valid; nothing written (a run would write "
+                f"to {self.out})")
         lines = [] if self.result is None else [self.result.summary()]
         lines.append(f"output folder: {self.out}")
         lines += [f"wrote {f}" for f in self.files]
@@ -70,16 +86,19 @@ def _environment(executor: Any) -> dict[str, Any]:
 
 def write_resolved_config(config: ExperimentConfig, out: str | Path, *,
                           executor: Any = None) -> tuple[Path, ...]:
-    """Write ``config.json``, ``config.toml`` and ``VERSION`` into ``out`` (created)."""
+    """Write ``config.json``, ``config.toml`` and ``VERSION`` into ``out`` (created), each
+    atomically."""
+    from ltlrl.experiments.files import write_text_atomic
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = _environment(executor)
     data = {"experiment": config.to_dict(), "environment": env}
     files = (out / "config.json", out / "config.toml", out / "VERSION")
-    files[0].write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    files[1].write_text(f"# ltlrl {env['ltlrl_version']}, {env['created']}\n"
-                        + config.to_toml(), encoding="utf-8")
-    files[2].write_text(env["ltlrl_version"] + "\n", encoding="utf-8")
+    write_text_atomic(files[0], json.dumps(data, indent=2) + "\n")
+    write_text_atomic(files[1], f"# ltlrl {env['ltlrl_version']}, {env['created']}\n"
+                      + config.to_toml())
+    write_text_atomic(files[2], env["ltlrl_version"] + "\n")
     return files
 
 
@@ -149,28 +168,64 @@ def make_variants(config: ExperimentConfig, product: Any) -> list:
     return variants
 
 
+def default_output_folder(config: ExperimentConfig) -> Path:
+    """``results/runs/<name>``: the output folder of a run without ``out``.
+
+    (Not ``results/<name>``: ``ltlrl reproduce chapter4`` writes ``results/chapter4``, and the
+    example experiment is named ``chapter4``.)"""
+    return Path("results") / "runs" / config.name
+
+
+def _check_not_own_input(config: ExperimentConfig, out: Path) -> None:
+    """Refuse an output folder in which the run would overwrite the file it reads."""
+    if config.path is None or config.path.name not in OUTPUT_FILES:
+        return
+    try:
+        same = config.path.resolve().parent == out.resolve()
+    except OSError:  # pragma: no cover - unresolvable paths cannot be the same
+        return
+    if same:
+        raise ExperimentConfigError(
+            f"{config.path}: Expected an output folder other than the one holding the "
+            f"experiment file, got {str(out)!r} (the run would overwrite "
+            f"{config.path.name} while reading it); pass another --out, e.g. "
+            f"--out {out}-repeat")
+
+
 def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path | None = None,
                    executor: Any = None, progress: bool = True,
                    dry_run: bool = False) -> RunOutput:
     """Run an experiment (an :class:`ExperimentConfig` or the path of its TOML file).
 
-    ``out`` defaults to ``results/<name>``.  ``executor`` is any specification accepted by
+    ``out`` defaults to :func:`default_output_folder` (``results/runs/<name>``); it is
+    checked before any work (an existing file, a path under a file, a folder without write
+    permission, or the folder holding the experiment file itself are refused).
+    ``executor`` is any specification accepted by
     :func:`ltlrl.experiments.sweep.resolve_executor` (default: a local process pool).  With
-    ``dry_run`` only the resolved configuration is written (after the world, the task, the
-    product and every variant's learner have been built, so that every error shows up
-    before any learning).  Writes ``results.json`` (the issue-4 schema of
-    :meth:`ltlrl.learners.ComparisonResult.to_dict`), ``learning_curves.png`` (thesis
-    Fig. 4.3) and ``summary.txt`` besides the configuration files.
+    ``dry_run`` nothing is written: the world, the task, the product and every variant's
+    learner are built (so that every error shows up before any learning) and the returned
+    :class:`RunOutput` has no files.  A run writes ``config.json`` / ``config.toml`` /
+    ``VERSION``, ``results.json`` (the issue-4 schema of
+    :meth:`ltlrl.learners.ComparisonResult.to_dict`), ``details.json``,
+    ``learning_curves.png`` (thesis Fig. 4.3) and ``summary.txt``, each atomically.
     """
+    from ltlrl.experiments.files import check_output_folder
+
     config = experiment if isinstance(experiment, ExperimentConfig) else load_experiment(
         experiment)
-    out = Path(out) if out is not None else Path("results") / config.name
+    out = Path(out) if out is not None else default_output_folder(config)
+    check_output_folder(out)
+    _check_not_own_input(config, out)
     compare = _comparison()
     setup = build_task(config)
     variants = make_variants(config, setup.product)
-    files = write_resolved_config(config, out, executor=executor)
     if dry_run:
-        return RunOutput(out, files, None)
+        plan = (f"{config.name}: {config.spec!r} ({config.semantics} semantics), Pmax = "
+                f"{setup.pmax:.4f}; variants {', '.join(config.variants)}; {config.runs} "
+                f"run{'s' if config.runs != 1 else ''} x {config.iterations} "
+                f"iteration{'s' if config.iterations != 1 else ''}, seed {config.seed}")
+        return RunOutput(out, (), None, plan)
+    files = write_resolved_config(config, out, executor=executor)
     from ltlrl.experiments.sweep import executor_scope
     from ltlrl.learners import TaskReward
 
@@ -189,10 +244,13 @@ def _save_result(result: Any, out: Path, *, title: str) -> tuple[Path, ...]:
     """``results.json`` (exactly the issue-4 schema, as ``ltlrl compare``), ``details.json``
     (the full comparison result), ``learning_curves.png`` and ``summary.txt``."""
     from ltlrl.experiments.comparison import results_schema
+    from ltlrl.experiments.files import atomic_path, write_text_atomic
 
-    results = out / "results.json"
-    results.write_text(json.dumps(results_schema(result), indent=1) + "\n", encoding="utf-8")
-    summary = out / "summary.txt"
-    summary.write_text(result.summary() + "\n", encoding="utf-8")
-    return (results, result.save_json(out / "details.json"),
-            result.plot(out / "learning_curves.png", title=title), summary)
+    results = write_text_atomic(out / "results.json",
+                                json.dumps(results_schema(result), indent=1) + "\n")
+    with atomic_path(out / "details.json") as tmp:
+        result.save_json(tmp)
+    with atomic_path(out / "learning_curves.png") as tmp:
+        result.plot(tmp, title=title)
+    summary = write_text_atomic(out / "summary.txt", result.summary() + "\n")
+    return (results, out / "details.json", out / "learning_curves.png", summary)

@@ -35,7 +35,7 @@ then raises :class:`SweepError`, which holds all results (``.results``) and the 
 Executor specifications (:func:`resolve_executor`, used by every ``--executor`` flag)
 --------------------------------------------------------------------------------------
 - ``None`` or ``"local"``: a process pool with one worker per usable CPU;
-- ``"local:N"`` or ``N``: a process pool with ``N`` workers;
+- ``"local:N"`` or ``N``: a process pool with ``N`` workers (at most one per job);
 - ``"threads"`` / ``"threads:N"``: a thread pool (for functions that release the GIL);
 - ``"serial"``: run in this process, one job after another (debugging);
 - ``"dask://HOST:PORT"``: the Dask scheduler at ``tcp://HOST:PORT``; ``"tcp://..."`` and
@@ -251,8 +251,10 @@ class SerialExecutor(Executor):
         future.set_running_or_notify_cancel()
         try:
             future.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # noqa: BLE001 - delivered through the future
+        except Exception as exc:  # noqa: BLE001 - delivered through the future
             future.set_exception(exc)
+        # KeyboardInterrupt / SystemExit propagate: Ctrl-C stops the sweep at once instead
+        # of being stored in this job's future while the remaining jobs run
         return future
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
@@ -351,7 +353,11 @@ def resolve_executor(spec: Any = None, *, n_jobs: int | None = None) -> Executor
     the client open.  Library functions that take ``executor=`` should use
     :func:`executor_scope`, which shuts down only what it created.
 
-    ``n_jobs`` (optional) caps the size of a default local pool at the number of jobs.
+    ``n_jobs`` (optional) caps the size of a local pool or thread pool at the number of
+    jobs (``"local:16"`` for 2 jobs starts 2 workers).
+
+    Process-pool workers ignore ``SIGINT``: after Ctrl-C the parent stops the pool (see
+    :func:`executor_scope`), and no worker prints a traceback of its own.
     """
     if isinstance(spec, Executor):
         return spec
@@ -373,9 +379,11 @@ def resolve_executor(spec: Any = None, *, n_jobs: int | None = None) -> Executor
     kind, _, count = norm.partition(":")
     if kind in ("local", "threads"):
         n = int(count) if count else available_cpus()
-        if not count and n_jobs is not None:
+        if n_jobs is not None:  # never more workers than jobs (local:16 for 2 jobs: 2)
             n = max(1, min(n, int(n_jobs)))
-        return ProcessPoolExecutor(n) if kind == "local" else ThreadPoolExecutor(n)
+        if kind == "threads":
+            return ThreadPoolExecutor(n)
+        return ProcessPoolExecutor(n, initializer=_worker_ignores_sigint)
     # A Dask scheduler address.
     distributed = _import_distributed(spec)
     address = "tcp://" + norm[len("dask://"):] if norm.lower().startswith("dask://") else norm
@@ -385,18 +393,51 @@ def resolve_executor(spec: Any = None, *, n_jobs: int | None = None) -> Executor
         raise DaskConnectionError(
             f"Could not reach the Dask scheduler at {address} (from executor {spec!r}): "
             f"{exc}") from exc
+    except (TypeError, ValueError) as exc:  # e.g. tls:// without a TLS configuration
+        hint = (" (a tls:// address needs Dask's TLS settings: distributed.comm.tls.ca-file, "
+                ".client.cert and .client.key in the Dask configuration)"
+                if address.lower().startswith("tls://") else "")
+        raise DaskConnectionError(
+            f"Could not connect to the Dask scheduler at {address} (from executor "
+            f"{spec!r}): {exc}{hint}") from exc
     return _DaskExecutor(client, owns_client=True)
+
+
+def _worker_ignores_sigint() -> None:
+    """Process-pool initializer: Ctrl-C reaches the whole process group; only the parent
+    handles it (it stops the pool), so the workers print no tracebacks of their own."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_pool_now(ex: Executor) -> None:
+    """Shut a pool down without waiting for its running jobs (after Ctrl-C): pending jobs
+    are cancelled and a process pool's workers are terminated."""
+    processes = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        try:
+            proc.terminate()
+        except Exception:  # noqa: BLE001 - already gone  # pragma: no cover
+            pass
 
 
 @contextmanager
 def executor_scope(spec: Any = None, *, n_jobs: int | None = None) -> Iterator[Executor]:
-    """Context manager: the executor for ``spec``, shut down on exit only if created here."""
+    """Context manager: the executor for ``spec``, shut down on exit only if created here.
+
+    On ``KeyboardInterrupt`` an executor created here is stopped at once: pending jobs are
+    cancelled and process-pool workers terminated (their running jobs are lost; jobs are
+    pure, so nothing else is)."""
     ex = resolve_executor(spec, n_jobs=n_jobs)
     created = ex is not spec and not (isinstance(ex, _DaskExecutor) and not ex._owns_client)
     try:
         yield ex
-    except BaseException:
-        if created:
+    except BaseException as exc:
+        if created and isinstance(exc, KeyboardInterrupt):
+            _stop_pool_now(ex)
+        elif created:
             ex.shutdown(wait=False, cancel_futures=True)
         else:
             _cancel_quietly(ex)
@@ -519,7 +560,8 @@ def _rerun_after_broken_pool(job: _Job, configs: list[Any], results: list[Any],
     context = getattr(ex, "_mp_context", None)
 
     def isolated(i: int) -> Any:
-        with ProcessPoolExecutor(1, mp_context=context) as pool:
+        with ProcessPoolExecutor(1, mp_context=context,
+                                 initializer=_worker_ignores_sigint) as pool:
             future = pool.submit(job, configs[i])
             try:
                 future.result()

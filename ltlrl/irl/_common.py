@@ -22,12 +22,24 @@ from ltlrl.learners._common import (Model, SeedLike, as_generator, check_count, 
                                     check_positive)
 from ltlrl.learners._common import check_gamma as _check_gamma
 
-__all__ = ["LOG_FLOOR", "Model", "SeedLike", "as_generator", "check_count", "check_gamma",
-           "check_mdp", "check_positive", "Features", "Demos", "pack_demos",
-           "discounted_counts", "check_responsibilities", "log_policy"]
+__all__ = ["LOG_FLOOR", "FEATURE_SCALE_LIMIT", "FeatureScaleWarning", "Model", "SeedLike",
+           "as_generator", "check_count", "check_gamma", "check_mdp", "check_positive",
+           "Features", "Demos", "pack_demos", "discounted_counts", "check_responsibilities",
+           "log_policy"]
 
 #: Probabilities below this are treated as 0 when taking logs of policies.
 LOG_FLOOR = 1e-300
+
+#: Largest feature magnitude ``max |phi(s, a)_k|`` the IRL optimisers are sized for. Their
+#: initial ``theta`` (``N(0, 0.01^2)``, ``N(0, prior_scale^2)``) and step sizes assume
+#: features of order 1: on the 15 x 15 expert grid with action indicators, MaxEnt IRL
+#: reaches the same log-likelihood (-2019.5) for features scaled by 1 to 100, but stops at
+#: -2.9e4 for a scale of 1e3 and -6.4e5 for 1e6 (the rewards swing by thousands per step).
+FEATURE_SCALE_LIMIT = 100.0
+
+
+class FeatureScaleWarning(UserWarning):
+    """Features far larger than order 1: the IRL results will be poor; normalise them."""
 
 # The MDP-shape validation (``check_mdp``: attributes, CSR shape ``(S*A, S)``, rows that are
 # distributions, the initial state), seeds and number checks are those of
@@ -51,6 +63,9 @@ class Features:
         S, A = model.n_states, model.n_actions
         self.n_states, self.n_actions = S, A
         if sp.issparse(features):
+            if features.dtype.kind not in "biuf":
+                raise ValueError(f"Expected real-valued sparse features, got dtype "
+                                 f"{features.dtype}")
             M = sp.csr_matrix(features, dtype=np.float64)
             if M.shape[0] == S * A:
                 kind = "state_action"
@@ -62,11 +77,7 @@ class Features:
             if M.data.size and not np.all(np.isfinite(M.data)):
                 raise ValueError("Expected finite features, got NaN or inf entries")
         else:
-            try:
-                F = np.asarray(features, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(f"Expected features as a numeric array of shape ({S}, {A}, d) or "
-                                 f"({S}, d), got {type(features).__name__}") from None
+            F = _real_array(features, S, A)
             if F.ndim == 3 and F.shape[:2] == (S, A):
                 kind, M = "state_action", F.reshape(S * A, F.shape[2])
             elif F.ndim == 2 and F.shape[0] == S:
@@ -84,6 +95,41 @@ class Features:
         self.kind = kind
         self.matrix = M
         self.dim = int(M.shape[1])
+
+    def max_abs(self) -> tuple[float, int, int]:
+        """``max |phi_k(s, a)|`` and the (row, feature) where it is reached (row ``s*A + a``
+        for state-action features, ``s`` for state features)."""
+        M = self.matrix
+        if sp.issparse(M):
+            coo = M.tocoo()
+            if not coo.nnz:
+                return 0.0, 0, 0
+            k = int(np.argmax(np.abs(coo.data)))
+            return float(abs(coo.data[k])), int(coo.row[k]), int(coo.col[k])
+        if not M.size:
+            return 0.0, 0, 0
+        row, col = np.unravel_index(int(np.argmax(np.abs(M))), M.shape)
+        return float(abs(M[row, col])), int(row), int(col)
+
+    def where(self, row: int) -> str:
+        """``"state s, action a"`` (or ``"state s"``) of a row of :attr:`matrix`."""
+        if self.kind == "state_action":
+            return f"state {row // self.n_actions}, action {row % self.n_actions}"
+        return f"state {row}"
+
+    def warn_if_badly_scaled(self, *, stacklevel: int = 3) -> None:
+        """A :class:`FeatureScaleWarning` when ``max |phi|`` exceeds
+        :data:`FEATURE_SCALE_LIMIT`, naming the value, where it occurs and a divisor."""
+        import warnings
+
+        big, row, col = self.max_abs()
+        if big > FEATURE_SCALE_LIMIT:
+            warnings.warn(
+                f"features reach |phi| = {big:.3g} (feature {col} at {self.where(row)}); the "
+                f"IRL optimisers are sized for features of order 1 (up to "
+                f"{FEATURE_SCALE_LIMIT:g}), and at this scale they stop far from the optimum "
+                f"(a much lower log-likelihood): normalise the features, e.g. divide them by "
+                f"{big:.3g}", FeatureScaleWarning, stacklevel=stacklevel)
 
     def reward(self, theta: np.ndarray) -> np.ndarray:
         """``r(s, a) = theta^T phi(s, a)`` as ``(S, A)``."""
@@ -117,6 +163,34 @@ class Features:
         if self.kind == "state":
             M = np.repeat(M, self.n_actions, axis=0)
         return M
+
+
+def _real_array(features: Any, S: int, A: int) -> np.ndarray:
+    """Dense features as float64, refusing what a silent conversion would get wrong: complex
+    numbers (the imaginary part would be dropped) and strings (``"1"`` would become 1.0)."""
+    expected = f"a numeric array of shape ({S}, {A}, d) or ({S}, d)"
+    try:
+        raw = np.asarray(features)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected features as {expected}, got {type(features).__name__}"
+                         ) from None
+    kind = raw.dtype.kind
+    if kind == "c":
+        raise ValueError(f"Expected real-valued features, got complex numbers (dtype "
+                         f"{raw.dtype}); pass the real part explicitly if that is meant")
+    if kind in "USV":
+        raise ValueError(f"Expected features as {expected}, got dtype {raw.dtype} "
+                         f"({'strings' if kind in 'US' else 'raw bytes'})")
+    try:
+        F = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):  # an object array of non-numbers or a ragged list
+        raise ValueError(f"Expected features as {expected}, got {type(features).__name__} "
+                         f"with dtype {raw.dtype} that is not numeric") from None
+    if kind == "O" and any(isinstance(x, (complex, np.complexfloating, str, bytes))
+                           for x in raw.ravel()[:1000]):
+        raise ValueError(f"Expected real-valued features, got complex numbers or strings in "
+                         f"an object array")
+    return F
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,12 @@ class ClusteringResult:
         log_likelihood: ``sum_i log sum_j Psi_j P(tau^i | theta_j)`` (transition
             probabilities included, start states conditioned on).
         history: ``{"n_clusters": [...], "log_likelihood": [...]}`` per iteration.
+        converged: whether the algorithm stopped by its convergence test rather than by
+            running out of iterations. :func:`bcirl`: the EM log-likelihood improved by less
+            than ``tol * |LL|`` before ``max_iter``. :func:`nonparametric_bcirl`: the hard
+            assignment stayed the same for ``patience`` sweeps before ``max_iter``, and the
+            final EM refinement then met the same tolerance within ``final_m_steps``
+            iterations (with ``final_m_steps=0`` only the first condition counts).
     """
 
     responsibilities: np.ndarray
@@ -62,6 +68,7 @@ class ClusteringResult:
     weights: np.ndarray
     log_likelihood: float
     history: dict[str, list[float]] = field(repr=False)
+    converged: bool = False
 
     @property
     def n_clusters(self) -> int:
@@ -146,6 +153,7 @@ def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
     L = prob.log_likelihoods(policies)
     bar = tqdm(range(max_iter), desc="BCIRL (EM)", disable=not progress, leave=False)
     ll = -np.inf
+    converged = False
     for _ in bar:
         with np.errstate(divide="ignore"):
             beta, ll = _posterior(np.log(psi), L)                     # E-step
@@ -156,6 +164,7 @@ def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
         if len(hist["log_likelihood"]) > 1:
             prev = hist["log_likelihood"][-2]
             if ll - prev <= tol * abs(prev):
+                converged = True
                 break
         psi = beta.mean(axis=0)                                       # Eq. 3.36
         for j in range(K):                                            # Eq. 3.25
@@ -172,7 +181,8 @@ def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
         hist["n_clusters"].append(K)
         hist["log_likelihood"].append(ll)
     return ClusteringResult(responsibilities=beta, labels=beta.argmax(axis=1), thetas=thetas,
-                            policies=policies, weights=psi, log_likelihood=ll, history=hist)
+                            policies=policies, weights=psi, log_likelihood=ll, history=hist,
+                            converged=converged)
 
 
 def _bootstrap(rng: np.random.Generator, post: np.ndarray, n_particles: int) -> np.ndarray:
@@ -249,7 +259,13 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     Returns:
         :class:`ClusteringResult`; ``history`` records the number of clusters and the
         log-likelihood ``sum_i log sum_j Psi_j P(tau^i|theta_j)`` after every sweep (it is not
-        monotone: the sampler may explore), and finally after the refinement.
+        monotone: the sampler may explore), and finally after the refinement; ``converged``
+        is True when the partition settled (``patience`` unchanged sweeps) before
+        ``max_iter`` and the refinement met ``tol`` (see :class:`ClusteringResult`).
+
+    Progress: with ``progress=True`` a tqdm bar advances once per sweep and shows the number
+    of clusters and the log-likelihood (a sweep over 10,000 demonstrations of the 15 x 15
+    grid takes about 3-6 s on one core); ``progress=False`` silences it.
     """
     prob = IRLProblem(mdp, features, demos, gamma=gamma, temperature=temperature,
                       horizon=horizon, terminal=terminal, vi_tol=vi_tol, warm_start=warm_start)
@@ -280,6 +296,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     hist: dict[str, list[float]] = {"n_clusters": [], "log_likelihood": []}
     labels_prev = None
     stable = 0
+    settled = False                           # the partition stopped changing (convergence)
     frozen = np.zeros(0, dtype=bool)
     age = np.zeros(0, dtype=np.int64)
     beta_seen = np.zeros((n, 0))
@@ -385,6 +402,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             stable = 0
         labels_prev = labels
         if sweep + 1 >= min_iter and stable >= patience:
+            settled = True
             break
     bar.close()
     if proposal == "split-merge" and thetas.shape[0] > 1:  # single-demonstration moves
@@ -415,6 +433,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     psi = beta.sum(axis=0) / n
     with np.errstate(divide="ignore"):
         post, ll = _posterior(np.log(psi), L)
+    refined = final_m_steps == 0
     for _ in range(final_m_steps):
         psi = post.mean(axis=0)
         for j in range(thetas.shape[0]):
@@ -428,6 +447,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         done = ll_new - ll <= tol * abs(ll)
         ll = ll_new
         if done:
+            refined = True
             break
     # drop clusters that lost all responsibility in the refinement
     keep = post.sum(axis=0) > 1e-9
@@ -440,7 +460,8 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         hist["n_clusters"].append(int(thetas.shape[0]))
         hist["log_likelihood"].append(ll)
     return ClusteringResult(responsibilities=post, labels=post.argmax(axis=1), thetas=thetas,
-                            policies=policies, weights=psi, log_likelihood=ll, history=hist)
+                            policies=policies, weights=psi, log_likelihood=ll, history=hist,
+                            converged=settled and refined)
 
 
 def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:

@@ -91,9 +91,16 @@ class IRLProblem:
         self.vi_tol = check_positive(vi_tol, "vi_tol")
         self.vi_max_iter = check_count(vi_max_iter, "vi_max_iter")
         self.features = Features(features, self.model)
+        self.features.warn_if_badly_scaled(stacklevel=4)
         self.demos = pack_demos(demos, self.model)
         S, A = self.model.n_states, self.model.n_actions
         self.terminal = terminal_mask(terminal, self.model)
+        if self.gamma >= 1.0 and not self.terminal.any():
+            raise ValueError(
+                "Expected gamma < 1 for a model without terminal states, got gamma = 1: soft "
+                "value iteration (Eqs. 3.1-3.3) then has no fixed point (the soft values grow "
+                "by the entropy at every sweep); pass gamma < 1, or terminal= the states "
+                "where episodes end")
         self.prop = Propagator(self.model, self.terminal if self.terminal.any() else None)
         self._terminal_arg = self.terminal if self.terminal.any() else None
         Cd = discounted_counts(self.demos, self.gamma, S * A, A)

@@ -133,20 +133,29 @@ def save_demonstrations(path: str | os.PathLike, demos: Sequence[Trajectory]) ->
 def load_demonstrations(path: str | os.PathLike) -> list[Trajectory]:
     """Read demonstrations written by :func:`save_demonstrations` (JSON Lines, no pickle).
 
-    Blank lines are skipped. Raises ValueError naming the file and line of malformed JSON, a
-    missing key or inconsistent lengths; FileNotFoundError if the file does not exist.
+    Blank lines are skipped. Raises ValueError naming the file and line of malformed JSON
+    (nested too deeply to read included), text that is not UTF-8, a missing key or
+    inconsistent lengths; FileNotFoundError if the file does not exist (IsADirectoryError
+    for a folder).
     """
     p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"Expected a demonstrations file (JSON Lines), got {str(p)!r} "
+                                f"(no such file)")
+    if p.is_dir():
+        raise IsADirectoryError(f"Expected a demonstrations file (JSON Lines), got {str(p)!r}, "
+                                f"which is a folder")
     out: list[Trajectory] = []
-    with p.open("r", encoding="utf-8") as fh:
-        for lineno, line in enumerate(fh, start=1):
+    with p.open("rb") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise ValueError(f"{p}:{lineno}: expected UTF-8 text, got {exc.reason} at "
+                                 f"column {exc.start + 1}") from None
             if not line.strip():
                 continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError as exc:
-                raise ValueError(f"{p}:{lineno}: expected a JSON object, got invalid JSON "
-                                 f"({exc.msg} at column {exc.colno})") from None
+            rec = _json_record(line, p, lineno)
             if not isinstance(rec, dict) or "states" not in rec or "actions" not in rec:
                 raise ValueError(f"{p}:{lineno}: expected an object with keys 'states' and "
                                  f"'actions', got {line.strip()[:80]!r}")
@@ -157,6 +166,18 @@ def load_demonstrations(path: str | os.PathLike) -> list[Trajectory]:
     if not out:
         raise ValueError(f"{p}: expected at least one demonstration, got an empty file")
     return out
+
+
+def _json_record(line: str, p: Path, lineno: int) -> Any:
+    """One JSON Lines record, or a ValueError naming the file and line."""
+    try:
+        return json.loads(line)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{p}:{lineno}: expected a JSON object, got invalid JSON "
+                         f"({exc.msg} at column {exc.colno})") from None
+    except RecursionError:
+        raise ValueError(f"{p}:{lineno}: expected a JSON object, got JSON nested too deeply "
+                         f"to read (brackets inside brackets thousands of levels deep)") from None
 
 
 def check_in_range(i: int, trajectory: Trajectory, n_states: int, n_actions: int, *,

@@ -181,10 +181,8 @@ class LabelledMDP:
             _readonly(arr)
 
         labs = _labels_tuple(labels, n_states)
-        extra = frozenset() if atoms is None else frozenset(atoms)
-        for atom in extra:
-            if not isinstance(atom, str) or not atom:
-                raise ValueError(f"Expected non-empty strings as atom names, got {atom!r}")
+        # as_atom_set refuses a bare string: atoms="ab" must not become {"a", "b"}
+        extra = frozenset() if atoms is None else as_atom_set(atoms, "atoms")
         all_atoms = frozenset().union(*labs) | extra
 
         if positions is not None:
@@ -305,28 +303,40 @@ class LabelledMDP:
         for s in range(S):
             try:
                 per_action = model[s]
-            except (KeyError, IndexError):
+            except (KeyError, IndexError, TypeError):
                 raise ValueError(f"Expected env.unwrapped.P[{s}] for every state s < {S}, "
                                  f"state {s} is missing") from None
             for a in range(A):
                 try:
                     outcomes = per_action[a]
-                except (KeyError, IndexError):
+                except (KeyError, IndexError, TypeError):
                     raise ValueError(f"Expected env.unwrapped.P[{s}][{a}] for every action "
                                      f"a < {A}, it is missing") from None
+                where = f"env.unwrapped.P[{s}][{a}]"
+                if isinstance(outcomes, (str, bytes)) or not isinstance(outcomes, Sequence):
+                    raise ValueError(f"Expected a list of (prob, next_state, reward, done) "
+                                     f"tuples in {where}, got {type(outcomes).__name__} "
+                                     f"{outcomes!r}")
                 if len(outcomes) == 0:
-                    raise ValueError(f"Expected at least one outcome in env.unwrapped.P[{s}][{a}], "
-                                     "got none")
+                    raise ValueError(f"Expected at least one outcome in {where}, got none")
                 for item in outcomes:
                     try:
                         prob, nxt, _reward, done = item[:4]
                     except (TypeError, ValueError):
                         raise ValueError(f"Expected (prob, next_state, reward, done) tuples in "
-                                         f"env.unwrapped.P[{s}][{a}], got {item!r}") from None
-                    nxt = _check_index(nxt, S, f"next state in env.unwrapped.P[{s}][{a}]")
+                                         f"{where}, got {item!r}") from None
+                    if isinstance(prob, (bool, np.bool_)) or not isinstance(
+                            prob, (int, float, np.integer, np.floating)):
+                        raise ValueError(f"Expected a probability (a number) first in each "
+                                         f"outcome of {where}, got {prob!r} in {item!r}")
+                    if not isinstance(done, (bool, np.bool_, int, np.integer)):
+                        raise ValueError(f"Expected done (a boolean) fourth in each outcome of "
+                                         f"{where}, got {done!r} in {item!r}")
+                    nxt = _check_index(nxt, S, f"next state in {where}")
+                    prob = float(prob)
                     rows.append(s * A + a)
                     cols.append(nxt)
-                    vals.append(float(prob))
+                    vals.append(prob)
                     if prob > 0:
                         if done:
                             done_into[nxt] = True

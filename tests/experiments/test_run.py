@@ -10,16 +10,20 @@ import pytest
 import ltlrl
 from ltlrl.cli import main
 from ltlrl.experiments.config import load_experiment
-from ltlrl.experiments.runner import build_task, run_experiment
+from ltlrl.experiments.runner import build_task, run_experiment, write_resolved_config
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
-def test_dry_run_writes_a_resolved_configuration_that_reloads_equal(tmp_path):
+def test_dry_run_writes_nothing_and_the_resolved_configuration_reloads_equal(tmp_path):
     out = tmp_path / "out"
     output = run_experiment(EXAMPLES / "chapter4.toml", out=out, dry_run=True,
                             executor="local:2")
-    assert {p.name for p in output.files} == {"config.json", "config.toml", "VERSION"}
+    assert output.files == () and not out.exists()  # "check the file only"
+    assert "Pmax = 0.9650" in output.summary() and "nothing written" in output.summary()
+    files = write_resolved_config(load_experiment(EXAMPLES / "chapter4.toml"), out,
+                                  executor="local:2")
+    assert {p.name for p in files} == {"config.json", "config.toml", "VERSION"}
     assert (out / "VERSION").read_text().strip() == ltlrl.__version__
     data = json.loads((out / "config.json").read_text())
     assert data["environment"]["ltlrl_version"] == ltlrl.__version__
@@ -49,7 +53,7 @@ def test_build_task_follows_the_reward_setting(tmp_path):
 def test_cli_dry_run_and_errors(tmp_path, capsys):
     assert main(["run", str(EXAMPLES / "chapter4.toml"), "--dry-run", "--out",
                  str(tmp_path / "o")]) == 0
-    assert "config.toml" in capsys.readouterr().out
+    assert "nothing written" in capsys.readouterr().out and not (tmp_path / "o").exists()
     bad = tmp_path / "bad.toml"
     bad.write_text("variants = ['a']\n[task]\nsemantics = 'finte'\n")
     assert main(["run", str(bad), "--dry-run"]) == 2
