@@ -1,6 +1,6 @@
 """Build a grid world from an ASCII map, compute Pmax and an optimal policy, and plot them.
 
-    python examples/02_gridworld_pmax.py [--map my_map.txt] [--spec "F key & F door & G !o"]
+    python examples/02_gridworld_pmax.py [--map examples/key_and_door.txt] [--spec "F(k & F d) & G !o"]
 
 Map legend (``GridWorld.from_ascii``): ``S`` start, ``.`` free, ``#`` obstacle (atom ``o``),
 a digit ``d`` is the region ``r<d>``, a lowercase letter is an atom of that name; the first
@@ -24,20 +24,19 @@ import numpy as np  # noqa: E402
 from ltlrl.envs import GridWorld, plot_gridworld  # noqa: E402
 from ltlrl.product import max_satisfaction  # noqa: E402
 
-MAP = """\
-S......#.......
-.......#.......
-..kk...#....dd.
-..kk........dd.
-.......#.......
-#####..#..#####
-"""
+#: The key-and-door map of docs/tutorial.md, shipped next to this script.
+MAP_FILE = Path(__file__).resolve().with_name("key_and_door.txt")
+MAP = MAP_FILE.read_text(encoding="utf-8")
 TASK = "F(k & F d) & G !o"   # fetch the key k, then reach the door d, never touch o
+#: Outline colours of the key and the door, apart from each other, from the obstacles' blue
+#: and from the heat map's blue-to-red scale.
+COLOURS = {"k": "#8e24aa", "d": "#00a651"}
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--map", default=None, help="ASCII map file (default: a built-in one)")
+    parser.add_argument("--map", default=None,
+                        help=f"ASCII map file (default: {MAP_FILE.name}, shipped here)")
     parser.add_argument("--spec", default=TASK)
     parser.add_argument("--slip", type=float, default=0.1)
     parser.add_argument("--out", default="examples_output/02")
@@ -67,12 +66,18 @@ def main(argv: list[str] | None = None) -> dict:
     values[product.mdp_state[here]] = sat.values[here]
     policy[product.mdp_state[here]] = np.where(sat.target[here], -1, sat.policy[here])
     png = out / "pmax.png"
-    plot_gridworld(grid, values=values, policy=policy, path=png, value_label="Pmax",
-                   title=f"{args.spec}: Pmax = {sat.probability:.3f} (finite traces), "
-                         f"automaton state {q0}")
+    fig = plot_gridworld(grid, values=values, policy=policy, value_label="Pmax",
+                         colours=COLOURS,
+                         title=f"{args.spec}: Pmax = {sat.probability:.3f} (finite traces), "
+                               f"automaton state {q0}")
+    ax = fig.axes[0]
+    ax.set_xlabel("x")
+    if ax.get_legend() is not None:  # below the x label
+        ax.get_legend().set_bbox_to_anchor((0.5, -0.2))
+    fig.savefig(png, dpi=100, bbox_inches="tight")
     print(f"wrote {png}")
     return {"grid": grid, "pmax": {k: v.probability for k, v in results.items()},
-            "results": results, "png": png}
+            "results": results, "png": png, "figure": fig}
 
 
 if __name__ == "__main__":

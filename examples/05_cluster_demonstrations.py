@@ -32,25 +32,27 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
 
-    rng = np.random.default_rng(args.seed)
+    # The same seeding as docs/tutorial.md (data and algorithm both from --seed), so that
+    # the defaults print what the tutorial says: 4 clusters, adjusted Rand index 1.000.
     mdp = experts.grid_mdp()                                # 15 x 15, slip 0.1
     features = experts.action_features(mdp.n_states)        # phi(s, a) = e_a, (S, A, 4)
-    data = experts.generate_demonstrations(seed=rng, n_per_expert=args.per_expert,
+    data = experts.generate_demonstrations(seed=args.seed, n_per_expert=args.per_expert,
                                            length=args.length)
     demos = [irl.Trajectory(s, a) for s, a in data.pairs()]
     print(f"{len(demos)} demonstrations of {args.length} steps from "
           f"{len(experts.EXPERT_POLICIES)} experts (labels hidden from the algorithm)")
 
     if args.algorithm == "parametric":
-        result = irl.bcirl(mdp, features, demos, gamma=experts.GAMMA, n_clusters=4, seed=rng,
-                           max_iter=args.max_iter, progress=not args.quiet)
+        result = irl.bcirl(mdp, features, demos, gamma=experts.GAMMA, n_clusters=4,
+                           seed=args.seed, max_iter=args.max_iter, progress=not args.quiet)
     else:
         result = irl.nonparametric_bcirl(mdp, features, demos, gamma=experts.GAMMA, alpha=3.0,
-                                         seed=rng, max_iter=args.max_iter,
+                                         seed=args.seed, max_iter=args.max_iter,
                                          progress=not args.quiet)
     labels = np.asarray(result.labels)
     ari = irl.adjusted_rand_index(data.expert, labels)
-    print(f"{args.algorithm}: {result.n_clusters} clusters, adjusted Rand index {ari:.3f}")
+    print(f"{args.algorithm}: {result.n_clusters} clusters, adjusted Rand index {ari:.3f}"
+          f"{'' if result.converged else ' (stopped by --max-iter, not converged)'}")
     for j in np.unique(labels):
         # the cluster's policy, averaged over the states its demonstrations visit
         visited = data.states[labels == j, :-1].ravel()

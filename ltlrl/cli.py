@@ -168,7 +168,7 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gamma", type=float, default=0.9,
                    help="discount factor in (0, 1) (default 0.9)")
     p.add_argument("--slip", type=float, default=0.1, help="slip probability (default 0.1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
     p.add_argument("--out", default=None, help="output folder for clusters.json, rewards.npz, "
                                                "policies.npz, responsibilities.png")
     p.add_argument("--proposal", choices=["prior", "split-merge"], default="split-merge",
@@ -211,7 +211,8 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                         "chapter 4)")
     p.add_argument("--out", default=None,
                    help="output folder (default results/<chapter>)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="root seed; every run derives its own from it (default 0)")
     p.add_argument("--executor", type=parse_executor_spec, default=None,
                    help="where the runs execute: local (default), local:N, threads[:N], "
                         "serial, or dask://HOST:PORT")

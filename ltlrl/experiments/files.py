@@ -4,7 +4,8 @@
 - :func:`check_output_folder` is called by every command **before any work**: an ``--out``
   that is an existing file, lies under a file, or cannot be written is reported at once
   (``FileExistsError`` / ``NotADirectoryError`` / ``PermissionError`` with a message naming
-  the path), not after minutes of training. It creates nothing.
+  the path), not after minutes of training. It leaves nothing behind (its write test is an
+  empty folder, removed at once).
 - :func:`write_text_atomic` and :func:`atomic_path` write a result file through a temporary
   file in the same folder and :func:`os.replace` it into place, so an interrupted command
   (Ctrl-C, a crash, a full disk) leaves either the previous file or the complete new one,
@@ -22,7 +23,7 @@ __all__ = ["check_output_folder", "write_text_atomic", "atomic_path"]
 
 
 def check_output_folder(out: str | os.PathLike, *, what: str = "output folder") -> Path:
-    """Check that ``out`` is, or can be created as, a writable folder; create nothing.
+    """Check that ``out`` is, or can be created as, a writable folder; leave nothing behind.
 
     Returns ``Path(out)``. Raises:
 
@@ -55,11 +56,26 @@ def check_output_folder(out: str | os.PathLike, *, what: str = "output folder") 
 
 
 def _check_writable(folder: Path, out: object, what: str) -> None:
+    """``PermissionError`` unless something can be created in ``folder``: ``os.access``
+    first, then (it says yes to root on file systems that refuse everybody, e.g. ``/sys``)
+    an empty folder made and removed at once."""
+    where = "" if Path(out).absolute() == folder.absolute() else ", where it would be created"
+    reason = None
     if not os.access(folder, os.W_OK | os.X_OK):
-        where = "" if Path(out).absolute() == folder.absolute() else f" (it would be created " \
-                                                                     f"in {folder})"
-        raise PermissionError(f"Expected a writable {what}, got {str(out)!r}: no permission to "
-                              f"write in {folder}{where}")
+        reason = "no permission to write"
+    else:
+        probe = folder / f".ltlrl-write-test-{os.getpid()}"
+        try:
+            probe.mkdir()
+        except FileExistsError:
+            pass
+        except OSError as exc:
+            reason = f"cannot write ({exc.strerror or exc})"
+        else:
+            probe.rmdir()
+    if reason is not None:
+        raise PermissionError(f"Expected a writable {what}, got {str(out)!r}: {reason} in "
+                              f"{folder}{where}")
 
 
 def _temporary(path: Path) -> Path:

@@ -174,6 +174,18 @@ def _state_title(automaton: Any, q: int, accepting: bool, rejecting: bool) -> st
 
 
 def _draw(grid, automaton, qs, values, policy, sat, spec, semantics, path: Path) -> Path:
+    """Write ``plan.png`` (atomically) from :func:`_plan_figure`."""
+    from ltlrl.experiments.files import atomic_path
+
+    fig = _plan_figure(grid, automaton, qs, values, policy, sat, spec, semantics)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, bbox_inches="tight")
+    return path
+
+
+def _plan_figure(grid, automaton, qs, values, policy, sat, spec, semantics):
+    """The figure of ``plan.png``: one panel per undecided automaton state (module
+    docstring), every panel on the same colour scale [0, 1]."""
     from matplotlib.figure import Figure
 
     prod = sat.product
@@ -209,11 +221,7 @@ def _draw(grid, automaton, qs, values, policy, sat, spec, semantics, path: Path)
     fig.subplots_adjust(top=0.97)
     fig.suptitle(f"{spec}\nPmax = {sat.probability:.6f} from the start, "
                  f"{SEMANTICS_TEXT[semantics]}{note}", fontsize=11, y=1.0, va="bottom")
-    from ltlrl.experiments.files import atomic_path
-
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, bbox_inches="tight")
-    return path
+    return fig
 
 
 #: Font sizes of the plan picture's tick labels and legend (plot_gridworld draws 7 pt).

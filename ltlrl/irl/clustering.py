@@ -56,9 +56,9 @@ class ClusteringResult:
         converged: whether the algorithm stopped by its convergence test rather than by
             running out of iterations. :func:`bcirl`: the EM log-likelihood improved by less
             than ``tol * |LL|`` before ``max_iter``. :func:`nonparametric_bcirl`: the hard
-            assignment stayed the same for ``patience`` sweeps before ``max_iter``, and the
-            final EM refinement then met the same tolerance within ``final_m_steps``
-            iterations (with ``final_m_steps=0`` only the first condition counts).
+            assignment of the sampler stayed the same for ``patience`` sweeps (after
+            ``min_iter``) before ``max_iter`` sweeps were used up (the final refinement of
+            at most ``final_m_steps`` EM iterations is a budget, not part of the test).
     """
 
     responsibilities: np.ndarray
@@ -261,7 +261,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         log-likelihood ``sum_i log sum_j Psi_j P(tau^i|theta_j)`` after every sweep (it is not
         monotone: the sampler may explore), and finally after the refinement; ``converged``
         is True when the partition settled (``patience`` unchanged sweeps) before
-        ``max_iter`` and the refinement met ``tol`` (see :class:`ClusteringResult`).
+        ``max_iter`` (see :class:`ClusteringResult`).
 
     Progress: with ``progress=True`` a tqdm bar advances once per sweep and shows the number
     of clusters and the log-likelihood (a sweep over 10,000 demonstrations of the 15 x 15
@@ -433,7 +433,6 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     psi = beta.sum(axis=0) / n
     with np.errstate(divide="ignore"):
         post, ll = _posterior(np.log(psi), L)
-    refined = final_m_steps == 0
     for _ in range(final_m_steps):
         psi = post.mean(axis=0)
         for j in range(thetas.shape[0]):
@@ -447,7 +446,6 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         done = ll_new - ll <= tol * abs(ll)
         ll = ll_new
         if done:
-            refined = True
             break
     # drop clusters that lost all responsibility in the refinement
     keep = post.sum(axis=0) > 1e-9
@@ -461,7 +459,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         hist["log_likelihood"].append(ll)
     return ClusteringResult(responsibilities=post, labels=post.argmax(axis=1), thetas=thetas,
                             policies=policies, weights=psi, log_likelihood=ll, history=hist,
-                            converged=settled and refined)
+                            converged=settled)
 
 
 def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
