@@ -408,6 +408,28 @@ def _quiet_broken_pipe() -> int:
     return EXIT_BROKEN_PIPE
 
 
+def _live_progress_bars() -> bool:
+    """Whether a tqdm bar is still open (its line has no newline yet)."""
+    tqdm_module = sys.modules.get("tqdm.std")
+    instances = getattr(getattr(tqdm_module, "tqdm", None), "_instances", None)
+    return bool(instances)
+
+
+def _exit_now_if_pool_threads_run(code: int) -> None:
+    """After Ctrl-C with ``--executor threads``: the pool's threads cannot be stopped and the
+    interpreter would wait for their jobs at exit, so leave at once (result files are
+    written atomically, so nothing half-written stays behind)."""
+    import os
+    import threading
+
+    busy = [t for t in threading.enumerate()
+            if t.is_alive() and not t.daemon and t.name.startswith("ThreadPoolExecutor-")]
+    if busy:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ltlrl`` console script; returns the exit code (module docstring:
     0 success, 2 bad input, 1 internal error, 130 interrupted, 141 broken pipe)."""
@@ -426,7 +448,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             import traceback
 
             traceback.print_exc()
-        print(f"\n{prefix}: interrupted", file=sys.stderr)
+        newline = "\n" if sys.stderr.isatty() or _live_progress_bars() else ""  # off the
+        # "^C" or the progress bar's line
+        print(f"{newline}{prefix}: interrupted", file=sys.stderr)
+        _exit_now_if_pool_threads_run(EXIT_INTERRUPTED)
         return EXIT_INTERRUPTED
     except Exception as exc:  # noqa: BLE001 - every error becomes one message
         if debug:

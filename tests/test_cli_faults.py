@@ -671,7 +671,7 @@ def test_example_05_prints_what_the_tutorial_says(capsys):
                 if ln.startswith("nonparametric:"))
     assert line == "nonparametric: 4 clusters, adjusted Rand index 1.000"
     assert out["result"].converged
-    assert line in TUTORIAL.read_text()
+    assert line in " ".join(TUTORIAL.read_text().split())
 
 
 def test_dry_run_writes_nothing_and_a_run_never_overwrites_its_own_input(tmp_path, capsys,
