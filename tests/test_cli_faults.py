@@ -736,3 +736,22 @@ def test_chapter4_summary_plurals_and_median_decimals():
     text = Chapter4Result(out=Path("."), data=data, files=(), runs={}).summary()
     assert "1 run x 2 iterations x 10 episodes" in text
     assert "first success median 23.5 (1 run)" in text
+
+
+def test_unreadable_maps_and_experiment_files_are_named(tmp_path, capsys):
+    binary = tmp_path / "map.bin"
+    binary.write_bytes(b"\xff\xfeS..\n")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    assert main(["plan", "--map", str(binary)]) == 2
+    assert "map.bin: Expected an ASCII map (UTF-8 text)" in _one_error_line(
+        capsys.readouterr().err, "plan")
+    assert main(["plan", "--map", str(folder)]) == 2
+    assert "(a folder)" in _one_error_line(capsys.readouterr().err, "plan")
+    assert main(["run", str(folder)]) == 2
+    assert "Expected an experiment TOML file" in _one_error_line(capsys.readouterr().err, "run")
+    exp = tmp_path / "e.toml"
+    exp.write_text('variants = ["shaped"]\n[world]\nmap = "map.bin"\n')
+    assert main(["run", str(exp), "--dry-run"]) == 2
+    assert "[world] map: Expected an ASCII map (UTF-8 text)" in _one_error_line(
+        capsys.readouterr().err, "run")

@@ -198,8 +198,10 @@ def load_experiment(path: str | Path) -> ExperimentConfig:
     the file's folder)."""
     path = Path(path)
     if not path.is_file():
+        what = ("a folder" if path.is_dir() else "not a regular file" if path.exists()
+                else "no such file")
         raise FileNotFoundError(f"Expected an experiment TOML file, got {str(path)!r} "
-                                f"(no such file)")
+                                f"({what})")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -305,10 +307,17 @@ def _parse_world(data: Mapping[str, Any], v: _Validator, base: Path) -> WorldCon
         rel = v.string(data, "map", "world")
         map_path = (base / rel).resolve()
         if not map_path.is_file():
+            what = "a folder" if map_path.is_dir() else (
+                "not a regular file" if map_path.exists() else "which does not exist")
             raise ExperimentConfigError(
                 f"{v.where}: [world] map: Expected an ASCII map file, got {rel!r} "
-                f"(resolved to {map_path}, which does not exist)")
-        text = map_path.read_text(encoding="utf-8")
+                f"(resolved to {map_path}, {what})")
+        try:
+            text = map_path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ExperimentConfigError(
+                f"{v.where}: [world] map: Expected an ASCII map (UTF-8 text) in {map_path}, "
+                f"got {exc.reason} at byte {exc.start}") from None
         source = str(map_path)
     elif "ascii" in data:
         text = v.string(data, "ascii", "world")

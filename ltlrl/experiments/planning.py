@@ -82,11 +82,16 @@ def load_map(map_source: str | Path) -> str:
     name = str(map_source)
     path = Path(map_source)
     if path.is_file():
-        return path.read_text(encoding="utf-8")
+        try:
+            return path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{path}: Expected an ASCII map (UTF-8 text), got {exc.reason} "
+                             f"at byte {exc.start}") from None
     if name in BUILTIN_MAPS:
         return BUILTIN_MAPS[name]
+    what = "a folder" if path.is_dir() else "no such file"
     raise FileNotFoundError(f"Expected a map file or one of {sorted(BUILTIN_MAPS)}, got {name!r} "
-                            "(no such file)")
+                            f"({what})")
 
 
 def _grid_rows(arr: np.ndarray, grid: GridWorld) -> list:
