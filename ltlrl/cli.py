@@ -392,6 +392,8 @@ def _message(exc: BaseException) -> str:
         if exc.filename2 is not None:
             text += f" ({exc.filename2})"
         return text
+    if isinstance(exc, OSError) and exc.strerror:  # "[Errno 28] No space left on device"
+        return exc.strerror
     text = str(exc).strip()
     return text or type(exc).__name__
 
