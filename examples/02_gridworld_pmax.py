@@ -1,6 +1,6 @@
 """Build a grid world from an ASCII map, compute Pmax and an optimal policy, and plot them.
 
-    python examples/02_gridworld_pmax.py [--map examples/key_and_door.txt] [--spec "F(k & F d) & G !o"]
+    python examples/02_gridworld_pmax.py [--map examples/key_and_door.txt] [--spec "F(k & F d)"]
 
 Map legend (``GridWorld.from_ascii``): ``S`` start, ``.`` free, ``#`` obstacle (atom ``o``),
 a digit ``d`` is the region ``r<d>``, a lowercase letter is an atom of that name; the first
