@@ -191,7 +191,8 @@ def test_ctrl_c_during_a_run_is_one_line_exit_130_and_leaves_no_partial_file(tmp
     try:
         os.set_blocking(proc.stderr.fileno(), False)
         while b"compare" not in err:  # the runs' progress bar: training has started
-            assert proc.poll() is None and time.monotonic() < deadline, err
+            assert proc.poll() is None and time.monotonic() < deadline, (
+                proc.returncode, err + (proc.stderr.read() or b""))
             time.sleep(0.05)
             err += proc.stderr.read() or b""
         time.sleep(0.5)
@@ -208,9 +209,9 @@ def test_ctrl_c_during_a_run_is_one_line_exit_130_and_leaves_no_partial_file(tmp
     assert proc.returncode == 130, full
     lines = [ln for ln in re.split(r"[\r\n]", full) if ln.strip() and "compare" not in ln]
     assert lines == ["ltlrl run: interrupted"], full
-    assert stopped < 10  # at once, not after the remaining runs
+    assert stopped < 10, (stopped, full)  # at once, not after the remaining runs
     assert not (out / "results.json").exists()
-    assert not [p.name for p in out.iterdir() if ".tmp" in p.name]
+    assert not [p.name for p in out.iterdir() if ".tmp" in p.name], list(out.iterdir())
 
 
 def test_result_files_are_written_atomically(tmp_path):

@@ -383,7 +383,7 @@ def resolve_executor(spec: Any = None, *, n_jobs: int | None = None) -> Executor
             n = max(1, min(n, int(n_jobs)))
         if kind == "threads":
             return ThreadPoolExecutor(n)
-        return ProcessPoolExecutor(n, initializer=_worker_ignores_sigint)
+        return _process_pool(n)
     # A Dask scheduler address.
     distributed = _import_distributed(spec)
     address = "tcp://" + norm[len("dask://"):] if norm.lower().startswith("dask://") else norm
@@ -403,6 +403,20 @@ def resolve_executor(spec: Any = None, *, n_jobs: int | None = None) -> Executor
     return _DaskExecutor(client, owns_client=True)
 
 
+def _process_pool(n: int, **kwargs: Any) -> ProcessPoolExecutor:
+    """A process pool whose workers ignore SIGINT (:func:`_worker_ignores_sigint`).
+
+    Its call queue also ignores a broken pipe: after Ctrl-C the workers are terminated
+    (:func:`_stop_pool_now`) and the pool's feeder thread may still be sending the "stop"
+    sentinels to them; without this it would print a ``BrokenPipeError`` traceback while the
+    interpreter exits (the pool is marked broken either way)."""
+    pool = ProcessPoolExecutor(n, initializer=_worker_ignores_sigint, **kwargs)
+    queue = getattr(pool, "_call_queue", None)
+    if queue is not None and hasattr(queue, "_ignore_epipe"):
+        queue._ignore_epipe = True  # read when its feeder thread starts (first submit)
+    return pool
+
+
 def _worker_ignores_sigint() -> None:
     """Process-pool initializer: Ctrl-C reaches the whole process group; only the parent
     handles it (it stops the pool), so the workers print no tracebacks of their own."""
@@ -415,12 +429,13 @@ def _stop_pool_now(ex: Executor) -> None:
     """Shut a pool down without waiting for its running jobs (after Ctrl-C): pending jobs
     are cancelled and a process pool's workers are terminated."""
     processes = list((getattr(ex, "_processes", None) or {}).values())
-    ex.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
+    for proc in processes:  # first stop the workers (reaped, so no longer "alive"), ...
         try:
             proc.terminate()
+            proc.join(timeout=5)
         except Exception:  # noqa: BLE001 - already gone  # pragma: no cover
             pass
+    ex.shutdown(wait=False, cancel_futures=True)  # ... then the pool: nothing is sent to them
 
 
 @contextmanager
@@ -560,8 +575,7 @@ def _rerun_after_broken_pool(job: _Job, configs: list[Any], results: list[Any],
     context = getattr(ex, "_mp_context", None)
 
     def isolated(i: int) -> Any:
-        with ProcessPoolExecutor(1, mp_context=context,
-                                 initializer=_worker_ignores_sigint) as pool:
+        with _process_pool(1, mp_context=context) as pool:
             future = pool.submit(job, configs[i])
             try:
                 future.result()
