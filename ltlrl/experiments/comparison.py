@@ -327,9 +327,11 @@ def run_comparison(map_source: Any = None, spec: str | None = None, *, runs: int
     from ltlrl.learners.compare import compare
 
     t0 = time.perf_counter()
-    from ltlrl.learners.episode_settings import episode_settings
+    from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
     from ltlrl.product import max_satisfaction
 
+    if out is not None:
+        out = check_output_folder(out)  # before any work
     vs = make_variants(variants, preset=preset)
     setup = build_task(map_source, spec, violation=violation, slip=slip)
     reward = TaskReward(accept=float(accept), violation=violation,
@@ -352,13 +354,16 @@ def run_comparison(map_source: Any = None, spec: str | None = None, *, runs: int
                          backend=getattr(setup.automaton, "backend", None))
     files: list[Path] = []
     if out is not None:
-        out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         p = out / "results.json"
-        p.write_text(json.dumps(results_schema(result), indent=1) + "\n", encoding="utf-8")
+        write_text_atomic(p, json.dumps(results_schema(result), indent=1) + "\n")
         files.append(p)
-        files.append(result.save_json(out / "details.json"))
-        files.append(result.plot(out / "learning_curves.png",
-                                 title=f"{setup.spec}  [violation: {violation}]"))
+        d = out / "details.json"
+        write_text_atomic(d, json.dumps(result.to_dict(), indent=1))
+        files.append(d)
+        png = out / "learning_curves.png"
+        with atomic_path(png) as tmp:
+            result.plot(tmp, title=f"{setup.spec}  [violation: {violation}]")
+        files.append(png)
     return ComparisonRun(result=result, setup=setup, files=tuple(files),
                          seconds=time.perf_counter() - t0)

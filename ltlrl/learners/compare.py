@@ -611,9 +611,18 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
         raise ValueError(f"Expected a TaskReward, got {type(reward).__name__}")
     model = _product_arrays(product)
     fail = model.rejecting | model.violating
+    start = int(model.initial)
+    if model.accepting[start] or fail[start]:
+        raise ValueError("Expected a task not yet decided at the start, got one that is "
+                         + ("already satisfied" if model.accepting[start] else "already violated")
+                         + " in the initial product state (every episode ends at once): "
+                           "nothing to learn")
     if pmax is None:
         pmax = float(max_reachability_probability(model, model.accepting,
                                                   avoid=fail)[0][int(model.initial)])
+    if pmax <= 0.0:
+        raise ValueError("Expected a task that can be satisfied, got Pmax = 0 (no policy ever "
+                         "reaches acceptance without a violation): nothing to learn")
     eval_every = check_count(eval_every, "eval_every", minimum=0)
     jobs = []
     for v in variants:

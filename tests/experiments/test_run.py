@@ -109,14 +109,16 @@ def test_tiny_run_writes_results_and_does_not_depend_on_the_executor(tmp_path):
 
 
 def test_run_and_compare_are_the_same_machinery(tmp_path):
-    """An experiment file with the compare defaults gives what ``ltlrl compare`` gives."""
+    """An experiment file with the default learner settings gives what ``ltlrl compare
+    --preset thesis`` gives (experiment files spell out the thesis's actor-critic settings;
+    the "ltlrl" preset of ``ltlrl compare`` derives its settings from the product)."""
     from ltlrl.experiments.comparison import run_comparison
 
     path = tmp_path / "same.toml"
     path.write_text("runs = 2\niterations = 3\nseed = 9\nvariants = ['shaped', 'unshaped']\n")
     run_experiment(path, out=tmp_path / "run", executor="serial", progress=False)
     run_comparison(runs=2, iterations=3, seed=9, out=tmp_path / "cmp", executor="serial",
-                   progress=False)
+                   progress=False, preset="thesis")
     assert (json.loads((tmp_path / "run" / "results.json").read_text())
             == json.loads((tmp_path / "cmp" / "results.json").read_text()))
 
