@@ -124,6 +124,17 @@ def _finish(cells: np.ndarray, rng: np.random.Generator, regions: int, region_si
     return GridWorld(w, h, labels=labels, start=(sx, sy), slip=slip, walls=walls)
 
 
+def _scatter_obstacles(cells: np.ndarray, fraction: float, rng: np.random.Generator) -> None:
+    """Turn a random ``fraction`` of the free cells of ``cells`` into obstacle cells."""
+    if fraction <= 0:
+        return
+    free = np.argwhere(cells == _FREE)
+    k = int(round(fraction * len(free)))
+    if k:
+        pick = free[rng.choice(len(free), size=k, replace=False)]
+        cells[pick[:, 0], pick[:, 1]] = _OBST
+
+
 def open_field(width: int, height: int, *, density: float = 0.1, regions: int = 3,
                region_size: int = 2, hazards: int = 0, slip: float = 0.1,
                seed: Any = None) -> GridWorld:
@@ -177,11 +188,7 @@ def maze(width: int, height: int, *, walls: str = "wall", loops: float = 0.1,
         k = int(round(loops * len(inner)))
         for i in rng.choice(len(inner), size=k, replace=False) if k else ():
             cells[inner[i]] = _FREE
-    if obstacles > 0:
-        free = np.argwhere(cells == _FREE)
-        k = int(round(obstacles * len(free)))
-        for r, c in free[rng.choice(len(free), size=k, replace=False)] if k else ():
-            cells[r, c] = _OBST
+    _scatter_obstacles(cells, obstacles, rng)
     return _finish(cells, rng, regions, region_size, hazards, slip)
 
 
@@ -212,11 +219,7 @@ def rooms(width: int, height: int, *, rooms: int = 2, walls: str = "obstacle",
             lo, hi = edges_r[i], edges_r[i + 1] - 2
             y = int(rng.integers(lo, max(lo + 1, hi - door + 2)))
             cells[y:y + door, c] = _FREE
-    if obstacles > 0:
-        free = np.argwhere(cells == _FREE)
-        k = int(round(obstacles * len(free)))
-        for r, c in free[rng.choice(len(free), size=k, replace=False)] if k else ():
-            cells[r, c] = _OBST
+    _scatter_obstacles(cells, obstacles, rng)
     return _finish(cells, rng, regions, region_size, hazards, slip)
 
 
