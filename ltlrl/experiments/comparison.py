@@ -100,7 +100,7 @@ QL_HYPERPARAMETERS = {"gamma": 0.95, "alpha": 0.5, "epsilon": 0.1, "rollouts": 1
 #: advantage scale derived from the product (``"auto"``, see
 #: :mod:`ltlrl.learners.episode_settings`). Chosen on the suite's tuning seeds
 #: (docs/shaping_suite.md).
-LTLRL_AC_HYPERPARAMETERS = {"gamma": "auto", "alpha": 0.5, "beta": 0.001, "rollouts": 10,
+LTLRL_AC_HYPERPARAMETERS = {"gamma": "auto", "alpha": 0.5, "beta": 0.0003, "rollouts": 10,
                             "horizon": "auto", "critic": "action", "advantage_scale": "auto"}
 #: Q-learning with the derived discount and horizon (preset ``"ltlrl"``).
 LTLRL_QL_HYPERPARAMETERS = {"gamma": "auto", "alpha": 0.5, "epsilon": 0.1, "rollouts": 10,

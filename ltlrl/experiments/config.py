@@ -398,21 +398,11 @@ def _parse_variants(data: Mapping[str, Any], v: _Validator,
 
 
 def _hyperparameters() -> dict[str, set[str]]:
-    """The hyperparameter names ``ltlrl.learners.Variant`` accepts, per learner."""
-    import importlib
-    import inspect
+    """The hyperparameter names each registered learner accepts
+    (:data:`ltlrl.learners.registry.LEARNER_REGISTRY`)."""
+    from ltlrl.learners.registry import LEARNER_REGISTRY
 
-    from ltlrl.learners import LEARNERS, QLearning, reinforce
-    from ltlrl.learners.actor_critic import ActorCritic
-
-    table = getattr(importlib.import_module("ltlrl.learners.compare"), "_HYPER", None)
-    if table is not None:
-        return {k: set(v) for k, v in table.items()}
-    # Fallback: the tunable keyword arguments of each learner.
-    tunable = {"gamma", "alpha", "beta", "epsilon", "rollouts", "horizon", "baseline"}
-    targets = {"actor_critic": ActorCritic.__init__, "q_learning": QLearning.__init__,
-               "reinforce": reinforce}
-    return {k: tunable & set(inspect.signature(targets[k]).parameters) for k in LEARNERS}
+    return {name: set(spec.hyperparameters) for name, spec in LEARNER_REGISTRY.items()}
 
 
 def _check_shared_learner_keys(learner: Mapping[str, Any], v: _Validator) -> None:
@@ -428,20 +418,12 @@ def _check_shared_learner_keys(learner: Mapping[str, Any], v: _Validator) -> Non
 
 
 def _learner_defaults(learner: str) -> tuple[set[str], dict[str, Any]]:
-    """The hyperparameters ``learner`` takes and their default values (read from the
-    learner's signature, so that the resolved configuration spells out every value)."""
-    import inspect
+    """The hyperparameters ``learner`` takes and their default values (from the registry's
+    signature of the learner, so that the resolved configuration spells out every value)."""
+    from ltlrl.learners.registry import learner_spec
 
-    from ltlrl.learners import QLearning, reinforce
-    from ltlrl.learners.actor_critic import ActorCritic
-
-    target = {"actor_critic": ActorCritic.__init__, "q_learning": QLearning.__init__,
-              "reinforce": reinforce}[learner]
-    allowed = _hyperparameters()[learner]
-    defaults = {k: p.default for k, p in inspect.signature(target).parameters.items()
-                if k in allowed and p.default is not inspect.Parameter.empty}
-    defaults.setdefault("gamma", 0.95)  # compare's default for every learner
-    return allowed, defaults
+    spec = learner_spec(learner)
+    return set(spec.hyperparameters), spec.defaults()
 
 
 def _complete_variant(name: str, own: Mapping[str, Any], learner_defaults: Mapping[str, Any],
@@ -451,8 +433,9 @@ def _complete_variant(name: str, own: Mapping[str, Any], learner_defaults: Mappi
     Keys of ``[learner]`` that this variant's learner does not take (e.g. ``epsilon`` for an
     actor-critic) are left out for it; unknown keys in its own table are an error.
     """
-    from ltlrl.learners import LEARNERS
+    from ltlrl.learners.registry import learner_names, learner_spec
 
+    LEARNERS = learner_names()
     section = f"variants.{name}"
     preset = VARIANT_PRESETS.get(name, {})
     learner = own.get("learner", learner_defaults.get("learner", preset.get("learner",
@@ -468,7 +451,8 @@ def _complete_variant(name: str, own: Mapping[str, Any], learner_defaults: Mappi
             where = section if key in own else "learner"
             v.fail(where, key, " or ".join(f'"{x}"' for x in _STATE_VALUES), value)
         out[key] = value
-    if learner == "reinforce" and out["critic_init"] != "zero":
+    if learner in LEARNERS and not learner_spec(learner).takes_critic \
+            and out["critic_init"] != "zero":
         where = section if "critic_init" in own else "learner"
         v.fail(where, "critic_init", '"zero" for learner "reinforce" (it has no critic)',
                out["critic_init"])

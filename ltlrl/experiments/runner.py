@@ -137,8 +137,10 @@ def make_variants(config: ExperimentConfig, product: Any) -> list:
     its learner once on ``product`` (so that a bad hyperparameter value is reported with the
     file and the variant before any run starts)."""
     from ltlrl.experiments.comparison import product_critic, thesis_critic
-    from ltlrl.learners import QLearning, TaskReward, Variant, reinforce
-    from ltlrl.learners.actor_critic import ActorCritic
+    import numpy as np
+
+    from ltlrl.learners import TaskReward, Variant
+    from ltlrl.learners.registry import learner_spec
 
     # The same critic functions as ``ltlrl compare``: a variant of an experiment file and the
     # variant of the same name of ``ltlrl compare`` give the same runs from the same seeds.
@@ -156,12 +158,9 @@ def make_variants(config: ExperimentConfig, product: Any) -> list:
             variant = Variant(name=name, learner=learner, critic_init=values[critic],
                               potential=values[potential], reward=reward,
                               hyperparameters=params)
-            if learner == "actor_critic":
-                ActorCritic(product, reward, seed=0, **params)
-            elif learner == "q_learning":
-                QLearning(product, reward, seed=0, **params)
-            else:
-                reinforce(product, reward, iterations=0, seed=0, progress=False, **params)
+            agent = learner_spec(learner).build(product, reward, None, None,
+                                                np.random.default_rng(0), params)
+            agent.train(0, progress=False)  # validates every value before any run
         except (ValueError, TypeError) as exc:
             raise ExperimentConfigError(f"{where}: [variants.{name}]: {exc}") from None
         variants.append(variant)

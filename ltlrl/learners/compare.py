@@ -34,23 +34,16 @@ import scipy.sparse as sp
 from tqdm.auto import tqdm
 
 from ltlrl.learners._common import check_count, check_mdp
-from ltlrl.learners.actor_critic import ActorCritic
 from ltlrl.learners.dp import max_reachability_probability, reachability_probability
 from ltlrl.learners.episode_settings import AUTO, episode_settings
-from ltlrl.learners.policy_gradient import reinforce
-from ltlrl.learners.q_learning import QLearning
+from ltlrl.learners.registry import learner_names, learner_spec
 from ltlrl.learners.reward import TaskReward
 
 __all__ = ["Variant", "VariantResult", "ComparisonResult", "compare", "LEARNERS"]
 
-LEARNERS = ("actor_critic", "q_learning", "reinforce")
-
-_HYPER = {
-    "actor_critic": {"gamma", "alpha", "beta", "rollouts", "horizon", "critic_update", "critic",
-                     "advantage_scale"},
-    "q_learning": {"gamma", "alpha", "epsilon", "rollouts", "horizon"},
-    "reinforce": {"gamma", "alpha", "beta", "rollouts", "horizon", "baseline"},
-}
+#: The built-in learners (:data:`ltlrl.learners.registry.LEARNER_REGISTRY` holds every
+#: registered one, with its hyperparameters).
+LEARNERS = learner_names()
 
 #: A critic initialisation / potential: an ``(S,)`` array, a method name of
 #: :func:`ltlrl.shaping.critic_init` (``"thesis"``, ``"product"``), ``"zero"``, or a callable
@@ -92,20 +85,21 @@ class Variant:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ValueError(f"Expected a non-empty string as variant name, got {self.name!r}")
-        if self.learner not in LEARNERS:
-            raise ValueError(f"Expected learner in {LEARNERS} for variant {self.name!r}, "
-                             f"got {self.learner!r}")
-        unknown = sorted(set(self.hyperparameters) - _HYPER[self.learner])
+        if self.learner not in learner_names():
+            raise ValueError(f"Expected learner in {learner_names()} for variant "
+                             f"{self.name!r}, got {self.learner!r}")
+        spec = learner_spec(self.learner)
+        unknown = sorted(set(self.hyperparameters) - spec.hyperparameters)
         if unknown:
             raise ValueError(f"Expected hyperparameters of {self.learner} among "
-                             f"{sorted(_HYPER[self.learner])} for variant {self.name!r}, "
+                             f"{sorted(spec.hyperparameters)} for variant {self.name!r}, "
                              f"got {unknown}")
         if self.reward is not None and not isinstance(self.reward, TaskReward):
             raise ValueError(f"Expected a TaskReward or None as reward of variant {self.name!r}, "
                              f"got {type(self.reward).__name__}")
-        if self.learner == "reinforce" and self.critic_init is not None:
-            raise ValueError(f"Expected no critic_init for the reinforce variant {self.name!r} "
-                             "(REINFORCE has no critic)")
+        if not spec.takes_critic and self.critic_init is not None:
+            raise ValueError(f"Expected no critic_init for the {self.learner} variant "
+                             f"{self.name!r} ({self.learner} has no critic)")
 
     @property
     def gamma(self) -> float:
@@ -215,12 +209,8 @@ def bounded_success_probability(model: _ProductArrays, policy: np.ndarray,
 
 
 def _policy_of(agent: Any) -> np.ndarray:
-    pi = agent.policy
-    if pi.ndim == 1:  # greedy actions
-        out = np.zeros((pi.shape[0], agent.task.model.n_actions))
-        out[np.arange(pi.shape[0]), pi] = 1.0
-        return out
-    return pi
+    """The agent's current policy as ``(S, A)`` probabilities."""
+    return np.asarray(agent.policy, dtype=np.float64)
 
 
 def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
@@ -235,31 +225,21 @@ def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
     horizon = int(hyper.get("horizon", 100))
     curve: list[float] = []
     at: list[int] = []
-    if learner == "reinforce":
-        hist = reinforce(model, reward, iterations=iterations, seed=rng, progress=False,
-                         **{"gamma": 0.95, **hyper})
-    else:
-        if learner == "actor_critic":
-            agent = ActorCritic(model, reward, critic_init=critic, potential=potential,
-                                seed=rng, **hyper)
-        else:
-            q_init = (None if critic is None
-                      else np.repeat(critic[:, None], model.n_actions, axis=1))
-            agent = QLearning(model, reward, q_init=q_init, potential=potential, seed=rng,
-                              **hyper)
-        if eval_every > 0:
+    spec = learner_spec(learner)
+    agent = spec.build(model, reward, critic, potential, rng, hyper)
+    if eval_every > 0 and spec.incremental:
+        curve.append(bounded_success_probability(model, _policy_of(agent), horizon))
+        at.append(0)
+        done = 0
+        while done < iterations:
+            k = min(eval_every, iterations - done)
+            agent.train(k, progress=False)
+            done += k
             curve.append(bounded_success_probability(model, _policy_of(agent), horizon))
-            at.append(0)
-            done = 0
-            while done < iterations:
-                k = min(eval_every, iterations - done)
-                agent.train(k, progress=False)
-                done += k
-                curve.append(bounded_success_probability(model, _policy_of(agent), horizon))
-                at.append(done)
-            hist = agent.history()
-        else:
-            hist = agent.train(iterations, progress=False)
+            at.append(done)
+        hist = agent.history()
+    else:
+        hist = agent.train(iterations, progress=False)
     fail = model.rejecting | model.violating
     init = int(model.initial)
     p = reachability_probability(model, hist.policy, model.accepting, avoid=fail)[init]
