@@ -6,16 +6,19 @@ Public API::
     translate(spec, *, semantics="infinite" | "finite", backend="auto" | "spot" | "builtin")
         -> Automaton
     Automaton (deterministic, complete, state-based acceptance "buchi" | "parity" | "finite")
-    LTLSyntaxError, UnsupportedFormulaError, BackendNotAvailableError
+    LTLSyntaxError, UnsupportedFormulaError, BackendNotAvailableError, SpotError (ValueErrors
+    and an ImportError), LargeAutomatonWarning (a UserWarning)
 
 See docs/ltl.md for the two readings (infinite words vs finite traces).
 """
 
 from .automaton import Automaton
-from .errors import BackendNotAvailableError, LTLSyntaxError, UnsupportedFormulaError
+from .errors import (BackendNotAvailableError, LargeAutomatonWarning, LTLSyntaxError, SpotError,
+                     UnsupportedFormulaError)
 from .formula import Formula
 from .parser import parse
 from .translate import translate
 
 __all__ = ["parse", "Formula", "translate", "Automaton", "LTLSyntaxError",
-           "UnsupportedFormulaError", "BackendNotAvailableError"]
+           "UnsupportedFormulaError", "BackendNotAvailableError", "SpotError",
+           "LargeAutomatonWarning"]

@@ -6,7 +6,8 @@ as one message without a traceback.
 
 from __future__ import annotations
 
-__all__ = ["LTLSyntaxError", "UnsupportedFormulaError", "BackendNotAvailableError"]
+__all__ = ["LTLSyntaxError", "UnsupportedFormulaError", "BackendNotAvailableError", "SpotError",
+           "LargeAutomatonWarning"]
 
 
 class LTLSyntaxError(ValueError):
@@ -42,3 +43,15 @@ class UnsupportedFormulaError(ValueError):
 
 class BackendNotAvailableError(ImportError):
     """The requested translation backend (Spot) is not installed."""
+
+
+class SpotError(ValueError):
+    """Spot failed on a formula (for instance ``RuntimeError: Too many acceptance sets
+    used. The limit is 32.``, or memory exhaustion). The message names the formula, the
+    reading and Spot's own message; ``__cause__`` is Spot's exception."""
+
+
+class LargeAutomatonWarning(UserWarning):
+    """The automaton of a formula is predicted to be large (see
+    :func:`ltlrl.ltl.translate.size_estimate`): the translation may take minutes and
+    gigabytes."""

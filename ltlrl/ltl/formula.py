@@ -41,8 +41,9 @@ _BINARY_PRECEDENCE: dict[str, tuple[int, bool]] = {
 }
 _UNARY_PRECEDENCE = 6
 _BARE_ATOM = re.compile(r"[a-z_][a-zA-Z0-9_]*\Z")
-#: lower-case words Spot reads as keywords: atoms with these names are printed quoted.
-_KEYWORDS = frozenset({"true", "false", "xor"})
+#: words Spot reads as keywords (``true``/``false`` in any case): atoms with these names
+#: (compared in lower case) are printed quoted.
+_KEYWORDS = frozenset({"true", "false", "xor", "first_match"})
 
 
 class Formula:
@@ -69,8 +70,7 @@ class Formula:
         elif len(args) != arity:
             raise ValueError(f"Expected {arity} arguments for {op!r}, got {len(args)}")
         if op == "ap":
-            if not isinstance(name, str) or not name or '"' in name:
-                raise ValueError(f"Expected a non-empty atom name without '\"', got {name!r}")
+            _check_name(name)
         elif name is not None:
             raise ValueError(f"Expected no name for operator {op!r}, got {name!r}")
         object.__setattr__(self, "op", op)
@@ -279,9 +279,10 @@ def _eval_masks(f: Formula, index: dict[str, int], masks):
 
 # ---------------------------------------------------------------------- printing
 def _atom_str(name: str) -> str:
-    if _BARE_ATOM.match(name) and name not in _KEYWORDS:
+    if _BARE_ATOM.match(name) and name.lower() not in _KEYWORDS:
         return name
-    return f'"{name}"'
+    # Spot's quoted atoms: a backslash takes the next character literally
+    return '"' + name.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def _prec(f: Formula) -> int:
@@ -326,10 +327,18 @@ TRUE = Formula("true")
 FALSE = Formula("false")
 
 
+def _check_name(name: object) -> None:
+    if not isinstance(name, str):
+        raise TypeError(f"Expected an atom name as str, got {type(name).__name__}")
+    if "\n" in name or "\r" in name:
+        raise ValueError(f"Expected an atom name without line breaks (Spot's syntax cannot "
+                         f"write them: it drops line breaks inside quotes), got {name!r}")
+
+
 def ap(name: str) -> Formula:
-    """The atomic proposition ``name``."""
-    if not isinstance(name, str) or not name or '"' in name:
-        raise ValueError(f"Expected a non-empty atom name without '\"', got {name!r}")
+    """The atomic proposition ``name``: any text without line breaks (Spot's syntax prints
+    it bare, ``a``, or quoted with backslash escapes, ``"a b"``, ``"a\\"b"``)."""
+    _check_name(name)
     return Formula._make("ap", (), name)
 
 

@@ -30,11 +30,11 @@ from typing import Any
 import numpy as np
 
 from .automaton import MAX_DENSE_ATOMS, Automaton
-from .errors import BackendNotAvailableError
+from .errors import BackendNotAvailableError, SpotError
 from .formula import FALSE, TRUE, And, Equiv, Formula, Implies, Not, Or, Xor, ap
 
 __all__ = ["is_available", "import_spot", "to_spot_formula", "from_spot_formula",
-           "translate_spot", "raw_spot_translate", "from_twa"]
+           "translate_spot", "raw_spot_translate", "from_twa", "spot_error"]
 
 INSTALL_HINT = ('the Spot backend needs Spot\'s Python bindings: pip install "ltlrl[spot]" '
                 '(Linux x86_64 wheels), or use backend="builtin"')
@@ -209,7 +209,8 @@ def raw_spot_translate(f: Formula, semantics: str = "infinite"):
     options of the module docstring; finite traces: before completion)."""
     spot = import_spot()
     # Spot parses our printing back as the same formula (tested against the constructor
-    # route, to_spot_formula); parsing the text is the fastest way in.
+    # route, to_spot_formula, including quoted atoms with backslashes and quotes); parsing
+    # the text is the fastest way in.
     sf = spot.formula(str(f))
     if semantics == "infinite":
         aut = _run("buchi", sf)
@@ -262,8 +263,32 @@ def translate_spot(f: Formula, semantics: str = "infinite") -> Automaton:
     ``"buchi"``, ``"parity"`` (min even) or ``"finite"``; missing edges (Spot's DFAs
     after ``to_finite`` are not complete) lead to an added rejecting sink.
     """
-    aut, acceptance = _spot_automaton(f, semantics)
-    return from_twa(aut, acceptance=acceptance, atoms=f.atoms, formula=f)
+    import_spot()  # BackendNotAvailableError, unwrapped
+    try:
+        aut, acceptance = _spot_automaton(f, semantics)
+        return from_twa(aut, acceptance=acceptance, atoms=f.atoms, formula=f)
+    except Exception as exc:  # noqa: BLE001 - every failure inside Spot, named
+        raise spot_error(f, semantics, exc) from exc
+
+
+def spot_error(f: Formula, semantics: str, exc: BaseException) -> SpotError:
+    """The :class:`SpotError` for Spot's exception ``exc`` on ``f``: names the formula
+    (shortened beyond 200 characters), the reading and Spot's message (first lines)."""
+    text = str(f)
+    if len(text) > 200:
+        text = text[:160] + f" ... ({len(text)} characters)"
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    why = " ".join(lines[:2]) if lines else "(no message)"
+    reading = "finite traces (LTLf)" if semantics == "finite" else "infinite words"
+    hint = ""
+    if "acceptance sets" in why:
+        hint = ("; Spot's automata have at most 32 acceptance sets. backend='builtin' "
+                "translates every LTLf formula and, over infinite words, the co-safe/safety "
+                "fragment")
+    elif isinstance(exc, MemoryError) or "bad_alloc" in why:
+        hint = "; Spot ran out of memory (the automaton is too large)"
+    return SpotError(f"Expected Spot to translate {text} over {reading}, got "
+                     f"{type(exc).__name__}: {why}{hint}")
 
 
 def _spot_automaton(f: Formula, semantics: str):

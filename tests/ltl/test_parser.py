@@ -57,7 +57,16 @@ def test_we_read_spots_printing(f):
     from ltlrl.ltl.spot_backend import from_spot_formula, to_spot_formula
 
     sf = to_spot_formula(f)
-    g = parse(str(sf))  # Spot's own printing: GFa, xor, 1/0, X[!], quoted names
+    printed = str(sf)  # Spot's own printing: GFa, xor, 1/0, X[!], quoted names
+    try:
+        spot.formula(printed)
+    except SyntaxError:
+        # Spot prints the atoms `xor` and `first_match` bare and cannot read them back
+        # (`a U xor`); we read Spot's syntax as Spot does, so we refuse them too.
+        with pytest.raises(LTLSyntaxError):
+            parse(printed)
+        return
+    g = parse(printed)
     assert g == from_spot_formula(sf)
     assert to_spot_formula(g) == sf
 
@@ -98,8 +107,8 @@ def test_structure_of_simple_formulas():
 # ---------------------------------------------------------------------- errors
 MALFORMED = [
     ("F (a", 4), ("a &", 3), ("G", 1), ("(a))", 3), ("a $ b", 2), ("", 0), ("   ", 0),
-    ("a b", 2), ("()", 1), ("a U", 3), ("!", 1), ("a & & b", 4), ("(a", 2), (")", 0),
-    ('"abc', 0), ('""', 0), ("a U U b", 4), ("2 & a", 0), ("X[2] a", 0), ("a -> ", 5),
+    ("a b", 2), ("()", 2), ("( )", 2), ("a U", 3), ("!", 1), ("a & & b", 4), ("(a", 2), (")", 0),
+    ('"abc', 0), ("a U U b", 4), ("2 & a", 0), ("X[2..3] a", 0), ("a -> ", 5),
     ("a ->> b", 4), ("a <- b", 2), ("a & |b", 4), ("F)", 1), ("a=b", 1), ("é", 0),
     ("((a) & (b)", 10), ("a U b)", 5),
 ]
