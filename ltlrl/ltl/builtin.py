@@ -45,10 +45,10 @@ import numpy as np
 
 from .automaton import MAX_DENSE_ATOMS, Automaton
 from .boolean import guard_from_truth
-from .errors import UnsupportedFormulaError
+from .errors import UnsupportedFormulaError, shorten
 from .formula import FALSE, TRUE, Formula, Not
 
-__all__ = ["translate_builtin", "nnf", "FRAGMENT"]
+__all__ = ["translate_builtin", "nnf", "FRAGMENT", "MAX_CLAUSES"]
 
 FRAGMENT = ("over infinite words: positive Boolean combinations (after negation normal "
             "form, with X pushed through & and |) of syntactically co-safe formulas "
@@ -58,8 +58,9 @@ FRAGMENT = ("over infinite words: positive Boolean combinations (after negation 
 
 
 # ---------------------------------------------------------------------- NNF
-def _mk(op: str, args: list[Formula]) -> Formula:
-    """n-ary & / | with constant folding, flattening and duplicate removal."""
+def _mk(op: str, args: list[Formula], make=None) -> Formula:
+    """n-ary & / | with constant folding, flattening and duplicate removal (``make(op,
+    args)`` builds the node, :class:`Formula` by default)."""
     unit, zero = (TRUE, FALSE) if op == "&" else (FALSE, TRUE)
     flat: list[Formula] = []
     seen: set[Formula] = set()
@@ -75,14 +76,37 @@ def _mk(op: str, args: list[Formula]) -> Formula:
         return unit
     if len(flat) == 1:
         return flat[0]
-    return Formula(op, flat)
+    return make(op, tuple(flat)) if make is not None else Formula(op, flat)
 
 
 def nnf(f: Formula, finite: bool) -> Formula:
+    """Negation normal form of ``f`` (see :func:`_nnf`)."""
+    return _nnf(f, finite)[0]
+
+
+def _nnf(f: Formula, finite: bool) -> tuple[Formula, dict[int, tuple[Formula, Formula]]]:
     """Negation normal form of ``f`` (negation only on atoms). Over infinite words
     ``X[!]`` becomes ``X``; over finite traces ``X`` (weak) and ``X[!]`` (strong) are kept
-    and dual."""
+    and dual. Also returns, for every node of the result, the sub-formula of ``f`` (or its
+    negation) it is the normal form of: ``{id(node): (node, source)}``.
+
+    The result is hash-consed: structurally equal sub-formulas are one object, so that
+    ``<->`` and ``^``, which the normal form expands into both polarities of their
+    operands, give a formula DAG linear in the size of ``f`` (its tree can be exponential:
+    see :func:`_tree_size`), and comparisons and dictionary look-ups of its nodes are
+    identity checks.
+    """
     memo: dict[tuple[Formula, bool], Formula] = {}
+    table: dict[tuple, Formula] = {}
+    sources: dict[int, tuple[Formula, Formula]] = {}  # id(node) -> (node, what it came from)
+
+    def make(op: str, args: tuple[Formula, ...], name: str | None = None) -> Formula:
+        key = (op, name, tuple(map(id, args)))
+        hit = table.get(key)
+        if hit is None:
+            hit = table[key] = Formula._make(op, args, name)
+            hash(hit)  # from the children's cached hashes: no deep recursion later
+        return hit
 
     def go(g: Formula, neg: bool) -> Formula:
         key = (g, neg)
@@ -92,7 +116,8 @@ def nnf(f: Formula, finite: bool) -> Formula:
         op = g.op
         a = g.args
         if op == "ap":
-            out = Not(g) if neg else g
+            atom = make("ap", (), g.name)
+            out = make("!", (atom,)) if neg else atom
         elif op == "true":
             out = FALSE if neg else TRUE
         elif op == "false":
@@ -101,19 +126,19 @@ def nnf(f: Formula, finite: bool) -> Formula:
             out = go(a[0], not neg)
         elif op in ("&", "|"):
             real = op if not neg else ("|" if op == "&" else "&")
-            out = _mk(real, [go(c, neg) for c in a])
+            out = _mk(real, [go(c, neg) for c in a], make)
         elif op == "->":
             # a -> b == !a | b
-            out = (_mk("&", [go(a[0], False), go(a[1], True)]) if neg
-                   else _mk("|", [go(a[0], True), go(a[1], False)]))
+            out = (_mk("&", [go(a[0], False), go(a[1], True)], make) if neg
+                   else _mk("|", [go(a[0], True), go(a[1], False)], make))
         elif op in ("<->", "^"):
             equiv = (op == "<->") != neg
             if equiv:
-                out = _mk("|", [_mk("&", [go(a[0], False), go(a[1], False)]),
-                                _mk("&", [go(a[0], True), go(a[1], True)])])
+                out = _mk("|", [_mk("&", [go(a[0], False), go(a[1], False)], make),
+                                _mk("&", [go(a[0], True), go(a[1], True)], make)], make)
             else:
-                out = _mk("|", [_mk("&", [go(a[0], False), go(a[1], True)]),
-                                _mk("&", [go(a[0], True), go(a[1], False)])])
+                out = _mk("|", [_mk("&", [go(a[0], False), go(a[1], True)], make),
+                                _mk("&", [go(a[0], True), go(a[1], False)], make)], make)
         elif op in ("X", "X[!]"):
             sub = go(a[0], neg)
             if not finite:
@@ -128,19 +153,21 @@ def nnf(f: Formula, finite: bool) -> Formula:
             elif real == "X[!]" and sub == FALSE:
                 out = FALSE
             else:
-                out = Formula(real, (sub,))
+                out = make(real, (sub,))
         elif op in ("F", "G"):
             real = op if not neg else ("G" if op == "F" else "F")
             sub = go(a[0], neg)
-            out = sub if sub.op in ("true", "false") else Formula(real, (sub,))
+            out = sub if sub.op in ("true", "false") else make(real, (sub,))
         else:  # U R W M
             dual = {"U": "R", "R": "U", "W": "M", "M": "W"}
             real = dual[op] if neg else op
-            out = Formula(real, (go(a[0], neg), go(a[1], neg)))
+            out = make(real, (go(a[0], neg), go(a[1], neg)))
         memo[key] = out
+        if id(out) not in sources:
+            sources[id(out)] = (out, Not(g) if neg else g)
         return out
 
-    return go(f, False)
+    return go(f, False), sources
 
 
 # ---------------------------------------------------------------------- DNF residuals
@@ -157,6 +184,16 @@ def _minimise(clauses) -> frozenset:
     return frozenset(out)
 
 
+#: a residual (or the product of two while it is built) with more clauses than this stops
+#: the translation: minimal DNFs of long <->/^ chains over obligations (``G(a -> X(b <-> X
+#: c <-> ...))``) are exponential, and _minimise is quadratic in the clauses
+MAX_CLAUSES = 256
+
+
+class _ResidualTooLarge(Exception):
+    """Raised inside the progression; translate_builtin words the error."""
+
+
 def _and(d1: frozenset, d2: frozenset) -> frozenset:
     if not d1 or not d2:
         return _FALSE_DNF
@@ -164,6 +201,8 @@ def _and(d1: frozenset, d2: frozenset) -> frozenset:
         return d2
     if d2 == _TRUE_DNF:
         return d1
+    if len(d1) * len(d2) > MAX_CLAUSES:
+        raise _ResidualTooLarge(len(d1) * len(d2))
     return _minimise(a | b for a in d1 for b in d2)
 
 
@@ -174,6 +213,8 @@ def _or(d1: frozenset, d2: frozenset) -> frozenset:
         return d1
     if d1 == _TRUE_DNF or d2 == _TRUE_DNF:
         return _TRUE_DNF
+    if len(d1) + len(d2) > MAX_CLAUSES:
+        raise _ResidualTooLarge(len(d1) + len(d2))
     return _minimise(d1 | d2)
 
 
@@ -184,6 +225,8 @@ class _Progression:
         self.order = order
         self.pos = {a: i for i, a in enumerate(order)}
         self.finite = finite
+        self.sources: dict[int, tuple[Formula, Formula]] = {}  # from _nnf
+        self.size_memo: dict[int, int] = {}
         self.obl_index: dict[tuple[Formula, bool], int] = {}
         self.obls: list[tuple[Formula, bool]] = []  # (node, strong)
         self.unroll_memo: dict[tuple[Formula, int], frozenset] = {}
@@ -350,6 +393,20 @@ class _Progression:
         """Finite traces: the trace may end here (a clause of weak obligations only)."""
         return any((c & ~self.weak_bits) == 0 for c in self.res[rid])
 
+    def readable(self, node: Formula) -> Formula:
+        """``node``, or, when its tree is too large to print (normal forms of <-> and ^),
+        the equivalent sub-formula of the input it came from."""
+        if _tree_size(node, _PRINT_CAP, self.size_memo) < _PRINT_CAP:
+            return node
+        hit = self.sources.get(id(node))
+        if hit is not None:
+            return hit[1]
+        if node.op in ("X", "X[!]"):  # pushed through & / | by _decompose
+            hit = self.sources.get(id(node.args[0]))
+            if hit is not None:
+                return Formula._make(node.op, (hit[1],))
+        return node
+
     def formula_of(self, rid: int) -> Formula:
         """The residual as a formula (to hold from the next letter on)."""
         clauses = []
@@ -358,7 +415,7 @@ class _Progression:
             c = clause
             while c:
                 low = c & -c
-                lits.append(self.obls[low.bit_length() - 1][0])
+                lits.append(self.readable(self.obls[low.bit_length() - 1][0]))
                 c ^= low
             clauses.append(_mk("&", lits))
         return _mk("|", clauses)
@@ -372,32 +429,77 @@ class _Node:
     index: int = -1
 
 
-def _decompose(f: Formula, comps: dict[Formula, int]) -> _Node:
+def _decompose(f: Formula, comps: dict[Formula, int],
+               memo: dict[int, _Node] | None = None) -> _Node:
+    """The Boolean structure of ``f`` over its components (a DAG of :class:`_Node`, one
+    node per distinct sub-formula: linear for the hash-consed output of :func:`nnf`)."""
+    if memo is None:
+        memo = {}
+    hit = memo.get(id(f))
+    if hit is not None:
+        return hit[0]
     op = f.op
     if op in ("&", "|"):
-        return _Node(op, tuple(_decompose(c, comps) for c in f.args))
-    if op in ("X", "X[!]") and f.args[0].op in ("&", "|"):
+        kids = []
+        for c in f.args:  # a loop, not a generator: one frame per level of nesting
+            kids.append(_decompose(c, comps, memo))
+        out = _Node(op, tuple(kids))
+    elif op in ("X", "X[!]") and f.args[0].op in ("&", "|"):
         inner = f.args[0]
-        return _decompose(_mk(inner.op, [Formula(op, (c,)) for c in inner.args]), comps)
-    i = comps.setdefault(f, len(comps))
-    return _Node("comp", index=i)
-
-
-def _evaluate(node: _Node, status: np.ndarray) -> np.ndarray:
-    """Boolean structure over components; ``status`` is (n_states, n_components) bool."""
-    if node.op == "comp":
-        return status[:, node.index]
-    vals = [_evaluate(c, status) for c in node.args]
-    out = vals[0].copy()
-    for v in vals[1:]:
-        out = (out & v) if node.op == "&" else (out | v)
+        out = _decompose(_mk(inner.op, [Formula(op, (c,)) for c in inner.args]), comps, memo)
+    else:
+        out = _Node("comp", index=comps.setdefault(f, len(comps)))
+    memo[id(f)] = (out, f)  # f kept alive, so its id stays unique
     return out
 
 
-def _substitute(node: _Node, parts: list[Formula]) -> Formula:
+def _evaluate(node: _Node, status: np.ndarray, memo: dict | None = None) -> np.ndarray:
+    """Boolean structure over components; ``status`` is (n_states, n_components) bool.
+    Shared nodes are evaluated once."""
+    if node.op == "comp":
+        return status[:, node.index]
+    if memo is None:
+        memo = {}
+    hit = memo.get(id(node))
+    if hit is not None:
+        return hit
+    out = None
+    for c in node.args:
+        v = _evaluate(c, status, memo)
+        out = v.copy() if out is None else (out & v) if node.op == "&" else (out | v)
+    memo[id(node)] = out
+    return out
+
+
+def _substitute(node: _Node, parts: list[Formula], memo: dict | None = None) -> Formula:
     if node.op == "comp":
         return parts[node.index]
-    return _mk(node.op, [_substitute(c, parts) for c in node.args])
+    if memo is None:
+        memo = {}
+    hit = memo.get(id(node))
+    if hit is None:
+        kids = []
+        for c in node.args:
+            kids.append(_substitute(c, parts, memo))
+        hit = memo[id(node)] = _mk(node.op, kids)
+    return hit
+
+
+def _tree_size(f: Formula, cap: int, memo: dict | None = None) -> int:
+    """Number of nodes of ``f`` as a tree (what ``str(f)`` prints), counted on the DAG and
+    capped at ``cap``."""
+    if memo is None:
+        memo = {}
+    hit = memo.get(id(f))
+    if hit is None:
+        hit = 1
+        for c in f.args:
+            hit += _tree_size(c, cap, memo)
+            if hit >= cap:
+                hit = cap
+                break
+        memo[id(f)] = hit
+    return hit
 
 
 # ---------------------------------------------------------------------- minimisation
@@ -471,10 +573,23 @@ def _dax_colouring(table: np.ndarray, accepting: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- translation
+#: residuals whose tree has this many nodes are not printed to compare their lengths
+_PRINT_CAP = 20_000
+
+
+def _shown(g: Formula) -> str:
+    """``g`` for a message, without printing a huge tree."""
+    size = _tree_size(g, _PRINT_CAP)
+    if size >= _PRINT_CAP:
+        return f"(a sub-formula of at least {_PRINT_CAP} nodes)"
+    return shorten(str(g))
+
+
 def _unsupported(f: Formula, sub: Formula) -> UnsupportedFormulaError:
     return UnsupportedFormulaError(
-        f"Expected a formula of the builtin backend's fragment ({FRAGMENT}), got {f} over "
-        f"infinite words, whose part {sub} is neither syntactically co-safe nor "
+        f"Expected a formula of the builtin backend's fragment ({FRAGMENT}), got "
+        f"{shorten(str(f))} over infinite words, whose part {_shown(sub)} is neither "
+        f"syntactically co-safe nor "
         f"syntactically safe. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
         f"semantics='finite' if the task is episodic.")
 
@@ -482,8 +597,20 @@ def _unsupported(f: Formula, sub: Formula) -> UnsupportedFormulaError:
 def translate_builtin(f: Formula, semantics: str = "infinite") -> Automaton:
     """Translate ``f`` with the builtin backend (see the module docstring).
 
-    Raises :class:`UnsupportedFormulaError` outside the fragment :data:`FRAGMENT`.
+    Raises :class:`UnsupportedFormulaError` outside the fragment :data:`FRAGMENT`, and when
+    a residual would need more than :data:`MAX_CLAUSES` clauses.
     """
+    try:
+        return _translate_builtin(f, semantics)
+    except _ResidualTooLarge as exc:
+        raise UnsupportedFormulaError(
+            f"Expected residuals of at most {MAX_CLAUSES} clauses in the builtin backend, got "
+            f"one of {exc.args[0]} for {shorten(str(f))} (the normal form of long <-> / ^ "
+            f"chains under temporal operators is exponential). Use backend='spot' (pip "
+            f"install \"ltlrl[spot]\").") from None
+
+
+def _translate_builtin(f: Formula, semantics: str) -> Automaton:
     if semantics not in ("infinite", "finite"):
         raise ValueError(f"Expected semantics 'infinite' or 'finite', got {semantics!r}")
     finite = semantics == "finite"
@@ -491,8 +618,9 @@ def translate_builtin(f: Formula, semantics: str = "infinite") -> Automaton:
     if len(order) > MAX_DENSE_ATOMS:
         raise UnsupportedFormulaError(
             f"Expected at most {MAX_DENSE_ATOMS} atoms for the builtin backend, got "
-            f"{len(order)} in {f}. Use backend='spot' (pip install \"ltlrl[spot]\").")
-    g = nnf(f, finite)
+            f"{len(order)} in {shorten(str(f))}. Use backend='spot' (pip install "
+            f"\"ltlrl[spot]\").")
+    g, sources = _nnf(f, finite)
     comps: dict[Formula, int] = {}
     structure = _decompose(g, comps)
     components = list(comps)
@@ -502,6 +630,7 @@ def translate_builtin(f: Formula, semantics: str = "infinite") -> Automaton:
             if not (c.is_cosafe() or c.is_safety()):
                 raise _unsupported(f, c)
     prog = _Progression(order, finite)
+    prog.sources = sources
     n_masks = 1 << len(order)
     all_masks = np.arange(n_masks, dtype=np.int64)
     gather_cache: dict[tuple[int, ...], np.ndarray] = {}
@@ -574,20 +703,31 @@ def translate_builtin(f: Formula, semantics: str = "infinite") -> Automaton:
     renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
     order_blocks = sorted(range(n_blocks), key=lambda x: renum[x])
 
+    size_memo: dict[int, int] = {}
+
+    def printed_size(r: Formula) -> int:
+        # len(str(r)) for formulas of printable size; beyond, the (capped) tree size,
+        # ranked after every printable one
+        size = _tree_size(r, _PRINT_CAP, size_memo)
+        return len(str(r)) if size < _PRINT_CAP else 10 * _PRINT_CAP + size
+
     def residual_of(s: int) -> Formula:
         if s == 0:
-            return g
+            # the normal form, unless it blew up (<-> and ^ expand into both polarities)
+            return g if _tree_size(g, _PRINT_CAP, size_memo) < _PRINT_CAP else f
         return _substitute(structure, [prog.formula_of(int(r)) for r in res[s]])
 
     # Every raw state of a block has an equivalent residual; show the shortest one (for
     # small automata; beyond that, the first state of the block).
     best: dict[int, Formula] = {}
     if len(states) <= 2000:
+        best_size: dict[int, int] = {}
         for s in range(len(states)):
             b = int(blocks[s])
             r = residual_of(s)
-            if b not in best or len(str(r)) < len(str(best[b])):
-                best[b] = r
+            size = printed_size(r)
+            if b not in best or size < best_size[b]:
+                best[b], best_size[b] = r, size
     node_attrs = []
     for b in order_blocks:
         s = int(rep[b])

@@ -10,6 +10,14 @@ __all__ = ["LTLSyntaxError", "UnsupportedFormulaError", "BackendNotAvailableErro
            "LargeAutomatonWarning"]
 
 
+def shorten(text: str, limit: int = 200) -> str:
+    """``text`` for an error message: cut beyond ``limit`` characters, saying how long it
+    was."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit - 40]} ... ({len(text)} characters)"
+
+
 class LTLSyntaxError(ValueError):
     """A malformed LTL formula.
 

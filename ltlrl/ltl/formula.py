@@ -108,9 +108,9 @@ class Formula:
     # ------------------------------------------------------------------ equality
     def __hash__(self) -> int:
         h = self._hash
-        if h is None:  # computed lazily, once
-            h = hash((self.op, self.name, tuple(hash(a) for a in self.args)))
-            object.__setattr__(self, "_hash", h)
+        if h is None:  # computed lazily, once (iteratively: no recursion limit)
+            _fill(self, "_hash", _hash_of)
+            h = self._hash
         return h
 
     def __eq__(self, other: object) -> bool:
@@ -130,8 +130,8 @@ class Formula:
     def __str__(self) -> str:
         s = self._str
         if s is None:
-            s = _to_str(self)
-            object.__setattr__(self, "_str", s)
+            _fill(self, "_str", _to_str)
+            s = self._str
         return s
 
     def __repr__(self) -> str:
@@ -143,11 +143,8 @@ class Formula:
         """The atomic propositions occurring in the formula."""
         a = self._atoms
         if a is None:
-            if self.op == "ap":
-                a = frozenset((self.name,))
-            else:
-                a = frozenset().union(*(c.atoms for c in self.args)) if self.args else frozenset()
-            object.__setattr__(self, "_atoms", a)
+            _fill(self, "_atoms", _atoms_of)
+            a = self._atoms
         return a
 
     def is_propositional(self) -> bool:
@@ -171,33 +168,13 @@ class Formula:
     def _class(self) -> tuple[bool, bool, bool]:
         """(syntactic guarantee, syntactic safety, propositional), cached."""
         c = self._classes
-        if c is not None:
-            return c
-        op = self.op
-        if op in ("true", "false", "ap"):
-            c = (True, True, True)
-        else:
-            ch = [a._class() for a in self.args]
-            prop = all(x[2] for x in ch) and op not in _TEMPORAL
-            if prop:
-                c = (True, True, True)
-            elif op == "!":
-                c = (ch[0][1], ch[0][0], False)
-            elif op in ("&", "|", "X", "X[!]"):
-                c = (all(x[0] for x in ch), all(x[1] for x in ch), False)
-            elif op in ("F", "U", "M"):
-                c = (all(x[0] for x in ch), False, False)
-            elif op in ("G", "R", "W"):
-                c = (False, all(x[1] for x in ch), False)
-            elif op == "->":
-                c = (ch[0][1] and ch[1][0], ch[0][0] and ch[1][1], False)
-            else:  # "<->", "^"
-                both = all(x[0] and x[1] for x in ch)
-                c = (both, both, False)
-        object.__setattr__(self, "_classes", c)
+        if c is None:
+            _fill(self, "_classes", _class_of)
+            c = self._classes
         return c
 
     def evaluate(self, label: Iterable[str]) -> bool:
+
         """Truth value of a propositional formula under ``label`` (the set of true atoms).
 
         Raises ``ValueError`` for a formula with temporal operators.
@@ -217,6 +194,61 @@ class Formula:
             raise ValueError(f"Expected a propositional formula, got the temporal formula {self}")
         index = {a: i for i, a in enumerate(atom_order)}
         return _eval_masks(self, index, masks)
+
+
+# ---------------------------------------------------------------------- cached attributes
+def _fill(root: Formula, slot: str, compute) -> None:
+    """Set the cached ``slot`` of ``root`` and of its uncached descendants, children
+    first, with ``compute(node)`` (which reads the children's cached values): an explicit
+    stack instead of recursion, so deep formulas do not meet Python's recursion limit."""
+    get = object.__getattribute__
+    stack = [(root, False)]
+    while stack:
+        node, ready = stack.pop()
+        if get(node, slot) is not None:
+            continue
+        if ready:
+            object.__setattr__(node, slot, compute(node))
+            continue
+        stack.append((node, True))
+        for c in node.args:
+            if get(c, slot) is None:
+                stack.append((c, False))
+
+
+def _hash_of(f: Formula) -> int:
+    return hash((f.op, f.name, tuple(a._hash for a in f.args)))
+
+
+def _atoms_of(f: Formula) -> frozenset[str]:
+    if f.op == "ap":
+        return frozenset((f.name,))
+    if not f.args:
+        return frozenset()
+    if len(f.args) == 1:
+        return f.args[0]._atoms
+    return frozenset().union(*(c._atoms for c in f.args))
+
+
+def _class_of(f: Formula) -> tuple[bool, bool, bool]:
+    op = f.op
+    if op in ("true", "false", "ap"):
+        return (True, True, True)
+    ch = [a._classes for a in f.args]
+    if all(x[2] for x in ch) and op not in _TEMPORAL:
+        return (True, True, True)
+    if op == "!":
+        return (ch[0][1], ch[0][0], False)
+    if op in ("&", "|", "X", "X[!]"):
+        return (all(x[0] for x in ch), all(x[1] for x in ch), False)
+    if op in ("F", "U", "M"):
+        return (all(x[0] for x in ch), False, False)
+    if op in ("G", "R", "W"):
+        return (False, all(x[1] for x in ch), False)
+    if op == "->":
+        return (ch[0][1] and ch[1][0], ch[0][0] and ch[1][1], False)
+    both = all(x[0] and x[1] for x in ch)  # "<->", "^"
+    return (both, both, False)
 
 
 def _eval(f: Formula, label) -> bool:
@@ -301,7 +333,7 @@ def _to_str(f: Formula) -> str:
         return "false"
     if op in ("!", "X", "X[!]", "F", "G"):
         child = f.args[0]
-        cs = str(child)
+        cs = child._str  # filled first by _fill
         if _prec(child) < _UNARY_PRECEDENCE:
             return f"{op}({cs})"
         return f"!{cs}" if op == "!" else f"{op} {cs}"
@@ -309,7 +341,7 @@ def _to_str(f: Formula) -> str:
     parts = []
     last = len(f.args) - 1
     for i, child in enumerate(f.args):
-        cs = str(child)
+        cs = child._str
         cp = _prec(child)
         if cp < prec:
             cs = f"({cs})"

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from .automaton import MAX_DENSE_ATOMS, Automaton
-from .errors import BackendNotAvailableError, SpotError
+from .errors import BackendNotAvailableError, SpotError, shorten
 from .formula import FALSE, TRUE, And, Equiv, Formula, Implies, Not, Or, Xor, ap
 
 __all__ = ["is_available", "import_spot", "to_spot_formula", "from_spot_formula",
@@ -274,9 +274,7 @@ def translate_spot(f: Formula, semantics: str = "infinite") -> Automaton:
 def spot_error(f: Formula, semantics: str, exc: BaseException) -> SpotError:
     """The :class:`SpotError` for Spot's exception ``exc`` on ``f``: names the formula
     (shortened beyond 200 characters), the reading and Spot's message (first lines)."""
-    text = str(f)
-    if len(text) > 200:
-        text = text[:160] + f" ... ({len(text)} characters)"
+    text = shorten(str(f))
     lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
     why = " ".join(lines[:2]) if lines else "(no message)"
     reading = "finite traces (LTLf)" if semantics == "finite" else "infinite words"

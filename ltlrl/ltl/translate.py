@@ -16,11 +16,13 @@ minimisation; co-safe/safety fragment for infinite words, all of LTLf), ``"auto"
 
 from __future__ import annotations
 
+import sys
+from contextlib import contextmanager
 from functools import lru_cache
 
 from .automaton import Automaton
 from .formula import Formula
-from .parser import parse
+from .parser import MAX_DEPTH, parse
 from .spot_backend import is_available, translate_spot  # imports Spot only when used
 
 __all__ = ["translate", "SEMANTICS", "BACKENDS"]
@@ -54,8 +56,31 @@ def translate(spec: str | Formula, *, semantics: str = "infinite",
         formula = parse(spec)  # raises the TypeError naming the type
     if backend == "auto":
         backend = "spot" if is_available() else "builtin"
-    if backend == "spot":
-        return translate_spot(formula, semantics)
-    from .builtin import translate_builtin
+    with _deep_recursion():
+        if backend == "spot":
+            return translate_spot(formula, semantics)
+        from .builtin import translate_builtin
 
-    return translate_builtin(formula, semantics)
+        return translate_builtin(formula, semantics)
+
+
+#: the recursion limit while translating: parse() refuses formulas nested deeper than
+#: MAX_DEPTH (300) levels, and the negation normal form of ``<->``/``^`` nests twice as
+#: deep; the recursive walks over formulas take one or two frames per level
+_RECURSION_LIMIT = 8 * MAX_DEPTH + 1000
+
+
+@contextmanager
+def _deep_recursion():
+    """Raise Python's recursion limit to :data:`_RECURSION_LIMIT` for the block (never
+    lowers it; restores the previous value unless someone else changed it meanwhile)."""
+    before = sys.getrecursionlimit()
+    if before >= _RECURSION_LIMIT:
+        yield
+        return
+    sys.setrecursionlimit(_RECURSION_LIMIT)
+    try:
+        yield
+    finally:
+        if sys.getrecursionlimit() == _RECURSION_LIMIT:
+            sys.setrecursionlimit(before)
