@@ -485,6 +485,57 @@ def _substitute(node: _Node, parts: list[Formula], memo: dict | None = None) -> 
     return hit
 
 
+def _canonical(structure: _Node, key: tuple[int, ...], true_id: int,
+               false_id: int) -> tuple[int, ...]:
+    """A raw state (component residual ids) with the components that can no longer matter
+    replaced by ``false``: the same language, so that the exploration does not multiply
+    states the minimisation would merge (``G p1 & ... & G p12``: once one ``G`` fails,
+    the others no longer matter; 2**12 raw states without this).
+
+    ``true``/``false`` residuals are absorbing. With them as decided and the others
+    unknown, a node of the structure whose three-valued value is decided keeps it for
+    ever. If the root is decided, the state is the all-``true`` or all-``false`` tuple;
+    else every undecided component that is reached from the root only through decided
+    nodes becomes ``false`` (decided nodes do not depend on it, undecided ones do not see
+    it)."""
+    value: dict[int, bool | None] = {}
+
+    def val(node: _Node) -> bool | None:
+        if node.op == "comp":
+            r = key[node.index]
+            return True if r == true_id else False if r == false_id else None
+        if id(node) in value:
+            return value[id(node)]
+        absorbing = node.op == "|"  # '|' is decided by a true child, '&' by a false one
+        out: bool | None = not absorbing
+        for c in node.args:
+            v = val(c)
+            if v is None:
+                out = None
+            elif v == absorbing:
+                out = absorbing
+                break
+        value[id(node)] = out
+        return out
+
+    root = val(structure)
+    if root is not None:
+        return (true_id if root else false_id,) * len(key)
+    live: set[int] = set()
+    seen: set[int] = set()
+    stack = [structure]
+    while stack:
+        node = stack.pop()
+        for c in node.args:
+            if c.op == "comp":
+                live.add(c.index)
+            elif val(c) is None and id(c) not in seen:
+                seen.add(id(c))
+                stack.append(c)
+    return tuple(r if (i in live or r == true_id or r == false_id) else false_id
+                 for i, r in enumerate(key))
+
+
 def _tree_size(f: Formula, cap: int, memo: dict | None = None) -> int:
     """Number of nodes of ``f`` as a tree (what ``str(f)`` prints), counted on the DAG and
     capped at ``cap``."""
@@ -646,6 +697,18 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
 
     # Initial state: every component as a (strong) obligation of the first letter.
     init = tuple(prog.residual_id(frozenset((prog.obligation(c, True),))) for c in components)
+    true_id, false_id = prog.residual_id(_TRUE_DNF), prog.residual_id(_FALSE_DNF)
+    canon_cache: dict[tuple[int, ...], tuple[int, ...]] = {}
+
+    def canon(key: tuple[int, ...]) -> tuple[int, ...]:
+        hit = canon_cache.get(key)
+        if hit is None:
+            hit = key
+            if len(key) > 1 and (true_id in key or false_id in key):
+                hit = _canonical(structure, key, true_id, false_id)
+            canon_cache[key] = hit
+        return hit
+
     index = {init: 0}
     states = [init]
     rows: list[np.ndarray] = []
@@ -664,6 +727,7 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
             keys = [tuple(int(x) for x in row) for row in uniq]
         ids = np.empty(len(keys), dtype=np.int64)
         for j, key in enumerate(keys):
+            key = canon(key)
             s = index.get(key)
             if s is None:
                 s = len(states)
