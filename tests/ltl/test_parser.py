@@ -67,8 +67,10 @@ def test_we_read_spots_printing(f):
             parse(printed)
         return
     g = parse(printed)
-    assert g == from_spot_formula(sf)
-    assert to_spot_formula(g) == sf
+    reread = spot.formula(printed)
+    assert to_spot_formula(g) == reread  # read as Spot reads it
+    if reread == sf:  # Spot's printing of the atom `xor` after X is `Xxor`, one atom
+        assert g == from_spot_formula(sf)
 
 
 # Precedence and associativity, checked against Spot's parser.
