@@ -184,8 +184,8 @@ def _minimise(clauses) -> frozenset:
     return frozenset(out)
 
 
-#: a residual (or the product of two while it is built) with more clauses than this stops
-#: the translation: minimal DNFs of long <->/^ chains over obligations (``G(a -> X(b <-> X
+#: a residual with more clauses than this (or a product of two with 16 times as many
+#: before minimisation) stops the translation: minimal DNFs of long <->/^ chains over obligations (``G(a -> X(b <-> X
 #: c <-> ...))``) are exponential, and _minimise is quadratic in the clauses
 MAX_CLAUSES = 256
 
@@ -201,9 +201,9 @@ def _and(d1: frozenset, d2: frozenset) -> frozenset:
         return d2
     if d2 == _TRUE_DNF:
         return d1
-    if len(d1) * len(d2) > MAX_CLAUSES:
+    if len(d1) * len(d2) > 16 * MAX_CLAUSES:
         raise _ResidualTooLarge(len(d1) * len(d2))
-    return _minimise(a | b for a in d1 for b in d2)
+    return _checked(_minimise(a | b for a in d1 for b in d2))
 
 
 def _or(d1: frozenset, d2: frozenset) -> frozenset:
@@ -213,9 +213,13 @@ def _or(d1: frozenset, d2: frozenset) -> frozenset:
         return d1
     if d1 == _TRUE_DNF or d2 == _TRUE_DNF:
         return _TRUE_DNF
-    if len(d1) + len(d2) > MAX_CLAUSES:
-        raise _ResidualTooLarge(len(d1) + len(d2))
-    return _minimise(d1 | d2)
+    return _checked(_minimise(d1 | d2))
+
+
+def _checked(d: frozenset) -> frozenset:
+    if len(d) > MAX_CLAUSES:
+        raise _ResidualTooLarge(len(d))
+    return d
 
 
 class _Progression:

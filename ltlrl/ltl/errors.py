@@ -10,6 +10,10 @@ __all__ = ["LTLSyntaxError", "UnsupportedFormulaError", "BackendNotAvailableErro
            "LargeAutomatonWarning"]
 
 
+#: characters shown on each side of the position in the message of a long text
+_WINDOW = 70
+
+
 def shorten(text: str, limit: int = 200) -> str:
     """``text`` for an error message: cut beyond ``limit`` characters, saying how long it
     was."""
@@ -37,9 +41,17 @@ class LTLSyntaxError(ValueError):
         self.reason = reason
         self.text = text
         self.position = int(position)
-        # Show the text on one line (tabs/newlines as spaces keep the caret aligned).
+        # Show the text on one line (tabs/newlines as spaces keep the caret aligned); of a
+        # long text, the 140 characters around the position.
         shown = text.replace("\t", " ").replace("\n", " ").replace("\r", " ")
-        caret = " " * self.position + "^"
+        column = self.position
+        if len(shown) > _WINDOW * 2 + 20:
+            start = max(0, self.position - _WINDOW)
+            end = min(len(shown), self.position + _WINDOW)
+            column = self.position - start + (3 if start else 0)
+            shown = ("..." if start else "") + shown[start:end] + ("..." if end < len(shown)
+                                                                   else "")
+        caret = " " * column + "^"
         message = (f"{reason} at position {self.position} of the formula:\n"
                    f"  {shown}\n  {caret}")
         super().__init__(message)

@@ -313,8 +313,30 @@ def _eval_masks(f: Formula, index: dict[str, int], masks):
 def _atom_str(name: str) -> str:
     if _BARE_ATOM.match(name) and name.lower() not in _KEYWORDS:
         return name
-    # Spot's quoted atoms: a backslash takes the next character literally
-    return '"' + name.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return _quote(name)
+
+
+def _quote(name: str) -> str:
+    """``name`` quoted so that Spot reads it back (see ``parser._read_string``): a
+    backslash before '\\', '"' and carriage returns, and before the first character of a
+    run of name characters that Spot would drop (blanks only) or read as a comment
+    ('/*')."""
+    out = ['"']
+    i, n = 0, len(name)
+    while i < n:
+        ch = name[i]
+        j = i
+        while j < n and name[j] not in '\\"\r':
+            j += 1
+        run = name[i:j]
+        if ch in '\\"\r' or not run.strip(" \t") or run.startswith("/*"):
+            out.append("\\" + ch)
+            i += 1
+        else:
+            out.append(run)
+            i = j
+    out.append('"')
+    return "".join(out)
 
 
 def _prec(f: Formula) -> int:
@@ -362,13 +384,13 @@ FALSE = Formula("false")
 def _check_name(name: object) -> None:
     if not isinstance(name, str):
         raise TypeError(f"Expected an atom name as str, got {type(name).__name__}")
-    if "\n" in name or "\r" in name:
-        raise ValueError(f"Expected an atom name without line breaks (Spot's syntax cannot "
-                         f"write them: it drops line breaks inside quotes), got {name!r}")
+    if "\n" in name:
+        raise ValueError(f"Expected an atom name without a newline (Spot's syntax cannot "
+                         f"write one: it drops line breaks inside quotes), got {name!r}")
 
 
 def ap(name: str) -> Formula:
-    """The atomic proposition ``name``: any text without line breaks (Spot's syntax prints
+    """The atomic proposition ``name``: any text without a newline (Spot's syntax prints
     it bare, ``a``, or quoted with backslash escapes, ``"a b"``, ``"a\\"b"``)."""
     _check_name(name)
     return Formula._make("ap", (), name)

@@ -114,40 +114,50 @@ def _describe(tok: _Token) -> str:
 
 def _read_string(text: str, i: int) -> tuple[str, int]:
     """The quoted atom starting with '"' at ``i``: (name, index after the closing quote).
-    A backslash takes the next character literally (not a newline); unescaped line
-    breaks are dropped."""
+
+    Spot's lexer rules inside quotes: a backslash takes the next character literally (not
+    a newline). Elsewhere, at the start of each run, three of its rules compete, longest
+    match first and, on a tie, in this order: a comment opener ('/' and '*'s: Spot then
+    misreads the rest, so it is refused here), whitespace ``[ \t\n\r]+`` (dropped: so
+    line breaks, and runs of blanks before a quote or backslash, vanish), and name
+    characters ``[^\\"\n\r]+`` (kept).
+    """
     n = len(text)
     out: list[str] = []
     j = i + 1
     while True:
+        if j >= n:
+            raise LTLSyntaxError("Expected a closing '\"' for the quoted atom, got the end "
+                                 "of the formula", text, i)
+        c = text[j]
+        if c == '"':
+            return "".join(out), j + 1
+        if c == "\\":
+            if j + 1 >= n or text[j + 1] == "\n":
+                raise LTLSyntaxError("Expected a character after '\\' in the quoted atom, "
+                                     f"got {_what(text, j + 1)}", text, j)
+            out.append(text[j + 1])
+            j += 2
+            continue
         k = j
         while k < n and text[k] not in '"\\\n\r':
             k += 1
+        w = j
+        while w < n and text[w] in _WS:
+            w += 1
         if text.startswith("/*", j):
-            # Spot's lexer opens a comment here when the run of name characters is no
-            # longer than '/' and its '*'s (its comment rule comes first), and its reading
-            # goes wrong from there (Spot 2.13 errs or aborts with std::bad_alloc).
             star = j + 1
             while star < n and text[star] == "*":
                 star += 1
-            if k - j <= star - j:
-                raise LTLSyntaxError("Expected a quoted name that does not start with '/*' "
-                                     "(Spot reads a comment there), got '/*'", text, j)
-        out.append(text[j:k])
-        if k >= n:
-            raise LTLSyntaxError("Expected a closing '\"' for the quoted atom, got the end "
-                                 "of the formula", text, i)
-        c = text[k]
-        if c == '"':
-            return "".join(out), k + 1
-        if c == "\\":
-            if k + 1 >= n or text[k + 1] == "\n":
-                raise LTLSyntaxError("Expected a character after '\\' in the quoted atom, "
-                                     f"got {_what(text, k + 1)}", text, k)
-            out.append(text[k + 1])
-            j = k + 2
-        else:  # line breaks inside quotes: Spot drops them
-            j = k + 1
+            if star - j >= k - j and star - j >= w - j:
+                raise LTLSyntaxError("Expected a quoted name whose characters do not start "
+                                     "with '/*' (Spot reads a comment there), got '/*'",
+                                     text, j)
+        if w > j and w - j >= k - j:
+            j = w  # whitespace, dropped
+        else:
+            out.append(text[j:k])
+            j = k
 
 
 def _what(text: str, i: int) -> str:

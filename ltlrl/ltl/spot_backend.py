@@ -346,7 +346,8 @@ def from_twa(aut, *, acceptance: str, atoms=(), formula: Formula | None = None) 
                 if done.num_states() == n + 1:
                     src = done
         read = None if src is None else _read_implicit_hoa(src, acceptance)
-        if read is not None:
+        if read is not None and set(read[2]) != {a.ap_name() for a in src.ap()}:
+            read = None  # Spot's HOA printing loses some names (" " is printed "")
             table, node_attrs, hoa_aps = read
             order = tuple(sorted(atoms.union(hoa_aps)))
             if len(order) <= MAX_DENSE_ATOMS:

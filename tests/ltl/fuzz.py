@@ -11,10 +11,11 @@ Two kinds of text, alternating:
   random spacing: mostly well-formed, so that accepted formulas and precedences are
   compared too.
 
-Texts where ``X``, ``F`` or ``G`` is followed by ``[]`` (Spot's ``X[]a`` = ``X G a``) are
-drawn again: Spot 2.13's parser can take minutes on malformed texts of that shape (``F
-G[]`` took 124 s), which no test can afford; tests/ltl/test_faults.py checks those forms by
-hand, with an operand after ``[]``.
+Texts on which Spot 2.13's parser misbehaves are drawn again (:func:`spot_may_fail`):
+``X``, ``F`` or ``G`` followed by ``[]`` (Spot's ``X[]a`` = ``X G a``) can take minutes when
+malformed (``F G[]`` took 124 s), and a quoted name whose characters start with ``/*``
+(``"/*\n*/"``) makes Spot open a comment inside the quotes and abort the process with
+``std::bad_alloc``. tests/ltl/test_faults.py checks those forms by hand.
 
 Spot's SERE/PSL syntax (``{...}``, ``;``, ``[*]``, ``|->``, ...) is left out on purpose:
 ltlrl reads LTL only and rejects it by name (see docs/ltl.md).
@@ -25,7 +26,7 @@ from __future__ import annotations
 import random
 import re
 
-__all__ = ["formula_texts", "TOKENS", "ATOMS"]
+__all__ = ["formula_texts", "char_texts", "spot_may_fail", "TOKENS", "ATOMS"]
 
 #: operators of Spot's LTL syntax, in every spelling Spot's lexer knows
 OPERATORS = [
@@ -42,7 +43,7 @@ ATOMS = [
     "xor", "xorb", "True", "tRUE", "true", "FALSE", "Falsey", "false", "first_match", "S", "T",
     "t", "f", "e", "i", ".", "a.b", "_", "M1", "Big", "Fa", "GFa", "XXb", "inf", "to", "V",
     "R2", "trueUa", '"a b"', '"U"', '"a\\"b"', '"a\\\\b"', '"a\\b"', '""', '"a', '"F1"',
-    '"ä"', '"x\ty"', '"1"',
+    '"ä"', '"x\ty"', '"1"', '" "', '" a "', '"\t"', '"a \n b"', '"\\ "', '" \\ x"', '"a\\\rb"',
 ]
 CONSTANTS = ["1", "0", "true", "false", "TRUE", "False", "tRuE"]
 TOKENS = OPERATORS + ATOMS + CONSTANTS
@@ -101,10 +102,34 @@ def formula_texts(n: int, seed: int) -> list[str]:
     out = []
     while len(out) < n:
         text = _soup(rng) if len(out) % 2 == 0 else _printed_tree(rng)
-        if not _SPOT_SLOW.search(text):
+        if not spot_may_fail(text):
             out.append(text)
     return out
 
 
 #: the shape on which Spot's parser may take minutes (see the module docstring)
 _SPOT_SLOW = re.compile(r"[XFG][ \t\n\r]*\[\]")
+
+
+def spot_may_fail(text: str) -> bool:
+    """Whether ``spot.formula(text)`` may hang or abort (see the module docstring; a
+    quote and a comment opener anywhere in the text count)."""
+    return bool(_SPOT_SLOW.search(text)) or ('"' in text and "/*" in text)
+
+
+#: characters and short pieces for character-level texts
+CHARS = (list('abFGXURWMVS!&|^-<>()[]"01 xortuefi$.=*+~/\\\t\n,:;2')
+         + ["tru", "fal", "X[", "]", "!]", "..", "/*", "*/", '\\"', "inf", "to", "F[1..",
+            "G[0:", "¬", "→", "◇"])
+
+
+def char_texts(n: int, seed: int) -> list[str]:
+    """``n`` texts of 1-14 random characters and short pieces of Spot's syntax (no texts
+    on which Spot may fail), reproducible from ``seed``."""
+    rng = random.Random(seed)
+    out = []
+    while len(out) < n:
+        text = "".join(rng.choice(CHARS) for _ in range(rng.randint(1, 14)))
+        if not spot_may_fail(text):
+            out.append(text)
+    return out

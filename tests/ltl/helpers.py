@@ -17,7 +17,7 @@ import itertools
 from collections import deque
 
 from ltlrl.ltl import Automaton
-from ltlrl.ltl.automaton import _hoa_label
+from ltlrl.ltl.automaton import _hoa_escape, _hoa_label
 
 THESIS_TASK = "(F(r1 & F r3) | F(r2 & F r3)) & G !o"
 
@@ -32,7 +32,7 @@ def lift_finite_to_buchi_hoa(aut: Automaton, alive: str = "alive") -> str:
     n = aut.n_states
     end, start = n, n + 1
     lines = ["HOA: v1", f"States: {n + 2}", f"Start: {start}",
-             f"AP: {len(aps)}" + "".join(f' "{a}"' for a in aps),
+             f"AP: {len(aps)}" + "".join(f' "{_hoa_escape(a)}"' for a in aps),
              "acc-name: Buchi", "Acceptance: 1 Inf(0)",
              "properties: trans-labels explicit-labels state-acc", "--BODY--"]
     for q in range(n):
