@@ -5,6 +5,7 @@ Public API::
     parse(text) -> Formula
     translate(spec, *, semantics="infinite" | "finite", backend="auto" | "spot" | "builtin")
         -> Automaton
+    size_estimate(spec, *, semantics) -> SizeEstimate (predicted states, atoms, table size)
     Automaton (deterministic, complete, state-based acceptance "buchi" | "parity" | "finite")
     LTLSyntaxError, UnsupportedFormulaError, BackendNotAvailableError, SpotError (ValueErrors
     and an ImportError), LargeAutomatonWarning (a UserWarning)
@@ -17,8 +18,8 @@ from .errors import (BackendNotAvailableError, LargeAutomatonWarning, LTLSyntaxE
                      UnsupportedFormulaError)
 from .formula import Formula
 from .parser import parse
-from .translate import translate
+from .translate import size_estimate, translate
 
 __all__ = ["parse", "Formula", "translate", "Automaton", "LTLSyntaxError",
            "UnsupportedFormulaError", "BackendNotAvailableError", "SpotError",
-           "LargeAutomatonWarning"]
+           "LargeAutomatonWarning", "size_estimate"]

@@ -185,8 +185,9 @@ def _minimise(clauses) -> frozenset:
 
 
 #: a residual with more clauses than this (or a product of two with 16 times as many
-#: before minimisation) stops the translation: minimal DNFs of long <->/^ chains over obligations (``G(a -> X(b <-> X
-#: c <-> ...))``) are exponential, and _minimise is quadratic in the clauses
+#: before minimisation) stops the translation: minimal DNFs of long <->/^ chains over
+#: obligations (``G(X p0 ^ ... ^ X p13)``: 2**13) are exponential, and _minimise is
+#: quadratic in the clauses
 MAX_CLAUSES = 256
 
 

@@ -44,7 +44,8 @@ def chain(n: int, op: str) -> str:
 # dropped. So "a\b" is the atom `ab` (Spot's reading; the Spot backend used to see `ab`
 # while the builtin saw `a\b`), "a\\b" the atom `a\b`, "a\"b" the atom `a"b`.
 QUOTED = [('"a\\b"', "ab"), ('"a\\\\b"', "a\\b"), ('"a\\"b"', 'a"b'), ('"a\\""', 'a"'),
-          ('" "', ""), ('" a "', " a "), ('"a\n b"', "ab"), ('" \\ "', " "), ('"a b"', "a b"), ('""', ""), ('"a\nb"', "ab"), ('"a\\\rb"', "a\rb"),
+          ('" "', ""), ('" a "', " a "), ('"a\n b"', "ab"), ('" \\ "', " "), ('"a b"', "a b"),
+          ('""', ""), ('"a\nb"', "ab"), ('"a\\\rb"', "a\rb"),
           ('"F1"', "F1"), ('"true"', "true"), ('"x\ty"', "x\ty"), ('"ä"', "ä")]
 ODD_NAMES = ["a\\b", 'a"b', "a\\", '"', "", " ", "  ", " a ", "\t", "a b", "a\rb", "/**",
              "a/*\\", "true", "tRuE", "xor",
@@ -248,8 +249,9 @@ def _agree(spot, text: str) -> str:
 
 
 def test_parser_agrees_with_spot_on_generated_formulas(spot):
-    # before: 2,340 of 6,000 texts of this generator disagreed (2,104 refused here, 231
-    # read differently, 5 accepted here only); the issue's own generator: 245 of 6,000
+    # with the previous parser, 1,640 of these 6,000 texts disagreed (1,474 refused here
+    # but read by Spot, 159 read differently, 7 accepted here only); the issue's own
+    # generator found 245 of 6,000
     texts = formula_texts(N_FUZZ, seed=15) + char_texts(N_FUZZ // 2, seed=15)
     start = time.perf_counter()
     verdicts = [_agree(spot, t) for t in texts]
@@ -278,7 +280,8 @@ SPOT_SYNTAX = [
     ("Wc", ap("Wc")), ("FMB", F(ap("MB"))), ("F1", ap("F1")), ("GF1", G(ap("F1"))),
     ("X0", ap("X0")), ("a Wc", parse("a W c")), ("a Ub", U(a, b)), ("aUb", ap("aUb")),
     ("(a)Ub", U(a, b)), ("Xor", X(ap("or"))), ("xor", ap("xor")), ("S & a", And(ap("S"), a)),
-    ("trueUa", ap("trueUa")), ("tRuE", TRUE), ("FALSE", FALSE), ("a.b & .", And(ap("a.b"), ap("."))),
+    ("trueUa", ap("trueUa")), ("tRuE", TRUE), ("FALSE", FALSE),
+    ("a.b & .", And(ap("a.b"), ap("."))),
     ("X[2] a", X(X(a))), ("X[0] a", a), ("X[!] a", StrongX(a)), ("X [2!]a", StrongX(StrongX(a))),
     ("X[]a", X(G(a))), ("F[]a", F(G(a))), ("F[1..2] a", X(Or(a, X(a)))),
     ("G[1:2] a", X(And(a, X(a)))), ("F[3..1] a", parse("X(a | X(a | X a))")),
