@@ -98,6 +98,11 @@ _add("(", "(")
 _add(")", ")")
 for _first in _SYMBOLS:
     _SYMBOLS[_first].sort(key=lambda t: -len(t[0]))
+#: first characters of symbol tokens that start no word (not a letter, digit, '_', '.',
+#: '"' or '/')
+_PLAIN = frozenset(c for c in _SYMBOLS if not (c.isascii() and (c.isalnum() or c in "_./")))
+#: first characters of the words an atom competes with (constants, keywords, operators)
+_KEYWORD_STARTS = frozenset("tTfFxXGURVWM")
 
 _PREFIX = frozenset({"!", "X", "X[!]", "F", "G", "Xn", "Fn", "Gn"})
 _BINARY = {  # token kind -> (precedence, right associative)
@@ -287,12 +292,35 @@ def _tokenize_infix(text: str) -> list[_Token]:
         if c == "/" and text.startswith("/*", i):
             i = _skip_comment(text, i)
             continue
+        if c in _PLAIN:  # a symbol that starts no word (the common case first)
+            for spelling, kind in _SYMBOLS[c]:
+                if text.startswith(spelling, i):
+                    break
+            else:
+                raise LTLSyntaxError(f"Expected an atom, an operator or a parenthesis, got "
+                                     f"{c!r}", text, i)
+            if kind == "psl":
+                raise LTLSyntaxError(f"Expected an LTL formula, got the SERE/PSL operator "
+                                     f"{spelling!r} (ltlrl reads LTL only)", text, i)
+            if kind in ("post0", "post1"):
+                append(_Token("post", spelling, i, kind == "post1"))
+            else:
+                append(_Token(kind, spelling, i))
+                after = kind == ")"
+            i += len(spelling)
+            continue
         # Words: the longest of an atom, a constant, a keyword or an operator letter wins;
         # on a tie the keyword or operator does (Spot's rule order).
         m = (atom_after if after else atom_initial)(text, i)
         atom_len = m.end() - i if m else 0
+        if atom_len and (atom_len > 11 or c not in _KEYWORD_STARTS):  # 11: first_match
+            # no keyword, constant or operator is as long: an atom
+            name = m.group()
+            append(_Token("atom", name, i, name))
+            i, after = i + atom_len, True
+            continue
         best_len, best = 0, None
-        mc = _CONST.match(text, i)
+        mc = _CONST.match(text, i) if c in "tTfF" else None
         if mc:
             best_len, best = 4 if mc.group()[0] in "tT" else 5, "const"
         if c in _LETTER_OPS:

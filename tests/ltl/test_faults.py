@@ -291,7 +291,8 @@ SPOT_SYNTAX = [
     ("a <=> b", parse("a <-> b")), ("a V b", parse("a R b")), ("()a", X(a)), ("[]<>a", G(F(a))),
     ("¬a ∧ ○b", And(Not(a), X(b))), ("Ⓧa", StrongX(a)), ("a /* c */ & b", And(a, b)),
     ("/* /* */ */ a", a), ("& a b", And(a, b)), ("U a b", U(a, b)), ("i t f", parse("1 -> 0")),
-    ("F xor", F(ap("xor"))), ("G\n!o", G(Not(ap("o")))),
+    ("F xor", F(ap("xor"))), ("F first_match", F(ap("first_match"))),
+    ("first_matches", ap("first_matches")), ("G\n!o", G(Not(ap("o")))),
 ]
 
 
@@ -307,7 +308,7 @@ def test_spot_syntax(text, expected):
 SPOT_REJECTS = [
     ("a S b", 2), ("1Ua", 1), ("xor & a", 0), ("a & xor", 4), ("F[2] a", 0), ("X[1..2] a", 0),
     ("X[255] a", 2), ("F[..2] a", 0), ("X [ ! ] a", 4), ("a = 0", 2), ("(a)=0", 3),
-    ("a=0=1", 3), ("/**/a", 0), ("a /* x", 2), ("a\x0b& b", 1), ("X/**/[2]a", 1),
+    ("a=0=1", 3), ("X[2] first_match", 5), ("/**/a", 0), ("a /* x", 2), ("a\x0b& b", 1), ("X/**/[2]a", 1),
 ]
 
 
