@@ -40,7 +40,6 @@ state has the two subtasks ``r1 & !o`` and ``r2 & !o`` (Task 1), the state after
 from __future__ import annotations
 
 import heapq
-import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -55,9 +54,6 @@ __all__ = ["ReachAvoid", "decompose", "distance_to_acceptance", "minimal_dnf",
 #: The DNF of the progress guard of a state is computed from its truth table over the atoms its
 #: outgoing guards mention; more atoms than this is refused with a clear error.
 MAX_GUARD_ATOMS = 14
-
-_PLAIN_ATOM = re.compile(r"^[a-z_][a-zA-Z0-9_]*$")
-_RESERVED = {"true", "false"}
 
 
 @dataclass(frozen=True)
@@ -235,10 +231,10 @@ def _cover(ones: set[int], primes: list[tuple[int, int]]) -> list[tuple[int, int
 
 
 def _quote(atom: str) -> str:
-    if _PLAIN_ATOM.match(atom) and atom not in _RESERVED:
-        return atom
-    escaped = atom.replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{escaped}"'
+    """``atom`` in Spot's syntax, as ltlrl.ltl prints it (bare or quoted and escaped)."""
+    from ltlrl.ltl.formula import ap
+
+    return str(ap(atom))
 
 
 def _cube_text(cube: tuple[int, int], atoms: Sequence[str]) -> str:
