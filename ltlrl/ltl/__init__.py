@@ -5,17 +5,21 @@ Public API::
     parse(text) -> Formula
     translate(spec, *, semantics="infinite" | "finite", backend="auto" | "spot" | "builtin")
         -> Automaton
+    size_estimate(spec, *, semantics) -> SizeEstimate (predicted states, atoms, table size)
     Automaton (deterministic, complete, state-based acceptance "buchi" | "parity" | "finite")
-    LTLSyntaxError, UnsupportedFormulaError, BackendNotAvailableError
+    LTLSyntaxError, UnsupportedFormulaError, BackendNotAvailableError, SpotError (ValueErrors
+    and an ImportError), LargeAutomatonWarning (a UserWarning)
 
 See docs/ltl.md for the two readings (infinite words vs finite traces).
 """
 
 from .automaton import Automaton
-from .errors import BackendNotAvailableError, LTLSyntaxError, UnsupportedFormulaError
+from .errors import (BackendNotAvailableError, LargeAutomatonWarning, LTLSyntaxError, SpotError,
+                     UnsupportedFormulaError)
 from .formula import Formula
 from .parser import parse
-from .translate import translate
+from .translate import size_estimate, translate
 
 __all__ = ["parse", "Formula", "translate", "Automaton", "LTLSyntaxError",
-           "UnsupportedFormulaError", "BackendNotAvailableError"]
+           "UnsupportedFormulaError", "BackendNotAvailableError", "SpotError",
+           "LargeAutomatonWarning", "size_estimate"]
