@@ -203,3 +203,25 @@ def test_cli_compare_bad_map_and_unknown_atom(tmp_path, capsys):
                  "--iterations", "1", "--out", str(tmp_path / "o"), "--variants", "unshaped"])
     assert code == 0
     assert main(["compare", "--quiet", "--runs", "0"]) == 2
+
+
+def test_results_json_is_the_issue4_subset_of_the_one_schema(tmp_path):
+    """One schema: results.json holds exactly the issue-4 keys, each equal to the same key of
+    details.json (= ComparisonResult.save_json), and load_json reads both files."""
+    from ltlrl.learners.compare import ComparisonResult
+
+    run_comparison(runs=1, iterations=2, seed=0, out=tmp_path, progress=False,
+                   variants=["shaped"], executor="serial")
+    r = json.loads((tmp_path / "results.json").read_text())
+    d = json.loads((tmp_path / "details.json").read_text())
+    assert set(r) == {"spec", "map", "pmax", "runs", "iterations", "variants"} <= set(d)
+    for k in set(r) - {"variants"}:
+        assert r[k] == d[k]
+    for name, v in r["variants"].items():
+        assert set(v) == {"mean_return", "success_rate", "first_success",
+                          "final_success_probability"}
+        assert all(v[k] == d["variants"][name][k] for k in v)
+    a = ComparisonResult.load_json(tmp_path / "results.json")
+    b = ComparisonResult.load_json(tmp_path / "details.json")
+    np.testing.assert_array_equal(a.variants["shaped"].final_success_probability,
+                                  b.variants["shaped"].final_success_probability)
