@@ -24,6 +24,8 @@ from ltlrl.learners._common import check_mdp
 __all__ = ["TaskReward", "TaskRewardArrays"]
 
 _MODES = ("terminate", "penalty")
+#: The largest reward magnitude accepted (returns of 1e6-step episodes stay far from overflow).
+_MAX_REWARD = 1e100
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +90,10 @@ class TaskReward:
                 raise ValueError(f"Expected a number for TaskReward.{name}, got {v!r}")
             if not np.isfinite(v):
                 raise ValueError(f"Expected a finite TaskReward.{name}, got {v}")
+            if abs(v) > _MAX_REWARD:
+                raise ValueError(f"Expected |TaskReward.{name}| <= {_MAX_REWARD:g} (larger "
+                                 f"rewards overflow discounted sums and TD errors), got {v:g}; "
+                                 "rescale the rewards")
 
     def arrays(self, product: Any) -> TaskRewardArrays:
         """The reward arrays and masks of this task on ``product`` (see

@@ -127,3 +127,22 @@ def test_bad_critic_name():
     with pytest.raises(ValueError, match="critic"):
         ActorCritic(chain_mdp(), np.zeros((5, 2)), terminal=np.eye(5, dtype=bool)[4],
                     critic="advantage")
+
+
+@pytest.mark.parametrize("field", ["accept", "penalty", "step"])
+def test_huge_rewards_are_refused_by_name(field):
+    """Issue 15 item 8: a reward of 1e308 gave NaN policies; now a named error."""
+    with pytest.raises(ValueError, match=f"TaskReward.{field}"):
+        TaskReward(**{field: 1e308})
+    TaskReward(**{field: 1e6})  # large but fine
+
+
+def test_non_finite_parameters_raise_a_named_error():
+    mdp = chain_mdp(4, slip=0.2)
+    term = np.array([False, False, False, True])
+    r = np.zeros((4, 2))
+    r[2, 1] = 1e99
+    ac = ActorCritic(mdp, r, terminal=term, alpha=1e300, seed=0, horizon=20)
+    with pytest.raises(FloatingPointError, match="finite actor-critic parameters"):
+        with np.errstate(all="ignore"):
+            ac.train(20, progress=False)
