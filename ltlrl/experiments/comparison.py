@@ -280,8 +280,16 @@ class ComparisonRun:
 
     def summary(self) -> str:
         backend = getattr(self.setup.automaton, "backend", None) or "unknown"
+        groups: dict[tuple, list[str]] = {}
+        for name, v in self.result.variants.items():
+            h = v.description.get("hyperparameters", {})
+            groups.setdefault((h.get("gamma", 0.95), h.get("horizon", 100)), []).append(name)
+        settings = "; ".join(f"{', '.join(n)}: gamma {float(g):.4g}, horizon {int(t)} steps"
+                             for (g, t), n in groups.items())
         lines = [f"task: {self.setup.spec}  (finite semantics: LTLf over the episode; "
                  f"translated by {backend})",
+                 f"settings: {settings} (preset 'ltlrl' derives them from the map: "
+                 "ltlrl.learners.episode_settings)",
                  self.result.summary(), f"wall time {self.seconds:.1f} s"]
         lines += [f"wrote {p}" for p in self.files]
         return "\n".join(lines)
