@@ -176,7 +176,7 @@ def make_variants(names: Sequence[str] = DEFAULT_VARIANTS, *, preset: str = "ltl
     return [table[n]() for n in names]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TaskSetup:
     """What :func:`build_task` returns: the grid, labelled MDP, automaton, product, Pmax."""
 
@@ -269,7 +269,7 @@ def results_schema(result: Any) -> dict[str, Any]:
     }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ComparisonRun:
     """The result of :func:`run_comparison`: the comparison, the task setup, written files."""
 

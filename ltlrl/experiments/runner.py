@@ -120,18 +120,6 @@ def build_task(config: ExperimentConfig):
                            violation=config.reward["violation"], semantics=config.semantics)
 
 
-def _comparison():
-    """The comparison entry point, or an ImportError saying what is missing."""
-    try:
-        from ltlrl.learners import compare
-    except ImportError as exc:  # pragma: no cover - present since issue 4
-        raise ImportError(
-            "ltlrl run needs ltlrl.learners.compare (issue 4), which this installation does "
-            "not provide; use --dry-run to check the experiment file and write the resolved "
-            "configuration") from exc
-    return compare
-
-
 def make_variants(config: ExperimentConfig, product: Any) -> list:
     """The :class:`ltlrl.learners.Variant` objects of an experiment, each checked by building
     its learner once on ``product`` (so that a bad hyperparameter value is reported with the
@@ -215,7 +203,8 @@ def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path
     out = Path(out) if out is not None else default_output_folder(config)
     check_output_folder(out)
     _check_not_own_input(config, out)
-    compare = _comparison()
+    from ltlrl.learners import compare
+
     setup = build_task(config)
     variants = make_variants(config, setup.product)
     if dry_run:
