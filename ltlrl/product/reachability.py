@@ -9,25 +9,32 @@ thesis Sec. 2.2 for value and policy iteration). The solver
 2. cuts the remaining *maybe* states into strongly connected components, levelled
    topologically, and solves them batch by batch (like Storm's topological solver), the
    values of later batches being final;
-3. in each batch runs policy iteration (thesis Sec. 2.2, "Policy Iteration"): policy
-   evaluation is a sparse linear solve ``(I - P_sigma) x = b`` (sparse LU,
-   :func:`scipy.sparse.linalg.splu`; a Sherman-Morrison-Woodbury update of the last LU when
-   only a few actions changed); policy improvement switches an action only on a strict
-   improvement. A few rounds of monotone *modified* policy iteration (cheap approximate
-   evaluations by sweeps, Puterman Sec. 6.5) first bring the policy close to optimal, so that
-   usually a single factorisation per batch remains.
+3. in each batch runs *optimistic* policy iteration (Puterman Sec. 6.5): policy evaluation
+   is an exact sparse linear solve ``(I - P_sigma) x = b`` (sparse LU,
+   :func:`scipy.sparse.linalg.splu`, one step of iterative refinement at the end); the
+   improvement step first runs ``K`` Bellman sweeps ``y <- max(y, T y)`` from the exact
+   values (``K`` chosen so that the sweeps cost about one factorisation) and switches the
+   actions that are strictly better for ``y``. Plain policy iteration moves the "better
+   route" front by a few cells per factorisation on grid-like models (an open field with
+   scattered obstacles needed 25 steps per batch); the sweeps move it ``K`` cells, so the
+   number of factorisations (3-6 per batch) hardly depends on the layout.
 
 Why this is sound and exact: the initial policy moves closer to the ``Pmax = 1`` states with
 positive probability from every maybe state (backward BFS witness), so it leaves the maybe
-states almost surely ("proper") and the linear system is non-singular. A strict-improvement
-step keeps a policy proper (a closed class of the new policy inside the maybe states would,
-averaged over its stationary distribution, contradict the strict improvement of one of its
-states); the same argument holds for the modified rounds because their values ``x`` satisfy
-``x <= T_sigma x``. Policy values increase monotonically, so the loop terminates after finitely
-many steps at a policy whose value ``v`` is a fixpoint of the Bellman operator. Since ``v`` is
-achieved, ``v <= Pmax``; since the least fixpoint is ``Pmax``, ``v >= Pmax``. Hence ``v =
-Pmax`` and the final policy is optimal; there is no "iterate until the change is small" (the
-modified rounds only choose the starting policy; the exact loop decides).
+states almost surely ("proper") and the linear system is non-singular. A plain
+strict-improvement step keeps a policy proper (a closed class of the new policy inside the
+maybe states would, averaged over its stationary distribution, contradict the strict
+improvement of one of its states); a step chosen from the sweeps is checked to be proper (every
+state of the batch reaches an exit of the batch in the graph of the new policy) and replaced
+by the plain step if not. The sweeps start from the values ``x`` of a policy and ``x <= T x``,
+so ``y`` stays between ``x`` and ``Pmax``. The loop stops only at a policy whose exact values
+``v`` admit no strict improvement, i.e. a fixpoint of the Bellman operator (up to
+``IMPROVEMENT_TOLERANCE``). Since ``v`` is achieved, ``v <= Pmax``; since the least fixpoint
+is ``Pmax``, ``v >= Pmax``. Hence ``v = Pmax`` and the final policy is optimal; there is no
+"iterate until the change is small" (the sweeps only choose the next policy; the exact loop
+decides). :attr:`ReachabilityResult.error_bound` bounds the round-off of the final linear
+solves: ``max_s E[steps in the batch] * |b - (I - P_sigma) x|_inf`` plus the largest
+improvement left below the tolerance times the same expected time, over all batches.
 """
 
 from __future__ import annotations
@@ -51,28 +58,38 @@ IMPROVEMENT_TOLERANCE = 1e-12
 #: A policy-iteration step whose values increase by no more than this anywhere is round-off
 #: (a genuine switch with improvement ``d`` raises the value of its state by at least ``d``).
 NOISE_LEVEL = 1e-11
-#: Policy-iteration steps that change at most this many actions of a batch reuse the last
-#: LU factorisation (Sherman-Morrison-Woodbury), see ``_BatchSolver``.
-WOODBURY_MAX_ROWS = 32
-#: Modified policy iteration before the exact loop (``_modified_policy_iteration``).
-#: ``MPI_ROUNDS`` rounds at most, each with ``max(MPI_SWEEPS, sqrt(batch size) / 2)``
-#: evaluation sweeps; stop when at most ``MPI_STOP_FRACTION`` of the batch switches.
-MPI_ROUNDS = 50
-MPI_SWEEPS = 20
-MPI_STOP_FRACTION = 0.002
+#: Bellman sweeps between two exact evaluations (optimistic policy iteration): about
+#: ``SWEEP_COST_RATIO * nnz(L + U) / nnz(choices of the batch)`` sweeps -- a sweep costs a
+#: product with the batch's choices, a factorisation roughly a multiple of the factors' size
+#: -- clipped to ``[MIN_SWEEPS, MAX_SWEEPS]``.
+SWEEP_COST_RATIO = 30.0
+MIN_SWEEPS = 10
+MAX_SWEEPS = 200
+#: A policy whose expected number of steps in a batch exceeds this is treated as numerically
+#: improper (its linear system as singular): a sweep-chosen policy like that is replaced by
+#: the plain policy-iteration step.
+MAX_EXPECTED_STEPS = 1e9
+#: A sweep-chosen switch needs an improvement (for the swept values) of more than this: near-ties
+#: of values that the sweeps have not resolved can close near-cycles of huge expected time.
+SWEEP_SWITCH_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
 class ReachabilityResult:
     """``values`` ``(S,)`` = ``Pmax(F target)`` from each state; ``policy`` ``(S,)`` an optimal
     memoryless action per state (``0`` where every action is as good: target, ``Pmax = 0``);
-    ``prob0``/``prob1`` the precomputed masks; ``iterations`` the policy-iteration steps."""
+    ``prob0``/``prob1`` the precomputed masks; ``iterations`` the policy-iteration steps
+    (the most over the batches); ``factorisations`` the sparse LU factorisations (all
+    batches); ``error_bound`` a bound on ``|values - Pmax|`` from the round-off of the final
+    linear solves (see the module docstring; ``0.0`` when there are no maybe states)."""
 
     values: np.ndarray
     policy: np.ndarray
     prob0: np.ndarray
     prob1: np.ndarray
     iterations: int
+    factorisations: int = 0
+    error_bound: float = 0.0
 
 
 def _policy_system(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
@@ -125,63 +142,6 @@ def _solve_policy(graph: SparseGraph, states: np.ndarray, policy: np.ndarray,
     if not np.all(np.isfinite(x)):  # cannot happen for a proper policy
         raise RuntimeError("policy evaluation produced non-finite values (improper policy)")
     return np.clip(x, 0.0, 1.0)
-
-
-class _BatchSolver:
-    """Exact policy evaluation on one batch, reusing a factorisation when few rows change.
-
-    Policy iteration ends with steps that switch a handful of actions. The new system
-    ``A1 = A0 + U V^T`` then differs from the factorised ``A0`` in ``k`` rows only, and the
-    Sherman-Morrison-Woodbury identity solves it with ``k + 1`` solves of the old LU and a
-    ``k x k`` dense system. The answer is used only if its residual is at round-off level;
-    otherwise (or when more than ``WOODBURY_MAX_ROWS`` rows changed) the system is
-    factorised afresh.
-    """
-
-    def __init__(self, graph: SparseGraph, batch: np.ndarray, local: np.ndarray) -> None:
-        self.graph, self.batch, self.local = graph, batch, local
-        self.base = None  # (lu, A0 as CSR, the policy A0 belongs to)
-        self.factorisations = 0
-
-    def solve(self, policy: np.ndarray, values: np.ndarray) -> np.ndarray:
-        system, b = _policy_system(self.graph, self.batch, policy, values, self.local)
-        x = None
-        if self.base is not None:
-            lu, A0, pol0 = self.base
-            changed = np.flatnonzero(policy[self.batch] != pol0)
-            if changed.size == 0:
-                x = lu.solve(b)
-            elif changed.size <= WOODBURY_MAX_ROWS:
-                x = self._woodbury(lu, A0, system, b, changed)
-        if x is None:
-            lu = _factor(system)
-            self.factorisations += 1
-            self.base = (lu, system.tocsr(), policy[self.batch].copy())
-            x = lu.solve(b)
-        x = np.atleast_1d(np.asarray(x, dtype=np.float64))
-        if not np.all(np.isfinite(x)):  # cannot happen for a proper policy
-            raise RuntimeError("policy evaluation produced non-finite values (improper policy)")
-        return np.clip(x, 0.0, 1.0)
-
-    @staticmethod
-    def _woodbury(lu, A0: sp.csr_matrix, system: sp.csc_matrix, b: np.ndarray,
-                  changed: np.ndarray) -> np.ndarray | None:
-        m, k = system.shape[0], changed.size
-        A1 = system.tocsr()
-        D = (A1[changed] - A0[changed]).toarray()          # V^T, (k, m)
-        U = np.zeros((m, k))
-        U[changed, np.arange(k)] = 1.0
-        Z = lu.solve(U)                                     # A0^{-1} U, (m, k)
-        y = lu.solve(b)
-        C = np.eye(k) + D @ Z
-        try:
-            x = y - Z @ np.linalg.solve(C, D @ y)
-        except np.linalg.LinAlgError:
-            return None
-        scale = max(1.0, float(np.abs(b).max(initial=0.0)))
-        if not np.all(np.isfinite(x)) or np.abs(A1 @ x - b).max() > 1e-14 * scale:
-            return None
-        return x
 
 
 def _topological_batches(graph: SparseGraph, maybe_states: np.ndarray, local: np.ndarray,
@@ -249,40 +209,162 @@ def _initial_policy(graph: SparseGraph, prob1: np.ndarray, positive: np.ndarray
     return np.where(reach1, act1, act2)
 
 
-def _modified_policy_iteration(graph: SparseGraph, batch: np.ndarray, T_batch: sp.csr_matrix,
-                               policy: np.ndarray, values: np.ndarray,
-                               local: np.ndarray) -> None:
-    """Cheap rounds before exact policy iteration (monotone modified policy iteration).
+class _Batch:
+    """One batch of maybe states with the values outside it fixed.
 
-    Each round evaluates the current policy approximately by a few sweeps
-    ``x <- P_sigma x + b`` started from the previous ``x`` and switches actions that are
-    strictly better for ``x``. Started from ``x = 0`` (so ``x <= T_sigma x``), the sweeps
-    increase ``x`` monotonically and ``x <= T_sigma' x`` holds after every switch, so, exactly
-    as for policy iteration, a closed class of a new policy inside the batch would contradict
-    a strict improvement: every policy stays proper. ``x`` stays a lower bound of the policy
-    values. Only the starting policy of the exact policy iteration changes (and its
-    optimality check decides); the rounds stop when few actions switch.
+    ``Ti`` CSR ``(A*m, m)``, action-major: row ``a*m + i`` is the choice ``a`` of the
+    ``i``-th state of the batch, restricted to successors inside the batch (action-major so
+    that the max over actions reduces contiguous rows); ``c`` ``(A*m,)``: the probability
+    mass each choice sends outside, weighted by the (final) values there; ``exits`` bool
+    ``(A*m,)``: choices with a successor outside the batch.
     """
-    A = graph.n_actions
-    m = batch.size
-    idx = np.arange(m)
-    x = values[batch].copy()
-    full = values.copy()
-    sweeps = max(MPI_SWEEPS, int(np.sqrt(m) / 2))
-    for _ in range(MPI_ROUNDS):
-        M, b = _policy_matrix(graph, batch, policy, values, local)
-        for _ in range(sweeps):
-            y = M @ x
-            y += b
-            np.maximum(y, x, out=x)
-        full[batch] = x
-        q = (T_batch @ full).reshape(m, A)
+
+    def __init__(self, graph: SparseGraph, batch: np.ndarray, values: np.ndarray,
+                 local: np.ndarray) -> None:
+        A = graph.n_actions
+        m = batch.size
+        self.m, self.A, self.batch = m, A, batch
+        rows = (np.arange(A)[:, None] + batch[None, :] * A).ravel()
+        T = graph.T
+        pos, owner = gather_rows(T.indptr, rows)
+        cols = T.indices[pos]
+        vals = T.data[pos]
+        loc = local[cols]
+        inner = loc >= 0
+        outer = ~inner
+        self.c = np.bincount(owner[outer], weights=vals[outer] * values[cols[outer]],
+                             minlength=m * A)
+        self.exits = np.bincount(owner[outer], minlength=m * A) > 0
+        counts = np.bincount(owner[inner], minlength=m * A)
+        indptr = np.zeros(m * A + 1, dtype=np.int64)
+        np.cumsum(counts, out=indptr[1:])
+        self.Ti = sp.csr_matrix((vals[inner], loc[inner], indptr), shape=(m * A, m))
+        self.idx = np.arange(m)
+
+    def q(self, x: np.ndarray) -> np.ndarray:
+        """Q-values ``(m, A)`` (a transposed view) for batch values ``x`` ``(m,)``."""
+        q = self.Ti @ x
+        q += self.c
+        return q.reshape(self.A, self.m).T
+
+    def bellman(self, x: np.ndarray) -> np.ndarray:
+        """``max_a Q(x)`` ``(m,)``: one Bellman sweep."""
+        q = self.Ti @ x
+        q += self.c
+        return np.max(q.reshape(self.A, self.m), axis=0)
+
+    def _rows(self, pol: np.ndarray) -> np.ndarray:
+        return pol * self.m + self.idx
+
+    def system(self, pol: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
+        """``(I - P_sigma[B, B], P_sigma[B, not B] values)`` for local actions ``pol``."""
+        rows = self._rows(pol)
+        M = self.Ti[rows]
+        return (sp.identity(self.m, format="csr") - M).tocsc(), self.c[rows]
+
+    def proper(self, pol: np.ndarray) -> bool:
+        """Whether every state of the batch reaches an exit under ``pol`` (graph search)."""
+        rows = self._rows(pol)
+        Mt = self.Ti[rows].T.tocsr()  # row j: the predecessors of j under pol
+        reached = self.exits[rows].copy()
+        frontier = np.flatnonzero(reached)
+        while frontier.size:
+            prev = Mt.indices[gather_rows(Mt.indptr, frontier)[0]]
+            prev = np.unique(prev[~reached[prev]])
+            reached[prev] = True
+            frontier = prev
+        return bool(reached.all())
+
+
+def _evaluate(B: _Batch, pol: np.ndarray):
+    """Exact evaluation of local policy ``pol``: ``(x, t, lu, system, b)`` with ``x`` the
+    values and ``t`` the expected number of steps in the batch (``(I - P_sigma) t = 1``),
+    or ``None`` if the system is numerically singular (``t`` not finite, below 1, or
+    beyond ``MAX_EXPECTED_STEPS``)."""
+    system, b = B.system(pol)
+    lu = _factor(system)
+    sol = np.asarray(lu.solve(np.column_stack([b, np.ones(B.m)])), dtype=np.float64)
+    x, t = sol[:, 0], sol[:, 1]
+    if not (np.all(np.isfinite(sol)) and t.min() >= 1.0 - 1e-9
+            and t.max() <= MAX_EXPECTED_STEPS):
+        return None
+    return np.clip(x, 0.0, 1.0), t, lu, system, b
+
+
+def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
+                 values: np.ndarray, local: np.ndarray, max_iter: int
+                 ) -> tuple[int, int, float]:
+    """Optimistic policy iteration on one batch (see the module docstring); writes the
+    batch's entries of ``values`` and ``policy``. Returns ``(steps, factorisations,
+    error_bound)``."""
+    B = _Batch(graph, batch, values, local)
+    m, idx = B.m, B.idx
+    pol = policy[batch].copy()
+    steps = factorisations = 0
+    sweeps = None
+    force_plain = was_plain = False
+    ev = _evaluate(B, pol)
+    factorisations += 1
+    if ev is None:  # cannot happen for the proper initial policy unless it is ill-conditioned
+        raise RuntimeError("policy evaluation of the initial policy is numerically singular "
+                           f"(expected times beyond {MAX_EXPECTED_STEPS:g} steps)")
+    x, t, lu, system, b = ev
+    previous = np.zeros(m)
+    while True:
+        steps += 1
+        q = B.q(x)
+        current = q[idx, pol]
         best = q.argmax(axis=1)
-        better = q[idx, best] > q[idx, policy[batch]] + IMPROVEMENT_TOLERANCE
-        n_better = int(better.sum())
-        policy[batch[better]] = best[better]
-        if n_better <= MPI_STOP_FRACTION * m:
-            break
+        better = q[idx, best] > current + IMPROVEMENT_TOLERANCE
+        increased = steps == 1 or np.max(x - previous) > NOISE_LEVEL
+        if not better.any() or steps >= max_iter or (was_plain and not increased):
+            break  # (a plain step that did not raise the values switched on round-off)
+        # after a sweep-chosen step that raised nothing, take a plain step
+        force_plain = not increased
+        if sweeps is None:
+            nnz_lu = lu.L.nnz + lu.U.nnz
+            sweeps = int(np.clip(SWEEP_COST_RATIO * nnz_lu / max(B.Ti.nnz + m, 1),
+                                 MIN_SWEEPS, MAX_SWEEPS))
+        plain = np.where(better, best, pol)
+        ev = None
+        if not force_plain and sweeps > 0:
+            y = x.copy()
+            for _ in range(sweeps):
+                np.maximum(y, B.bellman(y), out=y)
+            qy = B.q(y)
+            best_y = qy.argmax(axis=1)
+            better_y = qy[idx, best_y] > qy[idx, pol] + SWEEP_SWITCH_TOLERANCE
+            # only where the sweeps raised the value (or a plain step would switch): a
+            # switch among states the sweeps left alone is a near-tie and can close cycles
+            better_y &= (y > x + SWEEP_SWITCH_TOLERANCE) | better
+            cand = np.where(better_y, best_y, pol)
+            if better_y.any() and B.proper(cand):
+                ev = _evaluate(B, cand)
+                factorisations += 1
+                if ev is not None and np.min(ev[0] - x) < -NOISE_LEVEL:
+                    ev = None  # not an improvement everywhere: keep policy iteration monotone
+                if ev is not None:
+                    pol = cand
+        if ev is None:
+            ev = _evaluate(B, plain)
+            factorisations += 1
+            if ev is None:
+                raise RuntimeError("policy evaluation is numerically singular (expected "
+                                   f"times beyond {MAX_EXPECTED_STEPS:g} steps)")
+            pol = plain
+        was_plain = pol is plain
+        previous = x
+        x, t, lu, system, b = ev
+    # one step of iterative refinement, then the round-off bound of the final solve
+    r = b - system @ x
+    x = np.clip(x + np.asarray(lu.solve(r), dtype=np.float64), 0.0, 1.0)
+    r = b - system @ x
+    q = B.q(x)
+    left = max(0.0, float(np.max(q.max(axis=1) - q[idx, pol])))
+    bound = float(t.max()) * (float(np.max(np.abs(r))) + left) * (1 + 1e-6)
+    values[batch] = x
+    policy[batch] = pol
+    return steps, factorisations, bound
 
 
 def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 10_000,
@@ -291,13 +373,15 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
 
     The maybe states are solved in topological order of their strongly connected components
     (batches of at least ``min_batch`` states, like Storm's topological solver), each batch by
-    policy iteration given the final values of the batches it leads to.
+    optimistic policy iteration given the final values of the batches it leads to.
 
     Args:
         graph: :class:`~ltlrl.product.graph.SparseGraph` of the MDP (``S`` states).
         target: bool ``(S,)``.
+        max_iter: at most this many policy evaluations per batch.
+        min_batch: merge consecutive topological levels until a batch has this many states.
     """
-    S, A = graph.n_states, graph.n_actions
+    S = graph.n_states
     target = np.asarray(target, dtype=bool)
     if target.shape != (S,):
         raise ValueError(f"Expected a target mask of shape ({S},), got {target.shape}")
@@ -310,7 +394,8 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
     policy = np.zeros(S, dtype=np.int64)
     sel = prob1 & ~target
     policy[sel] = reach_action[sel]
-    iterations = 0
+    iterations = factorisations = 0
+    bound = 0.0
     if maybe.any():
         maybe_states = np.flatnonzero(maybe)
         # proper initial policy: move towards the Pmax = 1 states
@@ -320,35 +405,17 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
         local[maybe_states] = np.arange(maybe_states.size)
         batches = _topological_batches(graph, maybe_states, local, min_batch)
         local[maybe_states] = -1
-        T = graph.T
         for batch in batches:
             local[batch] = np.arange(batch.size)
-            rows = (batch[:, None] * A + np.arange(A)[None, :]).ravel()
-            T_batch = T[rows]
-            idx = np.arange(batch.size)
-            if MPI_ROUNDS:
-                _modified_policy_iteration(graph, batch, T_batch, policy, values, local)
-            steps = 0
-            pure = False  # was the last switch a plain policy-iteration step?
-            solver = _BatchSolver(graph, batch, local)
-            while True:
-                steps += 1
-                previous = values[batch]
-                values[batch] = solver.solve(policy, values)
-                if pure and np.max(values[batch] - previous) <= NOISE_LEVEL:
-                    break  # the last switches were round-off: values did not increase
-                q = (T_batch @ values).reshape(batch.size, A)
-                current = q[idx, policy[batch]]
-                best = q.argmax(axis=1)
-                better = q[idx, best] > current + IMPROVEMENT_TOLERANCE
-                if not better.any() or steps >= max_iter:
-                    break
-                policy[batch[better]] = best[better]
-                pure = True
-            iterations = max(iterations, steps)
+            steps, n_lu, err = _solve_batch(graph, batch, policy, values, local, max_iter)
             local[batch] = -1
+            iterations = max(iterations, steps)
+            factorisations += n_lu
+            # an error in the values a batch leads to is carried into it at most 1:1
+            bound += err
     return ReachabilityResult(values=values, policy=policy, prob0=prob0, prob1=prob1,
-                              iterations=iterations)
+                              iterations=iterations, factorisations=factorisations,
+                              error_bound=bound)
 
 
 def evaluate_reachability(graph: SparseGraph, policy: np.ndarray, target: np.ndarray

@@ -175,40 +175,57 @@ def test_large_chain_is_solved_exactly():
     assert np.allclose(res.values, exact, atol=1e-10)
 
 
-def test_woodbury_update_equals_a_fresh_factorisation():
-    """The low-rank re-solve of policy iteration gives the same values as a new LU."""
-    from ltlrl.product.reachability import _BatchSolver
+def test_the_properness_check_finds_a_closed_cycle_inside_a_batch():
+    """A policy that cycles between two maybe states forever is improper: the check of the
+    sweep-chosen policies must see it (the linear system would be singular)."""
+    from ltlrl.product.reachability import _Batch
 
-    rng = np.random.default_rng(9)
-    S, A = 300, 3
-    T = random_csr(rng, S, A, k=4)
-    g = SparseGraph.from_transitions(T, A)
-    target = np.zeros(S, dtype=bool)
-    target[:10] = True
-    batch = np.arange(10, S)
-    local = np.full(S, -1)
-    local[batch] = np.arange(batch.size)
-    values = target.astype(float)
-    # a proper policy: every row leaves the batch with probability 0.05
-    T = (T * 0.95).tolil()
-    for r in range(S * A):
-        T[r, r % 10] += 0.05
-    g = SparseGraph.from_transitions(T.tocsr(), A)
-    policy = rng.integers(0, A, size=S)
-    solver = _BatchSolver(g, batch, local)
-    solver.solve(policy, values)
-    policy2 = policy.copy()
-    policy2[batch[[3, 50, 200]]] = (policy2[batch[[3, 50, 200]]] + 1) % A
-    x = solver.solve(policy2, values)
-    assert solver.factorisations == 1  # reused
-    fresh = _BatchSolver(g, batch, local).solve(policy2, values)
-    np.testing.assert_allclose(x, fresh, atol=1e-13)
+    # states 0, 1 (batch), 2 target; action 0: 0 <-> 1 for sure; action 1: 1/2 to the target
+    P = np.zeros((3, 2, 3))
+    P[0, 0, 1] = P[1, 0, 0] = 1.0
+    P[0, 1, [1, 2]] = P[1, 1, [0, 2]] = 0.5
+    P[2, :, 2] = 1.0
+    g = SparseGraph.from_transitions(sp.csr_matrix(P.reshape(6, 3)), 2)
+    values = np.array([0.0, 0.0, 1.0])
+    local = np.array([0, 1, -1])
+    batch = _Batch(g, np.array([0, 1]), values, local)
+    assert not batch.proper(np.array([0, 0]))
+    assert batch.proper(np.array([1, 0])) and batch.proper(np.array([0, 1]))
+    assert batch.proper(np.array([1, 1]))
+    np.testing.assert_allclose(batch.q(np.array([0.2, 0.4])),
+                               [[0.4, 0.7], [0.2, 0.6]])
+
+
+def test_sweeps_between_evaluations_cut_factorisations_not_accuracy(monkeypatch):
+    """An open field with scattered obstacles (where plain policy iteration needed one
+    factorisation per few cells of detour): the Bellman sweeps between exact evaluations
+    give the same values with far fewer factorisations, and a tiny error bound."""
+    import ltlrl.product.reachability as reach
+    from ltlrl.envs.families import generate_map
+    from ltlrl.ltl import translate
+    from ltlrl.product import compose
+
+    grid = generate_map("open", 40, seed=3, density=0.2)
+    prod = compose(grid.to_mdp(), translate("F a & G !o", semantics="finite"))
+    g = SparseGraph.from_transitions(prod.transitions, prod.n_actions)
+    target = np.asarray(prod.accepting)
+    fast = max_reachability(g, target)
+    monkeypatch.setattr(reach, "MIN_SWEEPS", 0)
+    monkeypatch.setattr(reach, "MAX_SWEEPS", 0)
+    plain = max_reachability(g, target)
+    np.testing.assert_allclose(fast.values, plain.values, atol=1e-12)
+    assert fast.factorisations * 2 <= plain.factorisations
+    assert 0 < fast.error_bound < 1e-12
+    vi = value_iteration(g.T, g.n_actions, target, n=20_000)
+    np.testing.assert_allclose(fast.values, vi, atol=1e-9)
+    np.testing.assert_allclose(evaluate_reachability(g, fast.policy, target), fast.values,
+                               atol=1e-12)
 
 
 @pytest.mark.parametrize("min_batch", [1, 64, 100_000])
 def test_batched_policy_iteration_on_a_larger_sparse_mdp(min_batch):
     """Several hundred states with end components, self-loops and many SCCs: topological
-    batches (of any size), the modified-policy-iteration warm-up and Woodbury re-solves must
+    batches (of any size) and the sweeps between exact evaluations must
     all give the value-iteration fixpoint and a policy that achieves it."""
     rng = np.random.default_rng(77)
     S, A = 400, 3
