@@ -182,7 +182,8 @@ def _fixed_point(sweep: Any, v: np.ndarray, gamma: float, tol: float, max_iter: 
 
 def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: float = 1.0,
                          terminal: Any = None, tol: float = 1e-10,
-                         max_iter: int = 100_000, v0: Any = None) -> SoftValueResult:
+                         max_iter: int = 100_000, v0: Any = None,
+                         method: str = "auto") -> SoftValueResult:
     """Soft (maximum-entropy) value iteration, thesis Eqs. 3.1-3.3, with a temperature.
 
     Iterates ``V(s) <- tau * log sum_a exp(Q(s, a) / tau)`` with
@@ -199,6 +200,18 @@ def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: fl
     ``max |V - V*| < tol`` for the returned ``V`` (so a warm and a cold start agree to
     ``2 * tol``); with ``gamma = 1`` (terminal states needed) when ``max |V_{n+1} - V_n| < tol``.
 
+    Sweeps cost ``~log(tol) / log(gamma)``, i.e. they grow like ``1 / (1 - gamma)``.
+    ``method="newton"`` instead runs *soft policy iteration*, which is Newton's method on the
+    soft Bellman equation: evaluate the softmax policy ``pi`` of the current values exactly,
+    ``(I - gamma P_pi) V = sum_a pi(a|s) (r(s, a) - tau log pi(a|s))`` (one sparse LU
+    solve), then take ``pi`` from the new values; it converges quadratically near the fixed
+    point, in a handful of solves whatever ``gamma``. It stops by the same rule as the sweeps
+    (one soft Bellman sweep ``W = B V`` of the evaluated values, returned when
+    ``gamma / (1 - gamma) * max |W - V| < tol``), so the same ``tol`` guarantee holds;
+    ``iterations`` then counts the linear solves. ``method="auto"`` (default) takes Newton for
+    ``gamma >= NEWTON_MIN_GAMMA`` (below it the sweeps are cheap) when ``gamma < 1``, and the
+    sweeps otherwise; ``method="sweeps"`` forces the sweeps.
+
     Args:
         mdp: MDP-like object (``n_states``, ``n_actions``, ``transitions``, ``initial``).
         reward: ``(S, A)`` or ``(S,)`` (broadcast over actions).
@@ -209,13 +222,28 @@ def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: fl
         tol: bound on the sup-norm error of ``V`` (see above).
         max_iter: maximal number of sweeps; :class:`ConvergenceError` if exceeded.
         v0: optional ``(S,)`` finite initial values (default zeros; ignored on terminal states).
+        method: ``"auto"``, ``"sweeps"`` or ``"newton"`` (see above; ``"newton"`` needs
+            ``gamma < 1``).
 
     Returns:
         :class:`SoftValueResult` with ``q (S, A)``, ``v (S,)``, ``policy (S, A)``
-        (``pi(a|s) = exp((Q(s, a) - V(s)) / tau)``, rows sum to 1) and the number of sweeps.
+        (``pi(a|s) = exp((Q(s, a) - V(s)) / tau)``, rows sum to 1) and the number of sweeps
+        (Newton: of linear solves).
     """
     pb = _check_problem(mdp, reward, gamma, terminal, tol, max_iter, v0)
     tau = check_positive(temperature, "temperature")
+    if method not in ("auto", "sweeps", "newton"):
+        raise ValueError(f"Expected method 'auto', 'sweeps' or 'newton', got {method!r}")
+    if method == "newton" and pb.gamma >= 1.0:
+        raise ValueError(f"Expected gamma < 1 for method='newton', got gamma={pb.gamma}")
+    if method == "newton" or (method == "auto" and NEWTON_MIN_GAMMA <= pb.gamma < 1.0):
+        return _soft_newton(pb, tau)
+    return _soft_sweeps(pb, tau, pb.v0, 0)
+
+
+def _soft_sweeps(pb: _Problem, tau: float, v0: np.ndarray, done: int) -> SoftValueResult:
+    """Soft value iteration by sweeps from ``v0`` (see :func:`soft_value_iteration`);
+    ``done`` is added to the reported iterations."""
     model, r, term, g = pb.model, pb.r, pb.terminal, pb.gamma
     S, A, P = model.n_states, model.n_actions, model.P
     r_tau = r / tau
@@ -238,8 +266,98 @@ def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: fl
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if any_term:
             r_tau = np.where(live[:, None], r_tau, 0.0)
-        v, it = _fixed_point(sweep, pb.v0, g, pb.tol, pb.max_iter,
+        v, it = _fixed_point(sweep, v0, g, pb.tol, pb.max_iter,
                              f"soft value iteration (temperature={tau})")
+    q = _backup(model, r, g, v, term)
+    logits = q / tau
+    logits[term] = 0.0
+    lse = _logsumexp_rows(logits)
+    policy = np.exp(logits - lse[:, None])
+    policy /= policy.sum(axis=1, keepdims=True)
+    return SoftValueResult(q=q, v=v, policy=policy, iterations=it + done)
+
+
+#: ``soft_value_iteration(method="auto")`` uses soft policy iteration (Newton) from this
+#: discount on: below it a sweep-based solve needs few enough sweeps to be cheaper.
+NEWTON_MIN_GAMMA = 0.9
+#: Soft policy iteration whose residual stops decreasing below this (relative to the values)
+#: has reached the round-off of its linear solves and hands over to sweeps.
+NEWTON_STALL = 1e-9
+
+
+def _soft_policy(q: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(pi, V)`` of soft Q-values ``(S, A)``: ``V = tau lse(Q / tau)``, ``pi = exp((Q - V) /
+    tau)`` (0 where ``Q = -inf``)."""
+    logits = q / tau
+    lse = _logsumexp_rows(logits)
+    pi = np.exp(logits - lse[:, None])
+    return pi, tau * lse
+
+
+def _soft_newton(pb: _Problem, tau: float) -> SoftValueResult:
+    """Soft policy iteration (Newton's method on the soft Bellman equation), see
+    :func:`soft_value_iteration`."""
+    model, r, term, g = pb.model, pb.r, pb.terminal, pb.gamma
+    S, A, P = model.n_states, model.n_actions, model.P
+    live = np.flatnonzero(~term)
+    if live.size == 0:
+        return _soft_result(model, r, g, np.zeros(S), term, tau, 0)
+    factor = g / (1.0 - g)
+    rows = np.repeat(np.arange(S), A)
+    cols = np.arange(S * A)
+    keep = np.zeros(S, dtype=bool)
+    keep[live] = True
+    v = pb.v0.copy()
+    delta = previous = np.inf
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for it in range(1, pb.max_iter + 1):
+            q = _backup(model, r, g, v, term)
+            pi, _ = _soft_policy(q, tau)
+            # rows summing to 1 to the last bit: with logits of size ~|V|, exp(logits - lse)
+            # sums to 1 only up to eps * |V|, a bias the solve would amplify by 1 / (1 - gamma)
+            pi /= pi.sum(axis=1, keepdims=True)
+            pi[term] = 0.0
+            # reward of the policy: sum_a pi (r - tau log pi), 0 for pi = 0 (also r = -inf)
+            logpi = np.log(pi)
+            r_pi = np.where(pi > 0, pi * (r - tau * logpi), 0.0).sum(axis=1)
+            Pi = sp.csr_matrix((pi.ravel(), (rows, cols)), shape=(S, S * A))
+            P_pi = (Pi @ P).tocsr()[live][:, live]
+            system = (sp.identity(live.size, format="csc") - g * P_pi).tocsc()
+            b = r_pi[live]
+            try:
+                lu = spla.splu(system)
+            except RuntimeError as exc:  # a singular system cannot happen for gamma < 1
+                raise ConvergenceError(f"soft policy iteration: the policy evaluation system "
+                                       f"is singular ({exc})") from exc
+            x = lu.solve(b)
+            x += lu.solve(b - system @ x)   # one step of iterative refinement
+            v_eval = np.zeros(S)
+            v_eval[live] = x
+            # one soft Bellman sweep of the evaluated values decides (same rule as sweeps)
+            q = _backup(model, r, g, v_eval, term)
+            _, w = _soft_policy(q, tau)
+            w[term] = 0.0
+            delta = float(np.max(np.abs(w - v_eval)))
+            if not np.isfinite(delta):
+                raise ConvergenceError(f"Expected finite values in soft policy iteration, got "
+                                       f"a change of {delta} after {it} solves")
+            v = w
+            if factor * delta < pb.tol or \
+                    delta <= _ROUNDING * float(np.max(np.abs(w), initial=0.0)):
+                return _soft_result(model, r, g, v, term, tau, it)
+            if delta >= previous and delta <= NEWTON_STALL * max(1.0, float(np.abs(w).max())):
+                # Newton has reached the round-off of the solves (far from the fixed point the
+                # residual may grow for a step, monotone values notwithstanding): finish with
+                # sweeps, which from values this close take few and stop by the same rule
+                return _soft_sweeps(pb, tau, v, it)
+            previous = delta
+    raise ConvergenceError(f"Expected soft policy iteration to converge to tol={pb.tol:g} "
+                           f"within max_iter={pb.max_iter} solves, got a last change of "
+                           f"{delta:.3g} (gamma={g})")
+
+
+def _soft_result(model: Model, r: np.ndarray, g: float, v: np.ndarray, term: np.ndarray,
+                 tau: float, it: int) -> SoftValueResult:
     q = _backup(model, r, g, v, term)
     logits = q / tau
     logits[term] = 0.0

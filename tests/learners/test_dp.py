@@ -217,7 +217,7 @@ def test_bad_input_errors_name_the_problem():
 def test_soft_vi_nonconvergence_is_reported():
     mdp = raw_mdp(np.ones((1, 2, 1)))
     with pytest.raises(ConvergenceError, match="max_iter=5"):
-        soft_value_iteration(mdp, np.zeros(1), gamma=0.99, max_iter=5)
+        soft_value_iteration(mdp, np.zeros(1), gamma=0.99, max_iter=5, method="sweeps")
 
 
 def test_works_on_labelled_mdp():
@@ -303,3 +303,62 @@ def test_warm_start_validation():
         value_iteration(mdp, r, gamma=0.9, v0=[0.0, np.nan, 0.0])
     with pytest.raises(ValueError, match="v0 as a float array"):
         soft_value_iteration(mdp, r, gamma=0.9, v0="abc")
+
+
+# ---------------------------------------------------------------- soft policy iteration (Newton)
+
+
+@pytest.mark.parametrize("gamma", [0.9, 0.99, 0.999])
+def test_soft_newton_equals_the_sweeps_to_2_tol(gamma):
+    """Soft policy iteration (Newton, one sparse solve per step) and the sweeps stop by the
+    same rule, so both are within tol of V* -- with terminal states, a forbidden action and
+    two temperatures -- and the result is a fixed point of the soft Bellman operator."""
+    rng, mdp, r, term = _random_problem(31)
+    S, A = r.shape
+    r = r.copy()
+    r[1, 0] = -np.inf
+    tol = 1e-9
+    for tau in (1.0, 0.3):
+        newton = soft_value_iteration(mdp, r, gamma=gamma, temperature=tau, terminal=term,
+                                      tol=tol, method="newton")
+        sweeps = soft_value_iteration(mdp, r, gamma=gamma, temperature=tau, terminal=term,
+                                      tol=tol, method="sweeps")
+        # at 0.999 the sweeps stop at the rounding level of values ~1000, 8 eps |V| / (1 - g)
+        # ~ 2e-9 from V*: 1e-8 there
+        atol = 2 * tol if gamma < 0.999 else 1e-8
+        np.testing.assert_allclose(newton.v, sweeps.v, rtol=0, atol=atol)
+        np.testing.assert_allclose(newton.policy, sweeps.policy, rtol=0, atol=1e-7)
+        assert newton.policy[1, 0] == 0.0
+        # the result is (nearly) a fixed point: sweeps started from it stay within atol
+        again = soft_value_iteration(mdp, r, gamma=gamma, temperature=tau, terminal=term,
+                                     tol=tol, method="sweeps", v0=newton.v)
+        assert np.max(np.abs(again.v - newton.v)) < atol
+
+
+def test_soft_newton_cost_does_not_grow_like_one_over_one_minus_gamma():
+    """Sweeps need ~log(tol)/log(gamma) iterations (thousands at 0.999); Newton a handful
+    of solves at every discount, and fewer still from a warm start."""
+    rng, mdp, r, term = _random_problem(5)
+    counts = []
+    for gamma in (0.9, 0.99, 0.999):
+        res = soft_value_iteration(mdp, r, gamma=gamma, terminal=term, method="newton")
+        counts.append(res.iterations)
+    assert max(counts) <= 20, counts
+    sweeps = soft_value_iteration(mdp, r, gamma=0.999, terminal=term, method="sweeps",
+                                  max_iter=1_000_000)
+    assert sweeps.iterations > 50 * counts[-1]
+    S, A = r.shape
+    near = soft_value_iteration(mdp, r + 0.01 * rng.normal(size=(S, A)), gamma=0.999,
+                                terminal=term).v
+    warm = soft_value_iteration(mdp, r, gamma=0.999, terminal=term, v0=near)
+    assert warm.iterations < counts[-1]
+
+
+def test_soft_newton_arguments_and_nonconvergence():
+    rng, mdp, r, term = _random_problem(6)
+    with pytest.raises(ValueError, match="method 'auto', 'sweeps' or 'newton', got 'lu'"):
+        soft_value_iteration(mdp, r, gamma=0.9, method="lu")
+    with pytest.raises(ValueError, match="gamma < 1 for method='newton'"):
+        soft_value_iteration(mdp, r, gamma=1.0, terminal=term, method="newton")
+    with pytest.raises(ConvergenceError, match="max_iter=1 solves"):
+        soft_value_iteration(mdp, r, gamma=0.99, terminal=term, method="newton", max_iter=1)
