@@ -232,6 +232,17 @@ class LabelledMDP:
                    positions=positions, atoms=atoms)
 
     @classmethod
+    def from_prism(cls, path: Any, constants: Any = None) -> LabelledMDP:
+        """A PRISM model file built by stormpy (the optional extra), ``constants`` a dict of
+        values for its undefined constants. State-dependent choices are padded (see
+        :mod:`ltlrl.product.io`, whose :func:`~ltlrl.product.io.read_prism` also returns the
+        enabled-action mask and the choice labels); PRISM labels are atoms (quote them in
+        formulas: ``F "elected"``)."""
+        from .io import read_prism
+
+        return read_prism(path, constants).mdp
+
+    @classmethod
     def from_dense(cls, P: np.ndarray | Sequence, labels: Sequence[Iterable[str]],
                    initial: int, *, state_names: Sequence[str] | None = None,
                    action_names: Sequence[str] | None = None,
