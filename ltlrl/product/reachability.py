@@ -59,12 +59,12 @@ IMPROVEMENT_TOLERANCE = 1e-12
 #: (a genuine switch with improvement ``d`` raises the value of its state by at least ``d``).
 NOISE_LEVEL = 1e-11
 #: Bellman sweeps between two exact evaluations (optimistic policy iteration): about
-#: ``SWEEP_COST_RATIO * nnz(L + U) / nnz(choices of the batch)`` sweeps -- a sweep costs a
-#: product with the batch's choices, a factorisation roughly a multiple of the factors' size
-#: -- clipped to ``[MIN_SWEEPS, MAX_SWEEPS]``.
-SWEEP_COST_RATIO = 30.0
+#: ``SWEEP_COST_RATIO * flops(LU) / nnz(choices of the batch)`` sweeps -- a sweep costs a
+#: product with the batch's choices, a factorisation about its multiply-adds
+#: (``_lu_flops``) -- clipped to ``[MIN_SWEEPS, MAX_SWEEPS]``.
+SWEEP_COST_RATIO = 4.0
 MIN_SWEEPS = 10
-MAX_SWEEPS = 200
+MAX_SWEEPS = 1000
 #: A policy whose expected number of steps in a batch exceeds this is treated as numerically
 #: improper (its linear system as singular): a sweep-chosen policy like that is replaced by
 #: the plain policy-iteration step.
@@ -247,6 +247,12 @@ class _Batch:
         q += self.c
         return q.reshape(self.A, self.m).T
 
+    def q_time(self, t: np.ndarray) -> np.ndarray:
+        """Expected steps left in the batch after each choice ``(m, A)``, given the expected
+        steps ``t`` ``(m,)`` of the states (``1 + P t`` without the exits' zero)."""
+        q = self.Ti @ t
+        return q.reshape(self.A, self.m).T
+
     def bellman(self, x: np.ndarray) -> np.ndarray:
         """``max_a Q(x)`` ``(m,)``: one Bellman sweep."""
         q = self.Ti @ x
@@ -276,6 +282,14 @@ class _Batch:
         return bool(reached.all())
 
 
+def _lu_flops(lu) -> float:
+    """Multiply-adds of the factorisation ``lu``, ``sum_k nnz(L[:, k]) * nnz(U[k, :])``: a
+    deterministic measure of its cost (the time of SuperLU grows with it, not with the fill)."""
+    col_l = np.diff(lu.L.tocsc().indptr).astype(np.float64)
+    row_u = np.diff(lu.U.tocsr().indptr).astype(np.float64)
+    return float(col_l @ row_u)
+
+
 def _evaluate(B: _Batch, pol: np.ndarray):
     """Exact evaluation of local policy ``pol``: ``(x, t, lu, system, b)`` with ``x`` the
     values and ``t`` the expected number of steps in the batch (``(I - P_sigma) t = 1``),
@@ -289,6 +303,31 @@ def _evaluate(B: _Batch, pol: np.ndarray):
             and t.max() <= MAX_EXPECTED_STEPS):
         return None
     return np.clip(x, 0.0, 1.0), t, lu, system, b
+
+
+def _switch(q: np.ndarray, pol: np.ndarray, tq: np.ndarray, tol: float,
+            allowed: np.ndarray | None = None) -> np.ndarray:
+    """Policy improvement on Q-values ``q`` ``(m, A)``: a state switches iff its best action
+    beats its current one by more than ``tol`` (and ``allowed``); it then takes, among the
+    actions within ``tol / 2`` of the best (still strictly better than the current one), one
+    with the fewest expected steps ``tq`` ``(m, A)`` left in the batch. Near-ties are common
+    (two routes of equal value); picking the slower one can build near-cycles whose linear
+    systems are numerically singular."""
+    m = q.shape[0]
+    idx = np.arange(m)
+    qmax = q.max(axis=1)
+    better = qmax > q[idx, pol] + tol
+    if allowed is not None:
+        better &= allowed
+    if not better.any():
+        return pol
+    rows = np.flatnonzero(better)
+    qs = q[rows]
+    near = qs >= qmax[rows, None] - 0.5 * tol
+    choice = np.where(near, tq[rows], np.inf).argmin(axis=1)
+    new = pol.copy()
+    new[rows] = choice
+    return new
 
 
 def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
@@ -313,32 +352,26 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     while True:
         steps += 1
         q = B.q(x)
-        current = q[idx, pol]
-        best = q.argmax(axis=1)
-        better = q[idx, best] > current + IMPROVEMENT_TOLERANCE
+        tq = B.q_time(t)
+        plain = _switch(q, pol, tq, IMPROVEMENT_TOLERANCE)
         increased = steps == 1 or np.max(x - previous) > NOISE_LEVEL
-        if not better.any() or steps >= max_iter or (was_plain and not increased):
+        if plain is pol or steps >= max_iter or (was_plain and not increased):
             break  # (a plain step that did not raise the values switched on round-off)
         # after a sweep-chosen step that raised nothing, take a plain step
         force_plain = not increased
         if sweeps is None:
-            nnz_lu = lu.L.nnz + lu.U.nnz
-            sweeps = int(np.clip(SWEEP_COST_RATIO * nnz_lu / max(B.Ti.nnz + m, 1),
+            sweeps = int(np.clip(SWEEP_COST_RATIO * _lu_flops(lu) / max(B.Ti.nnz + m, 1),
                                  MIN_SWEEPS, MAX_SWEEPS))
-        plain = np.where(better, best, pol)
         ev = None
         if not force_plain and sweeps > 0:
             y = x.copy()
             for _ in range(sweeps):
                 np.maximum(y, B.bellman(y), out=y)
-            qy = B.q(y)
-            best_y = qy.argmax(axis=1)
-            better_y = qy[idx, best_y] > qy[idx, pol] + SWEEP_SWITCH_TOLERANCE
-            # only where the sweeps raised the value (or a plain step would switch): a
-            # switch among states the sweeps left alone is a near-tie and can close cycles
-            better_y &= (y > x + SWEEP_SWITCH_TOLERANCE) | better
-            cand = np.where(better_y, best_y, pol)
-            if better_y.any() and B.proper(cand):
+            # only where the sweeps raised the value or a plain step switches: a switch among
+            # states the sweeps left alone is a near-tie
+            cand = _switch(B.q(y), pol, tq, SWEEP_SWITCH_TOLERANCE,
+                           allowed=(y > x + SWEEP_SWITCH_TOLERANCE) | (plain != pol))
+            if cand is not pol and B.proper(cand):
                 ev = _evaluate(B, cand)
                 factorisations += 1
                 if ev is not None and np.min(ev[0] - x) < -NOISE_LEVEL:
@@ -349,8 +382,7 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
             ev = _evaluate(B, plain)
             factorisations += 1
             if ev is None:
-                raise RuntimeError("policy evaluation is numerically singular (expected "
-                                   f"times beyond {MAX_EXPECTED_STEPS:g} steps)")
+                break  # numerically singular: keep the last policy, its gap is in the bound
             pol = plain
         was_plain = pol is plain
         previous = x

@@ -196,6 +196,24 @@ def test_the_properness_check_finds_a_closed_cycle_inside_a_batch():
                                [[0.4, 0.7], [0.2, 0.6]])
 
 
+def test_improvement_breaks_near_ties_towards_fewer_expected_steps():
+    """Among actions within tol/2 of the best, a switching state takes the one with the
+    fewest expected steps left; a state whose best action is not better by tol keeps its own."""
+    from ltlrl.product.reachability import _switch
+
+    tol = 1e-12
+    q = np.array([[0.5, 0.7, 0.7 - 1e-13, 0.6],     # near-tie of actions 1 and 2
+                  [0.5, 0.5 + 1e-13, 0.2, 0.1],     # gain below tol: keep action 0
+                  [0.9, 0.1, 0.1, 0.1]])            # current action 1, switch to 0
+    tq = np.array([[1.0, 50.0, 3.0, 1.0], [9.0, 1.0, 1.0, 1.0], [5.0, 1.0, 1.0, 1.0]])
+    pol = np.array([0, 0, 1])
+    new = _switch(q, pol, tq, tol)
+    np.testing.assert_array_equal(new, [2, 0, 0])
+    assert _switch(q, new, tq, tol) is new        # nothing left to improve: the same array
+    np.testing.assert_array_equal(_switch(q, pol, tq, tol, allowed=np.array([0, 1, 1], bool)),
+                                  [0, 0, 0])
+
+
 def test_sweeps_between_evaluations_cut_factorisations_not_accuracy(monkeypatch):
     """An open field with scattered obstacles (where plain policy iteration needed one
     factorisation per few cells of detour): the Bellman sweeps between exact evaluations
