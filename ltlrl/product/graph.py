@@ -181,17 +181,22 @@ def prob0_max(graph: SparseGraph, target: np.ndarray) -> np.ndarray:
     return ~reach
 
 
-def closed_subset(graph: SparseGraph, states: np.ndarray, keep: np.ndarray | None = None
-                  ) -> np.ndarray:
+def closed_subset(graph: SparseGraph, states: np.ndarray, keep: np.ndarray | None = None,
+                  *, allowed: np.ndarray | None = None, return_rows: bool = False
+                  ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Greatest ``W`` within ``states`` where every state outside ``keep`` has a choice with
     all successors in ``W`` (the states that can stay in ``states`` forever, or until they
     reach ``keep``, which is never removed). Backward propagation of dead choices, each edge
-    looked at once."""
+    looked at once. ``allowed`` (bool ``(S*A,)``): only these choices count;
+    ``return_rows``: also return the surviving choices (bool ``(S*A,)``: allowed, of a state
+    in ``W``, all successors in ``W``)."""
     S, A = graph.n_states, graph.n_actions
     W = np.asarray(states, dtype=bool).copy()
     keep = np.zeros(S, dtype=bool) if keep is None else np.asarray(keep, dtype=bool)
     W |= keep
     row_alive = graph.rows_inside(W) & np.repeat(W, A)
+    if allowed is not None:
+        row_alive &= np.asarray(allowed, dtype=bool)
     alive_count = row_alive.reshape(S, A).sum(axis=1)
     alive_count[keep] = A + 1  # never reaches 0
     frontier = np.flatnonzero(W & (alive_count == 0))
@@ -214,6 +219,8 @@ def closed_subset(graph: SparseGraph, states: np.ndarray, keep: np.ndarray | Non
         dead = dead[state_stamp[dead] == k]        # each newly dead state once
         W[dead] = False
         frontier = dead
+    if return_rows:
+        return W, row_alive & np.repeat(W, A)
     return W
 
 
@@ -268,8 +275,10 @@ def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
     src_of_entry = graph.entry_row // A
     dst_of_entry = T.indices.astype(np.int64)
     while True:
-        # choices with a successor outside the alive states go
-        rows_ok &= graph.rows_inside(alive)
+        # choices with a successor outside the alive states go, and with them, in one
+        # backward pass, the states left without choices and the choices into them (without
+        # it every round of the loop would peel one layer: rounds ~ the width of a region)
+        alive, rows_ok = closed_subset(graph, alive, allowed=rows_ok, return_rows=True)
         ent = rows_ok[graph.entry_row]
         G = sp.csr_matrix((np.ones(int(ent.sum()), dtype=np.int8),
                            (src_of_entry[ent], dst_of_entry[ent])), shape=(S, S))

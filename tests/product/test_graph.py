@@ -268,3 +268,30 @@ def test_batched_policy_iteration_on_a_larger_sparse_mdp(min_batch):
     np.testing.assert_allclose(res.values, vi, atol=1e-8)
     np.testing.assert_allclose(evaluate_reachability(g, res.policy, target), res.values,
                                atol=1e-9)
+
+
+def test_mec_decomposition_rounds_do_not_grow_with_the_width_of_a_region(monkeypatch):
+    """A corridor 0 -> 1 -> ... -> n-1 -> n (n outside the states searched) has no end
+    component; peeling one dead state per SCC round took n rounds, the backward pruning one."""
+    import ltlrl.product.graph as graph_module
+
+    n = 300
+    T = sp.csr_matrix((np.ones(n + 1), (np.arange(n + 1), np.minimum(np.arange(n + 1) + 1, n))),
+                      shape=(n + 1, n + 1))
+    g = SparseGraph.from_transitions(T, 1)
+    calls = []
+    real = graph_module.connected_components
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(graph_module, "connected_components", counting)
+    states = np.ones(n + 1, dtype=bool)
+    states[n] = False
+    mec, inside = maximal_end_components(g, states)
+    assert np.all(mec == -1) and not inside.any()
+    assert len(calls) <= 2
+    # the self-loop at n is the one end component when n is searched too
+    mec, inside = maximal_end_components(g, np.ones(n + 1, dtype=bool))
+    assert np.flatnonzero(mec >= 0).tolist() == [n] and inside[n]
