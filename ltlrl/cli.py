@@ -48,15 +48,23 @@ def _run_translate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- plan
 def _add_plan(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="exact maximal satisfaction probability and optimal policy "
-                                    "of an LTL task on a grid-world map")
-    p.add_argument("--map", required=True, dest="map_file",
-                   help="ASCII map file (one character per cell, first line = top row), or "
-                        "'chapter4' for the built-in chapter-4 world")
+                                    "of an LTL task on a grid-world map or a model file")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--map", dest="map_file",
+                       help="ASCII map file (one character per cell, first line = top row), or "
+                            "'chapter4' for the built-in chapter-4 world")
+    where.add_argument("--model", default=None,
+                       help="model file: PRISM (.nm/.prism) or JANI (.jani) through stormpy, "
+                            "explicit .tra (with its .lab) or Storm DRN (.drn); prints Pmax "
+                            "and the policy as JSON (PRISM labels are atoms: --spec "
+                            "'F \"elected\"')")
+    p.add_argument("--constants", default=None,
+                   help="values of undefined model constants, e.g. N=10,p=0.1 (with --model)")
     p.add_argument("--spec", default=None,
                    help="LTL task in Spot syntax (default: the chapter-4 task)")
-    p.add_argument("--semantics", choices=["finite", "infinite"], default="finite",
+    p.add_argument("--semantics", choices=["finite", "infinite"], default=None,
                    help="finite (default for maps: the task read over the episode) or "
-                        "infinite words")
+                        "infinite words (default for --model, as Storm/PRISM check)")
     p.add_argument("--slip", type=float, default=0.1, help="slip probability (default 0.1)")
     p.add_argument("--out", default=None,
                    help="directory for plan.png and plan.json (default: nothing written)")
@@ -68,9 +76,29 @@ def _run_plan(args: argparse.Namespace) -> int:
     from ltlrl.envs import CHAPTER4_TASK
     from ltlrl.experiments.planning import load_map, plan
 
-    result = plan(load_map(args.map_file), args.spec or CHAPTER4_TASK, semantics=args.semantics,
+    if args.model is not None:
+        return _run_plan_model(args)
+    if args.constants is not None:
+        raise CLIError("--constants needs --model (grid maps have no constants)")
+    result = plan(load_map(args.map_file), args.spec or CHAPTER4_TASK,
+                  semantics=args.semantics or "finite",
                   slip=args.slip, out=args.out, backend=args.backend)
     _print_summary_and_files(result)
+    return 0
+
+
+def _run_plan_model(args: argparse.Namespace) -> int:
+    import json
+
+    from ltlrl.experiments.model_planning import parse_constants, plan_model
+
+    if args.spec is None:
+        raise CLIError("--model needs --spec (an LTL task over the model's labels, e.g. "
+                       "'F \"elected\"')")
+    result = plan_model(args.model, args.spec, constants=parse_constants(args.constants),
+                        semantics=args.semantics or "infinite", backend=args.backend,
+                        out=args.out)
+    print(json.dumps(result.to_json()))
     return 0
 
 
