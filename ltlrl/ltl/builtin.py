@@ -52,9 +52,10 @@ __all__ = ["translate_builtin", "nnf", "FRAGMENT", "MAX_CLAUSES"]
 
 FRAGMENT = ("over infinite words: positive Boolean combinations (after negation normal "
             "form, with X pushed through & and |) of syntactically co-safe formulas "
-            "(X, F, U, M) and syntactically safe formulas (X, G, R, W), e.g. "
-            "'F(a & F b) & G !c'; over finite traces (semantics='finite'): every LTLf "
-            "formula")
+            "(X, F, U, M), syntactically safe formulas (X, G, R, W), G of a co-safe "
+            "formula and F of a safe one, e.g. 'F(a & F b) & G !c', "
+            "'G F a & G(b -> F c) | F G !d'; over finite traces (semantics='finite'): every "
+            "LTLf formula")
 
 
 # ---------------------------------------------------------------------- NNF
@@ -426,6 +427,226 @@ class _Progression:
         return _mk("|", clauses)
 
 
+# ---------------------------------------------------------------------- recurrence
+class _Breakpoint:
+    """Deterministic Büchi automaton of ``G psi`` for a co-safe ``psi`` (breakpoint
+    construction over canonical residuals).
+
+    A state is ``(o, n, flag)`` with ``o``, ``n`` residual ids: ``o`` is the conjunction of
+    the instances of ``psi`` (one started at each position) of the batch being checked,
+    ``n`` that of the instances started since the batch began. Reading a letter progresses
+    both and adds the new instance of ``psi`` to ``n``; when ``o`` becomes ``true`` the
+    batch is done: the state is *marked* (``flag``) and ``n`` becomes the batch. When either
+    becomes ``false`` an instance of ``psi`` is violated and ``G psi`` is false for ever
+    (the state is the component's ``dead`` sink). ``G psi`` holds iff every instance is
+    satisfied after finitely many letters (co-safety), iff every batch finishes, iff marked
+    states are visited infinitely often: the acceptance is exact.
+
+    State ids are negative (``-1 - index``) so that they never collide with residual ids,
+    which the sinks (``true``/``false``) keep.
+    """
+
+    def __init__(self, prog: _Progression, psi: Formula) -> None:
+        self.prog = prog
+        self.psi = psi
+        self.psi_bit = prog.obligation(psi, True)
+        self.states: list[tuple[int, int, bool]] = []
+        self.index: dict[tuple[int, int, bool], int] = {}
+        self.cache: dict[int, np.ndarray] = {}
+        self.with_psi: dict[int, int] = {}
+
+    def start(self, true_id: int, false_id: int, dead: int) -> None:
+        self.true_id, self.false_id, self.dead = true_id, false_id, dead
+        self.initial = self.state_id(true_id, true_id, False)
+
+    def state_id(self, o: int, n: int, flag: bool) -> int:
+        key = (o, n, flag)
+        i = self.index.get(key)
+        if i is None:
+            i = -1 - len(self.states)
+            self.index[key] = i
+            self.states.append(key)
+        return i
+
+    def marked(self, sid: int) -> bool:
+        return sid < 0 and self.states[-1 - sid][2]
+
+    def successors(self, sid: int, gather) -> np.ndarray:
+        """Successor ids of state ``sid`` (< 0) for every valuation mask."""
+        hit = self.cache.get(sid)
+        if hit is not None:
+            return hit
+        prog = self.prog
+        o, n, _ = self.states[-1 - sid]
+        npsi = self.with_psi.get(n)
+        if npsi is None:
+            npsi = self.with_psi[n] = prog.residual_id(
+                _and(prog.res[n], frozenset((self.psi_bit,))))
+        po, to = prog.table(o)
+        pn, tn = prog.table(npsi)
+        pairs, inverse = np.unique(np.stack([to[gather(po)], tn[gather(pn)]], axis=1),
+                                   axis=0, return_inverse=True)
+        ids = np.empty(len(pairs), dtype=np.int64)
+        T, F = self.true_id, self.false_id
+        for j, (a, b) in enumerate(pairs.tolist()):
+            if a == F or b == F:
+                ids[j] = self.dead
+            elif a == T:
+                ids[j] = self.state_id(b, T, True)
+            else:
+                ids[j] = self.state_id(a, b, False)
+        out = ids[inverse.reshape(-1)]
+        self.cache[sid] = out
+        return out
+
+    def formula(self, sid: int) -> Formula:
+        """The language of state ``sid`` as a formula (from the next letter on):
+        ``o & n & G psi``."""
+        o, n, _ = self.states[-1 - sid]
+        return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
+                         Formula("G", (self.psi,))])
+
+
+#: at most this many recurrence / persistence components (the latest-appearance record
+#: that turns their Emerson-Lei acceptance into parity has k! orders)
+MAX_RECURRENCE = 5
+#: the parity automaton (before minimisation) may have at most this many states
+MAX_PARITY_STATES = 200_000
+
+
+def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
+                     components: list[Formula], kind: list[str], bps: dict,
+                     prog: _Progression, table: np.ndarray, res: np.ndarray,
+                     cosafe: list[bool], true_id: int, false_id: int) -> Automaton:
+    """Deterministic parity automaton (min even) from the raw product of the components
+    when some are recurrence (``G psi``, Büchi) or persistence (``F psi``, co-Büchi).
+
+    Co-safe and safe components, and dead recurrence / persistence components, have a
+    status that changes at most once along a run, so it is constant on every cycle. The
+    acceptance of a run is thus the Boolean structure evaluated, in the strongly connected
+    component where the run stays, with those statuses and with ``Inf(j)`` / ``Fin(j)`` for
+    the marks of the live recurrence / persistence components: an Emerson-Lei condition
+    over k colours. It is turned into parity with a latest-appearance record (the order of
+    the colours by last visit, and the position ``h`` of the oldest colour just seen): if
+    ``T`` is the set of colours seen infinitely often, the largest ``h`` seen infinitely
+    often is ``|T| - 1``, with ``T`` the first ``h + 1`` colours of the record; priority
+    ``2 (k - h - 1)`` plus 0 if the structure accepts ``T`` (else 1) is then exact.
+    """
+    n_raw = res.shape[0]
+    live = sorted(bps)
+    k = len(live)
+    if k > MAX_RECURRENCE:
+        raise UnsupportedFormulaError(
+            f"Expected at most {MAX_RECURRENCE} recurrence / persistence parts (G of a "
+            f"co-safe formula, F of a safe one) for the builtin backend, got {k} in "
+            f"{shorten(str(f))}. Use backend='spot' (pip install \"ltlrl[spot]\").")
+    colours = np.zeros(n_raw, dtype=np.int64)
+    for j, c in enumerate(live):
+        bp = bps[c]
+        colours |= np.array([bp.marked(int(r)) for r in res[:, c]], dtype=np.int64) << j
+    base = np.where(np.array(cosafe)[None, :], res == true_id, res != false_id)
+    acc = np.empty((1 << k, n_raw), dtype=bool)
+    for t in range(1 << k):
+        status = base.copy()
+        for j, c in enumerate(live):
+            inside = bool((t >> j) & 1)
+            val = inside if kind[c] == "buchi" else not inside
+            col = res[:, c]
+            status[:, c] = np.where(col == true_id, True, np.where(col == false_id, False, val))
+        acc[t] = _evaluate(structure, status) if components else True
+    # Latest-appearance record product.
+    start = (0, tuple(range(k)), -1)
+    index = {start: 0}
+    states = [start]
+    rows: list[np.ndarray] = []
+    i = 0
+    while i < len(states):
+        s, perm, _ = states[i]
+        uniq, inverse = np.unique(table[s], return_inverse=True)
+        ids = np.empty(len(uniq), dtype=np.int64)
+        for j, t in enumerate(uniq.tolist()):
+            cs = int(colours[t])
+            if cs == 0:
+                key = (t, perm, -1)
+            else:
+                hit = max(p for p, c in enumerate(perm) if (cs >> c) & 1)
+                key = (t, tuple([c for c in perm if (cs >> c) & 1]
+                                + [c for c in perm if not (cs >> c) & 1]), hit)
+            q = index.get(key)
+            if q is None:
+                q = index[key] = len(states)
+                states.append(key)
+            ids[j] = q
+        rows.append(ids[inverse.reshape(-1)])
+        i += 1
+        if len(states) > MAX_PARITY_STATES:
+            raise UnsupportedFormulaError(
+                f"Expected at most {MAX_PARITY_STATES} parity states in the builtin "
+                f"backend, got more for {shorten(str(f))}. Use backend='spot' (pip install "
+                f"\"ltlrl[spot]\").")
+    lar = np.stack(rows)
+    prio = np.empty(len(states), dtype=np.int64)
+    for q, (s, perm, h) in enumerate(states):
+        t = 0
+        for c in perm[:h + 1]:
+            t |= 1 << c
+        prio[q] = 2 * (k - h - 1) + (0 if acc[t, s] else 1)
+    # Normalise: the least priority becomes 0 or 1 (same parity).
+    prio -= prio.min() - prio.min() % 2
+    blocks = _refine(lar, prio)
+    n_blocks = int(blocks.max()) + 1
+    rep = np.full(n_blocks, -1, dtype=np.int64)
+    for q in range(len(states)):
+        if rep[blocks[q]] < 0:
+            rep[blocks[q]] = q
+    quotient = blocks[lar[rep]]
+    number = {int(blocks[0]): 0}
+    queue = [int(blocks[0])]
+    while queue:
+        b = queue.pop(0)
+        for t in dict.fromkeys(quotient[b].tolist()):
+            if t not in number:
+                number[t] = len(number)
+                queue.append(t)
+    renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
+    final_table = np.empty((n_blocks, lar.shape[1]), dtype=np.int64)
+    node_attrs: list[dict] = [{} for _ in range(n_blocks)]
+    residual_memo: dict[int, Formula] = {}
+
+    def residual_of(s: int) -> Formula:
+        hit = residual_memo.get(s)
+        if hit is None:
+            parts = []
+            for c, r in enumerate(res[s].tolist()):
+                if r >= 0:
+                    parts.append(prog.formula_of(r))
+                elif kind[c] == "buchi":
+                    parts.append(bps[c].formula(r))
+                else:
+                    parts.append(nnf(Not(bps[c].formula(r)), False))
+            hit = residual_memo[s] = _substitute(structure, parts)
+        return hit
+
+    for b in range(n_blocks):
+        q = int(rep[b])
+        final_table[renum[b]] = renum[quotient[b]]
+        s = states[q][0]
+        r = f if s == 0 else residual_of(s)
+        node_attrs[renum[b]] = {"priority": int(prio[q]), "residual": r}
+
+    def edge_factory() -> list[list[tuple[Formula, int]]]:
+        out = []
+        for q in range(n_blocks):
+            row = final_table[q]
+            out.append([(guard_from_truth(order, row == t), int(t))
+                        for t in dict.fromkeys(row.tolist())])
+        return out
+
+    return Automaton._from_backend(initial=0, atoms=order, acceptance="parity",
+                                   node_attrs=node_attrs, table=final_table,
+                                   edge_factory=edge_factory, formula=f, backend="builtin")
+
+
 # ---------------------------------------------------------------------- structure
 @dataclass(frozen=True)
 class _Node:
@@ -645,8 +866,8 @@ def _unsupported(f: Formula, sub: Formula) -> UnsupportedFormulaError:
     return UnsupportedFormulaError(
         f"Expected a formula of the builtin backend's fragment ({FRAGMENT}), got "
         f"{shorten(str(f))} over infinite words, whose part {_shown(sub)} is neither "
-        f"syntactically co-safe nor "
-        f"syntactically safe. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
+        f"syntactically co-safe nor syntactically safe, nor G of a co-safe formula nor F of "
+        f"a safe one. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
         f"semantics='finite' if the task is episodic.")
 
 
@@ -681,12 +902,25 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
     structure = _decompose(g, comps)
     components = list(comps)
     cosafe = [c.is_cosafe() for c in components]
-    if not finite:
-        for c in components:
-            if not (c.is_cosafe() or c.is_safety()):
-                raise _unsupported(f, c)
     prog = _Progression(order, finite)
     prog.sources = sources
+    # Recurrence / persistence components (infinite words): kind[k] is "res" (co-safe or
+    # safe: a residual), "buchi" (G psi, psi co-safe) or "cobuchi" (F psi, psi safe: the
+    # complement of the Büchi component of G !psi); see _Breakpoint.
+    kind = ["res"] * len(components)
+    bps: dict[int, _Breakpoint] = {}
+    if not finite:
+        for k, c in enumerate(components):
+            if c.is_cosafe() or c.is_safety():
+                continue
+            if c.op == "G" and c.args[0].is_cosafe():
+                kind[k] = "buchi"
+                bps[k] = _Breakpoint(prog, c.args[0])
+            elif c.op == "F" and c.args[0].is_safety():
+                kind[k] = "cobuchi"
+                bps[k] = _Breakpoint(prog, nnf(Not(c.args[0]), False))
+            else:
+                raise _unsupported(f, c)
     n_masks = 1 << len(order)
     all_masks = np.arange(n_masks, dtype=np.int64)
     gather_cache: dict[tuple[int, ...], np.ndarray] = {}
@@ -701,8 +935,13 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
         return hit
 
     # Initial state: every component as a (strong) obligation of the first letter.
-    init = tuple(prog.residual_id(frozenset((prog.obligation(c, True),))) for c in components)
     true_id, false_id = prog.residual_id(_TRUE_DNF), prog.residual_id(_FALSE_DNF)
+    for k, bp in bps.items():
+        # a dead Büchi component is false for ever; a dead G !psi makes F psi true for ever
+        bp.start(true_id, false_id, false_id if kind[k] == "buchi" else true_id)
+    init = tuple(bps[k].initial if k in bps else
+                 prog.residual_id(frozenset((prog.obligation(c, True),)))
+                 for k, c in enumerate(components))
     canon_cache: dict[tuple[int, ...], tuple[int, ...]] = {}
 
     def canon(key: tuple[int, ...]) -> tuple[int, ...]:
@@ -722,6 +961,9 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
         st = states[i]
         succ = np.empty((len(components), n_masks), dtype=np.int64)
         for k, rid in enumerate(st):
+            if k in bps and rid < 0:
+                succ[k] = bps[k].successors(rid, gather)
+                continue
             positions, tab = prog.table(rid)
             succ[k] = tab[gather(positions)]
         if len(components) == 1:
@@ -743,6 +985,9 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
         i += 1
     table = np.stack(rows)
     res = np.array(states, dtype=np.int64).reshape(len(states), len(components))
+    if bps:
+        return _omega_automaton(f, order, structure, components, kind, bps, prog, table,
+                                res, cosafe, true_id, false_id)
     # Component statuses and acceptance.
     if finite:
         status = np.vectorize(prog.accepts_now, otypes=[bool])(res) if res.size else \
