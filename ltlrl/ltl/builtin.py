@@ -432,7 +432,8 @@ class _Breakpoint:
     """Deterministic Büchi automaton of ``G psi`` for a co-safe ``psi`` (breakpoint
     construction over canonical residuals).
 
-    A state is ``(o, n, flag)`` with ``o``, ``n`` residual ids: ``o`` is the conjunction of
+    A state is ``(o, n, flag, wait)`` (``wait``: letters still to read before the first
+    instance, for ``X X G psi``) with ``o``, ``n`` residual ids: ``o`` is the conjunction of
     the instances of ``psi`` (one started at each position) of the batch being checked,
     ``n`` that of the instances started since the batch began. Reading a letter progresses
     both and adds the new instance of ``psi`` to ``n``; when ``o`` becomes ``true`` the
@@ -446,21 +447,22 @@ class _Breakpoint:
     which the sinks (``true``/``false``) keep.
     """
 
-    def __init__(self, prog: _Progression, psi: Formula) -> None:
+    def __init__(self, prog: _Progression, psi: Formula, delay: int = 0) -> None:
         self.prog = prog
         self.psi = psi
+        self.delay = delay  # X^delay G psi: no instance of psi for the first letters
         self.psi_bit = prog.obligation(psi, True)
-        self.states: list[tuple[int, int, bool]] = []
-        self.index: dict[tuple[int, int, bool], int] = {}
+        self.states: list[tuple[int, int, bool, int]] = []
+        self.index: dict[tuple[int, int, bool, int], int] = {}
         self.cache: dict[int, np.ndarray] = {}
         self.with_psi: dict[int, int] = {}
 
     def start(self, true_id: int, false_id: int, dead: int) -> None:
         self.true_id, self.false_id, self.dead = true_id, false_id, dead
-        self.initial = self.state_id(true_id, true_id, False)
+        self.initial = self.state_id(true_id, true_id, False, self.delay)
 
-    def state_id(self, o: int, n: int, flag: bool) -> int:
-        key = (o, n, flag)
+    def state_id(self, o: int, n: int, flag: bool, wait: int = 0) -> int:
+        key = (o, n, flag, wait)
         i = self.index.get(key)
         if i is None:
             i = -1 - len(self.states)
@@ -477,7 +479,12 @@ class _Breakpoint:
         if hit is not None:
             return hit
         prog = self.prog
-        o, n, _ = self.states[-1 - sid]
+        o, n, _, wait = self.states[-1 - sid]
+        if wait:
+            out = np.full(len(gather(())), self.state_id(o, n, False, wait - 1),
+                          dtype=np.int64)
+            self.cache[sid] = out
+            return out
         npsi = self.with_psi.get(n)
         if npsi is None:
             npsi = self.with_psi[n] = prog.residual_id(
@@ -501,10 +508,13 @@ class _Breakpoint:
 
     def formula(self, sid: int) -> Formula:
         """The language of state ``sid`` as a formula (from the next letter on):
-        ``o & n & G psi``."""
-        o, n, _ = self.states[-1 - sid]
-        return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
-                         Formula("G", (self.psi,))])
+        ``X^wait (o & n & G psi)``."""
+        o, n, _, wait = self.states[-1 - sid]
+        out = _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
+                        Formula("G", (self.psi,))])
+        for _ in range(wait):
+            out = Formula("X", (out,))
+        return out
 
 
 #: at most this many recurrence / persistence components (the latest-appearance record
@@ -913,12 +923,15 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
         for k, c in enumerate(components):
             if c.is_cosafe() or c.is_safety():
                 continue
-            if c.op == "G" and c.args[0].is_cosafe():
+            inner, delay = c, 0
+            while inner.op == "X":  # X X G psi: the same, started `delay` letters later
+                inner, delay = inner.args[0], delay + 1
+            if inner.op == "G" and inner.args[0].is_cosafe():
                 kind[k] = "buchi"
-                bps[k] = _Breakpoint(prog, c.args[0])
-            elif c.op == "F" and c.args[0].is_safety():
+                bps[k] = _Breakpoint(prog, inner.args[0], delay)
+            elif inner.op == "F" and inner.args[0].is_safety():
                 kind[k] = "cobuchi"
-                bps[k] = _Breakpoint(prog, nnf(Not(c.args[0]), False))
+                bps[k] = _Breakpoint(prog, nnf(Not(inner.args[0]), False), delay)
             else:
                 raise _unsupported(f, c)
     n_masks = 1 << len(order)

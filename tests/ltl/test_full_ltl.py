@@ -1,0 +1,170 @@
+"""The builtin backend on full LTL over infinite words: recurrence (``G`` of a co-safe
+formula) and persistence (``F`` of a safe one) parts, parity automata.
+
+Oracles: Spot (language equivalence through HOA, Spot's pattern families) and Storm /
+the Spot backend (``max_satisfaction`` on random MDPs).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from ltlrl.ltl import UnsupportedFormulaError, parse, translate
+from ltlrl.product import LabelledMDP, compose, evaluate_policy, max_satisfaction
+from ltlrl.product.satisfaction import solve_product
+
+from .helpers import spot_equivalent
+
+BUCHI = ["G F a", "G(a -> F b)", "G F a & G F b", "G F a | G F b", "G F a & G F b & G !o",
+         "G(a -> X F b) & G F b", "G(a -> F(b & F a))", "G(a -> (b U a)) & F b"]
+PARITY = ["F G a", "F G a | G F b", "F G !a & G F b", "G F a -> G F b", "F G a & G F b",
+          "(G F a -> G F b) & F G !b", "F G(a | X b)", "F(G a) & G(b -> F a)",
+          "X F G a | (a U b)", "G F a <-> G F b"]
+
+#: Spot's pattern families (spot.gen) that the builtin backend translates, with the
+#: patterns (1-based) it refuses (parts that are neither co-safe, safe, G of co-safe nor
+#: F of safe, e.g. G(a -> G F b) or (G F a) U b); LTL_LILY_PATTERNS 21, a co-safe |
+#: safe formula over 8 atoms that takes ~30 s, is left out
+REFUSED = {
+    "LTL_DAC_PATTERNS": {4, 13, 14, 15, 19, 24, 28, 29, 30, 33, 34, 35, 37, 38, 39, 40, 41,
+                         42, 43, 44, 45, 48, 49, 50, 53, 54, 55},
+    "LTL_EH_PATTERNS": {1, 12},
+    "LTL_HKRSS_PATTERNS": {39, 48, 52, 53, 54},
+    "LTL_P_PATTERNS": {7, 13},
+    "LTL_SB_PATTERNS": {5, 6, 20, 21, 22, 23, 24},
+    "LTL_SEJK_PATTERNS": {1, 2, 3},
+    "LTL_LILY_PATTERNS": {18},
+}
+
+@pytest.fixture(scope="module")
+def spot():
+    return pytest.importorskip("spot")
+
+
+@pytest.mark.parametrize("spec", BUCHI + PARITY)
+def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
+    aut = translate(spec, backend="builtin")
+    assert aut.acceptance == "parity" and aut.backend == "builtin"
+    assert spot_equivalent(aut, spot.formula(spec)), spec
+    sp = spot.automaton(aut.to_hoa())
+    assert sp.is_deterministic() and spot.is_complete(sp)
+
+
+def test_residuals_are_the_languages_of_their_states(spot):
+    for spec in ["G(a -> F b) & F c", "F G a | G F b", "G F a & G !b"]:
+        aut = translate(spec, backend="builtin")
+        hoa = aut.to_hoa()
+        for q in range(aut.n_states):
+            a = spot.automaton(hoa)
+            a.set_init_state(q)
+            res = aut.residual(q)
+            assert spot.are_equivalent(a, spot.translate(str(res))), (spec, q, str(res))
+
+
+def test_gf_by_hand():
+    """G F a: priorities are even exactly on the states entered by reading a."""
+    aut = translate("G F a", backend="builtin")
+    q = aut.run([{"a"}, set(), {"a"}])[-1]
+    assert aut.priority(q) % 2 == 0
+    q = aut.run([{"a"}, set(), set()])[-1]
+    assert aut.priority(q) % 2 == 1
+    # F G a: the reverse
+    fg = translate("F G a", backend="builtin")
+    assert fg.priority(fg.run([{"a"}] * 4)[-1]) % 2 == 0
+    assert fg.priority(fg.run([{"a"}] * 3 + [set()])[-1]) % 2 == 1
+
+
+@pytest.mark.parametrize("family", sorted(REFUSED))
+def test_spot_patterns_equivalent_or_refused(spot, family):
+    import spot.gen as sg
+
+    refused = set()
+    for i, sf in enumerate(sg.ltl_patterns(getattr(sg, family)), start=1):
+        if family == "LTL_LILY_PATTERNS" and i == 21:
+            continue
+        try:
+            aut = translate(str(sf), backend="builtin")
+        except UnsupportedFormulaError:
+            refused.add(i)
+            continue
+        assert spot_equivalent(aut, sf), (family, i, str(sf))
+    assert refused == REFUSED[family]
+
+
+def test_dwyer_patterns_translate_within_a_second(spot):
+    import spot.gen as sg
+
+    for i, sf in enumerate(sg.ltl_patterns(sg.LTL_DAC_PATTERNS), start=1):
+        if i in REFUSED["LTL_DAC_PATTERNS"]:
+            continue
+        start = time.perf_counter()
+        translate(str(sf), backend="builtin")
+        assert time.perf_counter() - start < 1.0, (i, str(sf))
+
+
+def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
+               atoms: str = "abo", p_label: float = 0.35) -> LabelledMDP:
+    """A random MDP: every (s, a) has 1-3 successors with Dirichlet probabilities."""
+    P = np.zeros((n_states, n_actions, n_states))
+    for s in range(n_states):
+        for a in range(n_actions):
+            k = int(rng.integers(1, min(3, n_states) + 1))
+            succ = rng.choice(n_states, k, replace=False)
+            P[s, a, succ] = rng.dirichlet(np.ones(k))
+    labels = [{x for x in atoms if rng.random() < p_label} for _ in range(n_states)]
+    return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
+
+
+@pytest.mark.parametrize("spec", BUCHI + PARITY)
+def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
+    rng = np.random.default_rng(sum(map(ord, spec)))
+    ours = translate(spec, backend="builtin")
+    theirs = translate(spec, backend="spot")
+    for _ in range(10):
+        mdp = random_mdp(rng, int(rng.integers(2, 9)), int(rng.integers(1, 4)))
+        a = solve_product(compose(mdp, ours))
+        b = solve_product(compose(mdp, theirs))
+        assert a.probability == pytest.approx(b.probability, abs=1e-9), (spec, mdp)
+        # the policy achieves the value (exact evaluation on the product)
+        assert evaluate_policy(a.product, a.policy)[a.product.initial] == \
+            pytest.approx(a.probability, abs=1e-9)
+
+
+@pytest.mark.parametrize("spec", ["G F a", "G(a -> F b)", "F G a", "F G a | G F b",
+                                  "G F a -> G F b", "G F a & G F b & G !o"])
+def test_max_satisfaction_builtin_matches_storm(spec):
+    pytest.importorskip("stormpy")
+    from ltlrl.product.storm import storm_pmax
+
+    rng = np.random.default_rng(sum(map(ord, spec)) + 3)
+    for _ in range(8):
+        mdp = random_mdp(rng, int(rng.integers(2, 8)), int(rng.integers(1, 4)))
+        sat = max_satisfaction(mdp, spec, backend="builtin")
+        assert sat.probability == pytest.approx(storm_pmax(mdp, spec), abs=1e-6), (spec, mdp)
+
+
+def test_patrolling_task_by_hand():
+    """G F a & G F b & G !o on a 3-state MDP: s0 {} -> (act 0) s1 {a} or (act 1) s2 {b};
+    s1, s2 -> s0. Patrolling forever is sure (probability 1); with s2 also labelled o it
+    is impossible (b is only seen at an obstacle)."""
+    P = np.zeros((3, 2, 3))
+    P[0, 0, 1] = P[0, 1, 2] = 1.0
+    P[1, :, 0] = P[2, :, 0] = 1.0
+    mdp = LabelledMDP.from_dense(P, [set(), {"a"}, {"b"}], 0, atoms={"a", "b", "o"})
+    spec = "G F a & G F b & G !o"
+    assert max_satisfaction(mdp, spec, backend="builtin").probability == pytest.approx(1.0)
+    bad = LabelledMDP.from_dense(P, [set(), {"a"}, {"b", "o"}], 0, atoms={"a", "b", "o"})
+    assert max_satisfaction(bad, spec, backend="builtin").probability == pytest.approx(0.0)
+    # 'G F a' alone on the obstacle MDP: still sure
+    assert max_satisfaction(bad, "G F a", backend="builtin").probability == \
+        pytest.approx(1.0)
+
+
+def test_still_refused_outside_the_fragment():
+    for spec in ["(G a) U b", "G(a -> F G b)", "F(a & G F b)"]:
+        with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
+            translate(spec, backend="builtin")
+    assert parse("G(a -> F G b)").atoms == {"a", "b"}
