@@ -564,28 +564,89 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
             col = res[:, c]
             status[:, c] = np.where(col == true_id, True, np.where(col == false_id, False, val))
         acc[t] = _evaluate(structure, status) if components else True
-    # Latest-appearance record product.
-    start = (0, tuple(range(k)), -1)
+    # A run ends in a strongly connected component of the raw automaton, where the
+    # acceptance over the colours seen infinitely often is fixed: per component, a single
+    # generalised Rabin pair "Fin(B) & Inf(r_1) & ... & Inf(r_m)" (G F a & G F b & G !o,
+    # F G a & G F b) needs only a counter over r_1..r_m (priorities 1: B seen, 2: counter
+    # complete, 3: else); anything else (G F a | G F b) the latest-appearance record over
+    # the component's colours.
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n_masks = table.shape[1]
+    src = np.repeat(np.arange(n_raw), n_masks)
+    adj = csr_matrix((np.ones(src.size, dtype=np.int8), (src, table.reshape(-1))),
+                     shape=(n_raw, n_raw))
+    n_scc, scc = connected_components(adj, directed=True, connection="strong")
+    scc_colours = np.zeros(n_scc, dtype=np.int64)
+    np.bitwise_or.at(scc_colours, scc, colours)
+    scc_rep = np.full(n_scc, -1, dtype=np.int64)
+    scc_rep[scc[::-1]] = np.arange(n_raw)[::-1]  # the first state of each component
+    modes: dict[int, tuple] = {}
+
+    def mode_of(t: int) -> tuple:
+        lab = int(scc[t])
+        hit = modes.get(lab)
+        if hit is None:
+            cm, rep_state = int(scc_colours[lab]), int(scc_rep[lab])
+            subs = [x for x in range(cm + 1) if x & ~cm == 0]
+            good = [x for x in subs if acc[x, rep_state]]
+            if not good:
+                hit = ("pair", (), cm, False)
+            else:
+                need, union = cm, 0
+                for x in good:
+                    need &= x
+                    union |= x
+                banned = cm & ~union
+                if all(bool(acc[x, rep_state]) == ((x & need) == need and not x & banned)
+                       for x in subs):
+                    hit = ("pair", tuple(c for c in range(k) if (need >> c) & 1), banned,
+                           True)
+                else:
+                    hit = ("lar", tuple(c for c in range(k) if (cm >> c) & 1))
+            modes[lab] = hit
+        return hit
+
+    def enter(t: int, mem) -> tuple[tuple, int]:
+        """The state (t, memory) entered from memory ``mem`` (None: from another
+        component), and its priority."""
+        mode = mode_of(t)
+        cs = int(colours[t])
+        if mode[0] == "pair":
+            _, need, banned, ok = mode
+            j = 0 if mem is None or mem == len(need) else mem
+            while j < len(need) and (cs >> need[j]) & 1:
+                j += 1
+            p = 1 if (cs & banned or not ok) else (2 if j == len(need) else 3)
+            return (t, j), p
+        perm = mode[1] if mem is None else mem[0]
+        if not cs & sum(1 << c for c in perm):
+            return (t, (perm, -1)), 2 * len(perm) + (0 if acc[0, t] else 1)
+        h = max(i for i, c in enumerate(perm) if (cs >> c) & 1)
+        perm = tuple([c for c in perm if (cs >> c) & 1] + [c for c in perm if not (cs >> c) & 1])
+        t_set = 0
+        for c in perm[:h + 1]:
+            t_set |= 1 << c
+        return (t, (perm, h)), 2 * (len(perm) - h - 1) + (0 if acc[t_set, t] else 1)
+
+    start, p0 = enter(0, None)
     index = {start: 0}
     states = [start]
+    prios = [p0]
     rows: list[np.ndarray] = []
     i = 0
     while i < len(states):
-        s, perm, _ = states[i]
+        s, mem = states[i]
         uniq, inverse = np.unique(table[s], return_inverse=True)
         ids = np.empty(len(uniq), dtype=np.int64)
         for j, t in enumerate(uniq.tolist()):
-            cs = int(colours[t])
-            if cs == 0:
-                key = (t, perm, -1)
-            else:
-                hit = max(p for p, c in enumerate(perm) if (cs >> c) & 1)
-                key = (t, tuple([c for c in perm if (cs >> c) & 1]
-                                + [c for c in perm if not (cs >> c) & 1]), hit)
+            key, p = enter(t, mem if scc[t] == scc[s] else None)
             q = index.get(key)
             if q is None:
                 q = index[key] = len(states)
                 states.append(key)
+                prios.append(p)
             ids[j] = q
         rows.append(ids[inverse.reshape(-1)])
         i += 1
@@ -595,12 +656,21 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
                 f"backend, got more for {shorten(str(f))}. Use backend='spot' (pip install "
                 f"\"ltlrl[spot]\").")
     lar = np.stack(rows)
-    prio = np.empty(len(states), dtype=np.int64)
-    for q, (s, perm, h) in enumerate(states):
-        t = 0
-        for c in perm[:h + 1]:
-            t |= 1 << c
-        prio[q] = 2 * (k - h - 1) + (0 if acc[t, s] else 1)
+    prio = np.array(prios, dtype=np.int64)
+    # States on no cycle are visited at most once: their priority does not matter. Give
+    # them that of their successor on the empty letter (so that more states merge).
+    n_lar = len(states)
+    src = np.repeat(np.arange(n_lar), n_masks)
+    adj = csr_matrix((np.ones(src.size, dtype=np.int8), (src, lar.reshape(-1))),
+                     shape=(n_lar, n_lar))
+    _, lab = connected_components(adj, directed=True, connection="strong")
+    size = np.bincount(lab)
+    transient = (size[lab] == 1) & ~(lar == np.arange(n_lar)[:, None]).any(axis=1)
+    for _ in range(min(n_lar, 64)):
+        new_prio = np.where(transient, prio[lar[:, 0]], prio)
+        if np.array_equal(new_prio, prio):
+            break
+        prio = new_prio
     # Normalise: the least priority becomes 0 or 1 (same parity).
     prio -= prio.min() - prio.min() % 2
     blocks = _refine(lar, prio)
