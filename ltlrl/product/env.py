@@ -48,6 +48,9 @@ class ProductEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         violation: ``"terminate"`` or ``"penalty"`` (see the module docstring).
         penalty: reward of a violating step with ``violation="penalty"``.
         backend: passed to ``ltlrl.ltl.translate``.
+        atoms: optional collection of the atom names the labeller may return; a label with
+            any other atom then raises a ``ValueError`` (a misspelt atom would otherwise be
+            silently false). Atoms must be strings in any case.
 
     Observation space ``Tuple(env.observation_space, Discrete(n_q))``. ``info`` holds
     ``"automaton_state"`` (the new ``q``), ``"label"`` (frozenset of the atoms of the
@@ -63,7 +66,7 @@ class ProductEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env: gym.Env, spec: Any, labeller: Callable[[Any], Iterable[str]] | None
                  = None, *, semantics: str = "finite", accept_reward: float = 1.0,
                  violation: str = "terminate", penalty: float = -5.0,
-                 backend: str = "auto") -> None:
+                 backend: str = "auto", atoms: Iterable[str] | None = None) -> None:
         if not isinstance(env, gym.Env):
             raise ValueError(f"Expected a gymnasium.Env, got {type(env).__name__}")
         if semantics not in _SEMANTICS:
@@ -75,7 +78,7 @@ class ProductEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 raise ValueError(f"Expected a finite number for {name}, got {v!r}")
         gym.utils.RecordConstructorArgs.__init__(
             self, spec=spec, labeller=labeller, semantics=semantics, accept_reward=accept_reward,
-            violation=violation, penalty=penalty, backend=backend)
+            violation=violation, penalty=penalty, backend=backend, atoms=atoms)
         gym.Wrapper.__init__(self, env)
         if hasattr(spec, "transition_table") and hasattr(spec, "acceptance"):
             automaton = spec
@@ -93,6 +96,7 @@ class ProductEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"Expected a callable labeller, got {type(labeller).__name__}")
         self.automaton = automaton
         self.labeller = labeller
+        self.atoms = None if atoms is None else frozenset(atoms)
         self.semantics = semantics
         self.violation = violation
         self.accept_reward = float(accept_reward)
@@ -121,10 +125,19 @@ class ProductEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"Expected the labeller to return an iterable of atom names, got "
                              f"the string {lab!r} for observation {obs!r}")
         try:
-            return frozenset(lab)
+            out = frozenset(lab)
         except TypeError:
             raise ValueError(f"Expected the labeller to return an iterable of atom names, got "
                              f"{type(lab).__name__} for observation {obs!r}") from None
+        for a in out:
+            if not isinstance(a, str):
+                raise ValueError(f"Expected the labeller to return atom names (str), got "
+                                 f"{a!r} ({type(a).__name__}) for observation {obs!r}")
+        if self.atoms is not None and not out <= self.atoms:
+            raise ValueError(f"Expected the labeller to return atoms among "
+                             f"{sorted(self.atoms)}, got unknown {sorted(out - self.atoms)} "
+                             f"for observation {obs!r}")
+        return out
 
     def _advance(self, q: int, label: frozenset[str]) -> tuple[int, bool]:
         """Next automaton state and whether the step violated the task."""

@@ -21,3 +21,6 @@ __all__ = [
     "critic_init", "goal_cells", "cell_distances", "transition_graph", "product_distances",
     "potential_shaping", "shaped_reward", "PotentialShapingWrapper",
 ]
+from ltlrl.shaping.distance import DistancePotential, DistanceShapingWrapper  # noqa: E402
+
+__all__ += ["DistancePotential", "DistanceShapingWrapper"]
