@@ -39,3 +39,8 @@ __all__ = [
     "reachability_probability", "reinforce", "rollout", "soft_value_iteration", "softmax",
     "tabular_model", "td0", "value_iteration",
 ]
+from ltlrl.learners.env_learning import (  # noqa: E402
+    ENV_ALGORITHMS, EnvLearningResult, EnvPolicy, RBFFeatures, evaluate_env, learn_env)
+
+__all__ += ["ENV_ALGORITHMS", "EnvLearningResult", "EnvPolicy", "RBFFeatures", "evaluate_env",
+            "learn_env"]

@@ -1,0 +1,613 @@
+"""Model-free learning of an LTL task from ``env.step``, batched over vector environments.
+
+The learners of :mod:`ltlrl.learners` sample from a known transition matrix. :func:`learn_env`
+needs only the environment: a :class:`~ltlrl.product.ProductEnv` (observations ``(obs, q)``)
+stepped as a batch of ``n_envs`` copies, either a ``gymnasium.vector`` environment
+(``SyncVectorEnv`` / ``AsyncVectorEnv``; autoreset ``NEXT_STEP`` -- gymnasium's default: the
+step after the end of an episode is a reset step, not a transition, and is not learnt from --
+or ``SAME_STEP``: the last observation is ``info["final_obs"]``) or a factory that
+:func:`learn_env` vectorises itself (``vectorization="loop"``: a plain Python loop over the
+copies, the cheapest form on one core; ``"sync"`` / ``"async"``: gymnasium's).
+
+Algorithms (``algorithm=``):
+
+``"actor_critic"`` (thesis Sec. 4.4, online form)
+    softmax policy ``pi(a | z) ∝ exp(theta[z, a])`` (Eq. 4.34) and critic ``V(z)``; on every
+    transition ``delta = r + gamma V(z') - V(z)`` (``V = 0`` after a terminating step;
+    bootstrapped after a truncated one), ``theta[z] += alpha * delta * (e_a - pi(z))`` and
+    ``V(z) += beta * delta`` (Eq. 2.51; the transitions of one batch step are applied together
+    with ``np.add.at``).
+``"q_learning"``
+    epsilon-greedy tabular Q-learning, ``Q(z, a) += alpha (r + gamma max Q(z') - Q(z, a))``.
+
+State representation: a ``Discrete`` observation ``s`` gives the tabular index
+``z = s * n_q + q``; a ``Box`` observation goes through linear function approximation (thesis
+Ch. 2: ``V(s, q; w) = w_q . f(s)``, preferences ``theta_q^T f(s)``), with :class:`RBFFeatures`
+by default (Gaussian radial basis functions on a grid over the box, numpy only), one weight
+vector per automaton state ``q``. Q-learning is tabular only.
+
+Shaping: ``potential`` is ``Phi(obs, q)`` -- a :class:`~ltlrl.shaping.DistancePotential`, any
+callable ``(obs, q) -> float``, or (discrete observations) an array ``(n_obs, n_q)``.
+``shaping="reward"`` adds ``gamma * Phi(s') - Phi(s)`` to the learner's reward (Eq. 4.1;
+``Phi = 0`` after a terminating step); ``shaping="init"`` (tabular only) initialises the critic
+with it instead (``V = Phi``, or ``Q(z, .) = Phi(z)``: the thesis's Eq. 4.33 critic
+initialisation, equivalent to reward shaping for Q-learning, Wiewiora 2003). Statistics always
+report the task reward.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ltlrl.learners.history import TrainingHistory
+
+__all__ = ["learn_env", "EnvLearningResult", "EnvPolicy", "RBFFeatures", "evaluate_env",
+           "ENV_ALGORITHMS"]
+
+#: The algorithms of :func:`learn_env`.
+ENV_ALGORITHMS = ("actor_critic", "q_learning")
+_VECTORIZATION = ("loop", "sync", "async")
+_SHAPING = ("reward", "init")
+
+
+# ---------------------------------------------------------------------------- features
+class RBFFeatures:
+    """Gaussian radial basis features on a regular grid over a box (numpy only).
+
+    ``f(x)_j = exp(-||(x - c_j) / w||^2 / 2)`` for the ``prod(n)`` centres ``c_j`` of a grid with
+    ``n[i]`` points per dimension over ``[low, high]`` and widths ``w = width * spacing``;
+    the features are normalised to sum to 1 (so the value is an interpolation of the weights)
+    and a constant 1 is appended. ``f(x)`` takes ``(N, d)`` and returns ``(N, k)``.
+    """
+
+    def __init__(self, low: Sequence[float], high: Sequence[float], n: int | Sequence[int] = 8,
+                 *, width: float = 1.0) -> None:
+        lo = np.asarray(low, dtype=np.float64).ravel()
+        hi = np.asarray(high, dtype=np.float64).ravel()
+        if lo.shape != hi.shape or not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            raise ValueError(f"Expected finite low and high of one shape, got {lo} and {hi}")
+        if not (hi > lo).all():
+            raise ValueError(f"Expected high > low in every dimension, got {lo} and {hi}")
+        ns = np.broadcast_to(np.asarray(n, dtype=np.int64), lo.shape)
+        if (ns < 2).any():
+            raise ValueError(f"Expected at least 2 centres per dimension, got {n!r}")
+        if not (isinstance(width, (int, float)) and width > 0):
+            raise ValueError(f"Expected width > 0, got {width!r}")
+        axes = [np.linspace(a, b, int(k)) for a, b, k in zip(lo, hi, ns)]
+        self.centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, lo.size)
+        self.widths = width * (hi - lo) / (ns - 1)
+        self.dim = int(lo.size)
+        self.n_features = int(self.centres.shape[0]) + 1
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
+        z = (x[:, None, :] - self.centres[None]) / self.widths
+        e = np.exp(-0.5 * np.einsum("nkd,nkd->nk", z, z))
+        e /= np.maximum(e.sum(axis=1, keepdims=True), 1e-300)
+        return np.concatenate([e, np.ones((x.shape[0], 1))], axis=1)
+
+
+# ---------------------------------------------------------------------------- batches
+class _LoopVector:
+    """``n`` env copies stepped in a Python loop, autoreset in the same step (final
+    observation kept for learning)."""
+
+    def __init__(self, envs: list[gym.Env]):
+        self.envs = envs
+        self.single_observation_space = envs[0].observation_space
+        self.single_action_space = envs[0].action_space
+        self.num_envs = len(envs)
+
+    def reset(self, seed: int):
+        out = [e.reset(seed=seed + i)[0] for i, e in enumerate(self.envs)]
+        return _stack(out)
+
+    def step(self, actions: np.ndarray):
+        n = self.num_envs
+        obs, nxt = [None] * n, [None] * n
+        rew = np.zeros(n)
+        term = np.zeros(n, dtype=bool)
+        trunc = np.zeros(n, dtype=bool)
+        acc = np.zeros(n, dtype=bool)
+        vio = np.zeros(n, dtype=bool)
+        for i, (e, a) in enumerate(zip(self.envs, actions.tolist())):
+            o, r, te, tr, info = e.step(a)
+            nxt[i] = o
+            rew[i] = r
+            term[i] = te
+            trunc[i] = tr
+            acc[i] = info.get("accepting", False)
+            vio[i] = info.get("violation", False) or info.get("rejecting", False)
+            if te or tr:
+                o = e.reset()[0]
+            obs[i] = o
+        return _stack(nxt), rew, term, trunc, acc, vio, _stack(obs), np.ones(n, dtype=bool)
+
+    def close(self):
+        for e in self.envs:
+            e.close()
+
+
+def _stack(pairs: list) -> tuple[np.ndarray, np.ndarray]:
+    return (np.asarray([p[0] for p in pairs]), np.fromiter((p[1] for p in pairs), np.int64,
+                                                           len(pairs)))
+
+
+class _GymVector:
+    """A gymnasium VectorEnv, NEXT_STEP or SAME_STEP autoreset."""
+
+    def __init__(self, venv):
+        self.venv = venv
+        self.single_observation_space = venv.single_observation_space
+        self.single_action_space = venv.single_action_space
+        self.num_envs = int(venv.num_envs)
+        mode = venv.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
+        mode = getattr(mode, "value", mode)
+        if mode not in ("NextStep", "SameStep"):
+            raise ValueError(f"Expected a vector env with autoreset mode NEXT_STEP or "
+                             f"SAME_STEP, got {mode!r}")
+        self.same_step = mode == "SameStep"
+        self.done = np.zeros(self.num_envs, dtype=bool)
+
+    def reset(self, seed: int):
+        obs, _ = self.venv.reset(seed=[seed + i for i in range(self.num_envs)])
+        self.done[:] = False
+        return obs[0], np.asarray(obs[1], dtype=np.int64)
+
+    def step(self, actions: np.ndarray):
+        obs, rew, term, trunc, info = self.venv.step(actions)
+        obs = (np.asarray(obs[0]), np.asarray(obs[1], dtype=np.int64))
+        term = np.asarray(term, dtype=bool)
+        trunc = np.asarray(trunc, dtype=bool)
+        acc = np.asarray(info.get("accepting", np.zeros(self.num_envs, bool)), dtype=bool)
+        vio = (np.asarray(info.get("violation", np.zeros(self.num_envs, bool)), dtype=bool)
+               | np.asarray(info.get("rejecting", np.zeros(self.num_envs, bool)), dtype=bool))
+        valid = ~self.done
+        nxt = obs
+        if self.same_step:
+            valid = np.ones(self.num_envs, dtype=bool)
+            ended = term | trunc
+            if ended.any():
+                fo = info["final_obs"]
+                o0 = obs[0].copy()
+                q0 = obs[1].copy()
+                for i in np.flatnonzero(ended):
+                    o0[i] = fo[i][0]
+                    q0[i] = fo[i][1]
+                nxt = (o0, q0)
+                fi = info.get("final_info", {})
+                if "accepting" in fi:
+                    acc = np.where(ended, np.asarray(fi["accepting"], dtype=bool), acc)
+                if "violation" in fi:
+                    vio = np.where(ended, np.asarray(fi["violation"], dtype=bool), vio)
+        else:
+            self.done = term | trunc
+        return (nxt, np.asarray(rew, dtype=np.float64), term, trunc, acc, vio, obs, valid)
+
+    def close(self):
+        self.venv.close()
+
+
+def _make_batch(env: Any, n_envs: int, vectorization: str):
+    if isinstance(env, gym.vector.VectorEnv):
+        return _GymVector(env)
+    if vectorization not in _VECTORIZATION:
+        raise ValueError(f"Expected vectorization in {_VECTORIZATION}, got {vectorization!r}")
+    if isinstance(env, gym.Env):
+        first = env
+        factory = lambda: copy.deepcopy(first)  # noqa: E731
+        envs = [first] + [copy.deepcopy(first) for _ in range(n_envs - 1)]
+    elif callable(env):
+        factory = env
+        envs = None
+    else:
+        raise ValueError(f"Expected a gymnasium Env, a VectorEnv or an env factory, got "
+                         f"{type(env).__name__}")
+    if vectorization == "loop":
+        if envs is None:
+            envs = [factory() for _ in range(n_envs)]
+        for e in envs:
+            if not isinstance(e, gym.Env):
+                raise ValueError(f"Expected the factory to return a gymnasium Env, got "
+                                 f"{type(e).__name__}")
+        return _LoopVector(envs)
+    fns = [factory] * n_envs if envs is None else [(lambda e=e: e) for e in envs]
+    cls = gym.vector.SyncVectorEnv if vectorization == "sync" else gym.vector.AsyncVectorEnv
+    return _GymVector(cls(fns))
+
+
+# ---------------------------------------------------------------------------- policy
+class EnvPolicy:
+    """A learnt policy, callable on ProductEnv observations ``(obs, q)``: ``policy(obs)``
+    returns an action (int). ``policy.probabilities(obs)`` gives ``(A,)``; ``greedy=False``
+    samples from the softmax (seeded by ``seed``)."""
+
+    def __init__(self, probs: Callable[[Any, np.ndarray], np.ndarray], n_actions: int, *,
+                 greedy: bool = True, seed: int | None = None) -> None:
+        self._probs = probs
+        self.n_actions = n_actions
+        self.greedy = greedy
+        self._rng = np.random.default_rng(seed)
+
+    def probabilities(self, obs: Any) -> np.ndarray:
+        try:
+            s, q = obs
+        except (TypeError, ValueError):
+            raise ValueError(f"Expected an observation (obs, q) of a ProductEnv, got "
+                             f"{obs!r}") from None
+        return self._probs(np.asarray([s]), np.asarray([int(q)]))[0]
+
+    def __call__(self, obs: Any) -> int:
+        p = self.probabilities(obs)
+        if self.greedy:
+            return int(np.argmax(p))
+        return int(self._rng.choice(self.n_actions, p=p))
+
+
+@dataclass(frozen=True, eq=False)
+class EnvLearningResult:
+    """What :func:`learn_env` returns (unpacks as ``history, policy``).
+
+    Attributes:
+        history: a :class:`TrainingHistory`; one "iteration" per ``log_every`` completed
+            episodes. ``policy``/``value`` are the tabular ``(S, A)`` / ``(S,)`` arrays over
+            ``z = s * n_q + q`` (discrete) or the per-q weights' shapes (``extra``) with FA.
+        policy: an :class:`EnvPolicy` (greedy).
+        steps: environment steps taken; seconds: wall time; steps_per_second.
+    """
+
+    history: TrainingHistory
+    policy: EnvPolicy
+    steps: int
+    seconds: float
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.steps / self.seconds if self.seconds > 0 else float("inf")
+
+    def __iter__(self):
+        return iter((self.history, self.policy))
+
+
+# ---------------------------------------------------------------------------- helpers
+def _softmax(x: np.ndarray) -> np.ndarray:
+    e = np.exp(x - x.max(axis=1, keepdims=True))
+    return e / e.sum(axis=1, keepdims=True)
+
+
+def _sample(p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    u = rng.random(p.shape[0])[:, None]
+    return np.minimum((np.cumsum(p, axis=1) < u).sum(axis=1), p.shape[1] - 1)
+
+
+def _check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = True) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise ValueError(f"Expected {name} a number, got {v!r}")
+    v = float(v)
+    ok = (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        raise ValueError(f"Expected {name} in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}")
+    return v
+
+
+def _potential_fn(potential: Any, obs_space, n_q: int, batched_ok: bool):
+    """A function ``(obs_batch, q_batch) -> (N,)`` for the potential, or None."""
+    if potential is None:
+        return None
+    if hasattr(potential, "values") and hasattr(potential, "goals"):
+        return lambda o, q: potential.values(o, q)
+    if isinstance(potential, np.ndarray) or (isinstance(potential, (list, tuple))
+                                             and not callable(potential)):
+        table = np.asarray(potential, dtype=np.float64)
+        if not isinstance(obs_space, spaces.Discrete):
+            raise ValueError("Expected a callable potential for Box observations, got an array")
+        if table.shape != (int(obs_space.n), n_q):
+            raise ValueError(f"Expected a potential table of shape ({int(obs_space.n)}, {n_q}) "
+                             f"(observations x automaton states), got {table.shape}")
+        if not np.isfinite(table).all():
+            raise ValueError("Expected a finite potential table, got NaN or inf entries")
+        start = int(getattr(obs_space, "start", 0))
+        return lambda o, q: table[np.asarray(o, dtype=np.int64) - start, q]
+    if callable(potential):
+        def fn(o, q):
+            out = np.array([float(potential(o[i], int(q[i]))) for i in range(len(q))])
+            if not np.isfinite(out).all():
+                i = int(np.flatnonzero(~np.isfinite(out))[0])
+                raise ValueError(f"Expected a finite potential, got {out[i]!r} at "
+                                 f"observation {o[i]!r}, q={int(q[i])}")
+            return out
+        return fn
+    raise ValueError(f"Expected a potential: a DistancePotential, a callable (obs, q) or an "
+                     f"array, got {type(potential).__name__}")
+
+
+def _check_discrete_obs(s: np.ndarray, n: int, start: int) -> np.ndarray:
+    s = np.asarray(s)
+    if s.dtype.kind not in "iu":
+        raise ValueError(f"Expected integer observations of Discrete({n}), got dtype {s.dtype}")
+    s = s.astype(np.int64) - start
+    bad = (s < 0) | (s >= n)
+    if bad.any():
+        raise ValueError(f"Expected observations in the observation space Discrete({n}), got "
+                         f"{int(s[np.flatnonzero(bad)[0]] + start)}")
+    return s
+
+
+def _check_box_obs(x: np.ndarray, space: spaces.Box) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float64)
+    shape = (x.shape[0],) + tuple(space.shape)
+    if x.shape != shape:
+        raise ValueError(f"Expected observations of shape {tuple(space.shape)}, got "
+                         f"{x.shape[1:]}")
+    flat = x.reshape(x.shape[0], -1)
+    lo = np.asarray(space.low, dtype=np.float64).ravel()
+    hi = np.asarray(space.high, dtype=np.float64).ravel()
+    bad = ~np.isfinite(flat).all(axis=1) | (flat < lo - 1e-9).any(axis=1) | (
+        flat > hi + 1e-9).any(axis=1)
+    if bad.any():
+        raise ValueError(f"Expected observations in the observation space {space}, got "
+                         f"{flat[np.flatnonzero(bad)[0]].tolist()}")
+    return flat
+
+
+# ---------------------------------------------------------------------------- learn_env
+def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000,
+              n_envs: int = 16, gamma: float = 0.99, alpha: float = 0.5, beta: float = 0.5,
+              epsilon: float = 0.1, potential: Any = None, shaping: str = "reward",
+              features: Callable[[np.ndarray], np.ndarray] | None = None,
+              vectorization: str = "loop", log_every: int | None = None,
+              max_steps: int | None = None, seed: int = 0) -> EnvLearningResult:
+    """Learn the task of a :class:`~ltlrl.product.ProductEnv` from ``env.step`` (see module doc).
+
+    Args:
+        env: a ``gymnasium.vector.VectorEnv`` of ProductEnvs, a factory ``() -> ProductEnv``,
+            or one ProductEnv (copied ``n_envs`` times with ``copy.deepcopy``).
+        algorithm: ``"actor_critic"`` (Sec. 4.4) or ``"q_learning"`` (tabular).
+        episodes: stop after this many completed episodes (over all copies).
+        n_envs: copies stepped together (ignored for a VectorEnv).
+        gamma: discount; alpha: actor (or Q) step size; beta: critic step size; epsilon:
+            Q-learning exploration rate.
+        potential: ``Phi(obs, q)`` (see module doc) or ``None``.
+        shaping: ``"reward"`` (Eq. 4.1) or ``"init"`` (critic initialisation, tabular).
+        features: ``Box`` observations: ``(N, d) -> (N, k)`` features; default
+            :class:`RBFFeatures` with 8 centres per dimension over the space's bounds.
+        vectorization: ``"loop"``, ``"sync"`` or ``"async"`` (for a factory / single env).
+        log_every: episodes per history entry (default ``n_envs``).
+        max_steps: optional cap on the total environment steps.
+        seed: seeds the env copies (``seed + i``) and the learner.
+    """
+    if algorithm not in ENV_ALGORITHMS:
+        raise ValueError(f"Expected algorithm in {ENV_ALGORITHMS}, got {algorithm!r}")
+    if shaping not in _SHAPING:
+        raise ValueError(f"Expected shaping in {_SHAPING}, got {shaping!r}")
+    for name, v in (("episodes", episodes), ("n_envs", n_envs)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"Expected {name} a positive int, got {v!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"Expected seed an int, got {seed!r}")
+    gamma = _check_number("gamma", gamma, 0.0, 1.0)
+    alpha = _check_number("alpha", alpha, 0.0, np.inf)
+    beta = _check_number("beta", beta, 0.0, np.inf)
+    epsilon = _check_number("epsilon", epsilon, 0.0, 1.0, lo_open=False)
+    log_every = int(n_envs if log_every is None else log_every)
+    rng = np.random.default_rng(seed)
+
+    batch = _make_batch(env, int(n_envs), vectorization)
+    space = batch.single_observation_space
+    if not (isinstance(space, spaces.Tuple) and len(space.spaces) == 2
+            and isinstance(space.spaces[1], spaces.Discrete)):
+        raise ValueError(f"Expected a ProductEnv observation space Tuple(obs, Discrete(n_q)), "
+                         f"got {space}")
+    obs_space, n_q = space.spaces[0], int(space.spaces[1].n)
+    if not isinstance(batch.single_action_space, spaces.Discrete):
+        raise ValueError(f"Expected a Discrete action space, got {batch.single_action_space}")
+    n_a = int(batch.single_action_space.n)
+    a_start = int(batch.single_action_space.start)
+    tabular = isinstance(obs_space, spaces.Discrete)
+    if not tabular and not isinstance(obs_space, spaces.Box):
+        raise ValueError(f"Expected a Discrete or Box observation space, got {obs_space}")
+    if not tabular and algorithm == "q_learning":
+        raise ValueError("Expected Discrete observations for algorithm='q_learning' (tabular); "
+                         "use algorithm='actor_critic' for Box observations")
+    if not tabular and shaping == "init":
+        raise ValueError("Expected shaping='reward' for Box observations (shaping='init' "
+                         "needs a tabular critic)")
+    phi_fn = _potential_fn(potential, obs_space, n_q, True)
+    if phi_fn is not None and tabular and not isinstance(potential, np.ndarray):
+        # a Discrete observation space: tabulate Phi once over (obs, q)
+        n0, st0 = int(obs_space.n), int(obs_space.start)
+        tab = phi_fn(np.repeat(np.arange(n0) + st0, n_q), np.tile(np.arange(n_q), n0))
+        phi_fn = _potential_fn(np.asarray(tab, dtype=np.float64).reshape(n0, n_q), obs_space,
+                               n_q, True)
+
+    # ---- representation
+    if tabular:
+        n_s, s_start = int(obs_space.n), int(obs_space.start)
+        S = n_s * n_q
+        values = np.zeros(S)
+        if phi_fn is not None and shaping == "init":
+            s_all = np.repeat(np.arange(n_s) + s_start, n_q)
+            q_all = np.tile(np.arange(n_q), n_s)
+            values[:] = phi_fn(s_all, q_all)
+            shaped = None
+        else:
+            shaped = phi_fn
+        theta = np.zeros((S, n_a))
+        qtab = np.repeat(values[:, None], n_a, axis=1) if algorithm == "q_learning" else None
+
+        def encode(o, q):
+            return _check_discrete_obs(o, n_s, s_start) * n_q + q
+    else:
+        if features is None:
+            lo = np.asarray(obs_space.low, dtype=np.float64).ravel()
+            hi = np.asarray(obs_space.high, dtype=np.float64).ravel()
+            if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+                raise ValueError("Expected features= for a Box observation space with "
+                                 "infinite bounds")
+            features = RBFFeatures(lo, hi, 8)
+        shaped = phi_fn
+        k = int(np.asarray(features(np.asarray(obs_space.sample(), dtype=np.float64)
+                                    .reshape(1, -1))).shape[1])
+        w = np.zeros((n_q, k))
+        wtheta = np.zeros((n_q, k, n_a))
+
+        def encode(o, q):
+            f = np.asarray(features(_check_box_obs(o, obs_space)), dtype=np.float64)
+            return f
+
+    # ---- loop
+    records: list[dict[str, float]] = []
+    ep_ret = np.zeros(batch.num_envs)
+    ep_disc = np.zeros(batch.num_envs)
+    ep_len = np.zeros(batch.num_envs, dtype=np.int64)
+    ep_vio = np.zeros(batch.num_envs, dtype=bool)
+    block: list[tuple[float, float, bool, bool, int]] = []
+    done_eps = 0
+    steps = 0
+    t0 = time.perf_counter()
+    obs = batch.reset(int(seed))
+    cur_phi = shaped(*obs) if shaped is not None else None
+    try:
+        while done_eps < episodes and (max_steps is None or steps < max_steps):
+            o, q = obs
+            x = encode(o, q)
+            if tabular:
+                if algorithm == "q_learning":
+                    qz = qtab[x]
+                    greedy = np.argmax(qz + 1e-9 * rng.random(qz.shape), axis=1)
+                    explore = rng.random(x.shape[0]) < epsilon
+                    act = np.where(explore, rng.integers(n_a, size=x.shape[0]), greedy)
+                else:
+                    pi = _softmax(theta[x])
+                    act = _sample(pi, rng)
+            else:
+                pi = _softmax(np.einsum("nk,nka->na", x, wtheta[q]))
+                act = _sample(pi, rng)
+            nxt, rew, term, trunc, acc, vio, obs, valid = batch.step(act + a_start)
+            n_valid = int(valid.sum())
+            steps += n_valid
+            o2, q2 = nxt
+            learn_r = rew
+            if shaped is not None:
+                phi2 = np.where(term, 0.0, shaped(o2, q2))
+                learn_r = rew + gamma * phi2 - cur_phi
+            x2 = encode(o2, q2)
+            cont = np.where(term, 0.0, 1.0)
+            v = valid
+            if tabular:
+                if algorithm == "q_learning":
+                    target = learn_r + gamma * cont * qtab[x2].max(axis=1)
+                    td = target - qtab[x, act]
+                    np.add.at(qtab, (x[v], act[v]), alpha * td[v])
+                else:
+                    delta = learn_r + gamma * cont * values[x2] - values[x]
+                    grad = -pi
+                    grad[np.arange(act.size), act] += 1.0
+                    np.add.at(theta, x[v], alpha * delta[v, None] * grad[v])
+                    np.add.at(values, x[v], beta * delta[v])
+            else:
+                v1 = np.einsum("nk,nk->n", x2, w[q2])
+                v0 = np.einsum("nk,nk->n", x, w[q])
+                delta = learn_r + gamma * cont * v1 - v0
+                grad = -pi
+                grad[np.arange(act.size), act] += 1.0
+                np.add.at(w, q[v], beta * delta[v, None] * x[v])
+                np.add.at(wtheta, q[v], alpha * delta[v, None, None] * x[v, :, None]
+                          * grad[v, None, :])
+            # statistics (task reward only)
+            ep_ret += np.where(v, rew, 0.0)
+            ep_disc += np.where(v, rew * gamma ** ep_len, 0.0)
+            ep_vio |= v & vio
+            ep_len += v
+            ended = v & (term | trunc)
+            for i in np.flatnonzero(ended):
+                if done_eps >= episodes:  # episodes ending together past the budget
+                    break
+                block.append((ep_ret[i], ep_disc[i], bool(acc[i] and term[i]), bool(ep_vio[i]),
+                              int(ep_len[i])))
+                ep_ret[i] = ep_disc[i] = 0.0
+                ep_len[i] = 0
+                ep_vio[i] = False
+                done_eps += 1
+                if len(block) >= log_every:
+                    records.append(_record(block))
+                    block = []
+            if shaped is not None:
+                if isinstance(batch, _GymVector) and not batch.same_step:
+                    cur_phi = shaped(*obs)
+                else:
+                    cur_phi = np.where(ended, shaped(*obs), phi2) if ended.any() else phi2
+    finally:
+        batch.close()
+    seconds = time.perf_counter() - t0
+    if block:
+        records.append(_record(block))
+    if not records:
+        records.append(_record([(0.0, 0.0, False, False, 0)]))
+
+    if tabular:
+        if algorithm == "q_learning":
+            greedy_a = qtab.argmax(axis=1)
+            table = np.full((S, n_a), epsilon / n_a)
+            table[np.arange(S), greedy_a] += 1.0 - epsilon
+            value = qtab.max(axis=1)
+            extra = {"q": qtab}
+            probs_table = qtab
+        else:
+            table = _softmax(theta)
+            value = values
+            extra = {"theta": theta}
+            probs_table = table
+
+        def probs(o, q, _t=probs_table, _alg=algorithm):
+            z = encode(o, q)
+            if _alg == "q_learning":
+                p = np.zeros((z.size, n_a))
+                p[np.arange(z.size), _t[z].argmax(axis=1)] = 1.0
+                return p
+            return _t[z]
+    else:
+        table = np.zeros((0, n_a))
+        value = None
+        extra = {"w": w, "theta": wtheta}
+
+        def probs(o, q):
+            f = encode(o, q)
+            return _softmax(np.einsum("nk,nka->na", f, wtheta[q]))
+
+    history = TrainingHistory.from_records(records, episodes_per_iteration=log_every,
+                                           policy=table, value=value, steps=steps, extra=extra)
+    policy = EnvPolicy(probs, n_a, greedy=True, seed=seed)
+    return EnvLearningResult(history=history, policy=policy, steps=steps, seconds=seconds)
+
+
+def _record(block: list[tuple[float, float, bool, bool, int]]) -> dict[str, float]:
+    arr = np.array(block, dtype=np.float64)
+    return {"mean_return": float(arr[:, 0].mean()), "discounted_return": float(arr[:, 1].mean()),
+            "success_rate": float(arr[:, 2].mean()), "violation_rate": float(arr[:, 3].mean()),
+            "mean_length": float(arr[:, 4].mean())}
+
+
+def evaluate_env(env: gym.Env, policy: Callable[[Any], int], *, episodes: int = 500,
+                 seed: int = 0) -> float:
+    """Fraction of ``episodes`` of ``env`` (a ProductEnv, with its time limit) in which
+    ``policy`` satisfies the task (the episode terminates in an accepting state)."""
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"Expected episodes a positive int, got {episodes!r}")
+    wins = 0
+    for ep in range(int(episodes)):
+        obs, _ = env.reset(seed=int(seed) + ep)
+        while True:
+            obs, r, term, trunc, info = env.step(policy(obs))
+            if term or trunc:
+                wins += bool(term and info.get("accepting", r > 0))
+                break
+    return wins / int(episodes)

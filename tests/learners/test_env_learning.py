@@ -1,0 +1,144 @@
+"""learn_env: model-free learning from env.step on batched ProductEnvs (FrozenLake 8x8)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from ltlrl.learners.env_learning import RBFFeatures, evaluate_env, learn_env
+from ltlrl.product import LabelledMDP, ProductEnv, max_satisfaction
+from ltlrl.shaping import DistancePotential
+
+TASK = "F goal & G !hole"
+
+
+def labels_of(desc):
+    return [frozenset({"goal"}) if c == "G" else frozenset({"hole"}) if c == "H"
+            else frozenset() for c in desc]
+
+
+def make(slippery=False, steps=100, **kw):
+    env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=slippery,
+                   max_episode_steps=steps)
+    lab = labels_of(env.unwrapped.desc.astype(str).ravel())
+    return ProductEnv(env, TASK, lambda o: lab[o], **kw)
+
+
+def goal_distance(obs, atom):
+    r, c = divmod(int(obs), 8)
+    return float(abs(7 - r) + abs(7 - c)) if atom == "goal" else 0.0
+
+
+def potential():
+    return DistancePotential(make().automaton, goal_distance, gamma=0.99)
+
+
+def test_exact_pmax_of_the_deterministic_map_is_one():
+    env = make()
+    lab = labels_of(env.unwrapped.desc.astype(str).ravel())
+    mdp = LabelledMDP.from_gymnasium(env.env, lambda o: lab[o])
+    assert max_satisfaction(mdp, TASK, semantics="finite", horizon=100).probability == \
+        pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("algorithm", ["actor_critic", "q_learning"])
+def test_shaped_learns_unshaped_does_not(algorithm):
+    # 400 episodes x 16 copies: with the distance potential the greedy policy reaches G
+    # (Pmax = 1, deterministic map) in every seed; without it no seed does
+    for seed in (0, 1):
+        shaped = learn_env(make, algorithm=algorithm, episodes=400, potential=potential(),
+                           seed=seed)
+        assert evaluate_env(make(), shaped.policy, episodes=1) == 1.0
+        assert shaped.history.first_success is not None
+        plain = learn_env(make, algorithm=algorithm, episodes=400, seed=seed)
+        assert evaluate_env(make(), plain.policy, episodes=1) == 0.0
+        assert plain.history.success_rate[-3:].mean() == 0.0
+
+
+def test_critic_init_equals_reward_shaping_for_actor_critic():
+    # V0 = Phi with the task reward, or V0 = 0 with r + gamma Phi' - Phi: the same TD errors,
+    # hence the same (seeded) run exactly
+    a = learn_env(make, episodes=64, potential=potential(), shaping="init", seed=3)
+    b = learn_env(make, episodes=64, potential=potential(), shaping="reward", seed=3)
+    np.testing.assert_array_equal(a.history.success_rate, b.history.success_rate)
+    np.testing.assert_allclose(a.history.extra["theta"], b.history.extra["theta"], atol=1e-9)
+    tab = potential().table(range(64)).reshape(-1)
+    np.testing.assert_allclose(a.history.value - tab, b.history.value, atol=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+def test_gymnasium_vector_env_autoreset_modes(mode):
+    venv = gym.vector.SyncVectorEnv([make] * 8,
+                                    autoreset_mode=gym.vector.AutoresetMode(mode))
+    res = learn_env(venv, episodes=400, potential=potential(), seed=0)
+    assert evaluate_env(make(), res.policy, episodes=1) == 1.0
+    # every counted step is a real transition: the mean length is at least the 14 moves of
+    # the shortest path in successful episodes
+    h = res.history
+    assert h.steps == pytest.approx(sum(h.mean_length * h.episodes_per_iteration), rel=0.2)
+
+
+def test_history_statistics_are_consistent():
+    res = learn_env(make, episodes=160, n_envs=16, seed=0)
+    h = res.history
+    assert h.iterations == 10 and h.episodes_per_iteration == 16
+    # an episode ends in a hole (violation), at the goal (success) or at the time limit
+    assert np.all(h.success_rate + h.violation_rate <= 1.0 + 1e-12)
+    np.testing.assert_allclose(h.mean_return, h.success_rate)  # accept reward 1, else 0
+    assert h.policy.shape == (64 * make().automaton.n_states, 4)
+    np.testing.assert_allclose(h.policy.sum(axis=1), 1.0)
+    hist, pol = res  # unpacks as history, policy
+    assert hist is h and pol((0, 0)) in range(4)
+
+
+def test_rbf_features():
+    f = RBFFeatures([0.0, 0.0], [1.0, 2.0], n=3)
+    x = f(np.array([[0.0, 0.0], [0.5, 1.0]]))
+    assert x.shape == (2, 10) and f.n_features == 10
+    np.testing.assert_allclose(x[:, :-1].sum(axis=1), 1.0)
+    np.testing.assert_allclose(x[:, -1], 1.0)
+    assert np.argmax(x[1, :-1]) == 4  # the centre (0.5, 1.0) of the 3 x 3 grid
+    with pytest.raises(ValueError, match="high > low"):
+        RBFFeatures([0.0], [0.0])
+
+
+def test_bad_inputs_named():
+    with pytest.raises(ValueError, match="algorithm"):
+        learn_env(make, algorithm="ppo")
+    with pytest.raises(ValueError, match="episodes"):
+        learn_env(make, episodes=0)
+    with pytest.raises(ValueError, match="gamma"):
+        learn_env(make, gamma=2.0)
+    with pytest.raises(ValueError, match="Tuple"):
+        learn_env(lambda: gym.make("FrozenLake-v1"), episodes=1)
+    with pytest.raises(ValueError, match=r"shape \(64, 3\).*got \(3, 2\)"):
+        learn_env(make, potential=np.zeros((3, 2)), episodes=1)
+    bad = DistancePotential(make().automaton, lambda o, a: float("nan"), gamma=0.9)
+    with pytest.raises(ValueError, match=r"distance\(obs, 'goal'\).*nan"):
+        learn_env(make, potential=bad, episodes=1)
+
+
+def test_observation_outside_the_space_is_named():
+    class Shift(gym.ObservationWrapper):
+        def observation(self, obs):
+            return obs + 100
+
+    def shifted():
+        env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=False,
+                       max_episode_steps=100)
+        return ProductEnv(Shift(env), TASK, lambda o: frozenset())
+
+    with pytest.raises(ValueError, match=r"Discrete\(64\), got 100"):
+        learn_env(shifted, episodes=1)
+
+
+def test_labeller_unknown_or_non_string_atoms_named():
+    env = make(atoms={"goal", "hole"})
+    env.reset(seed=0)
+    bad = ProductEnv(gym.make("FrozenLake-v1"), TASK, lambda o: {"gaol"}, atoms={"goal", "hole"})
+    with pytest.raises(ValueError, match=r"unknown \['gaol'\]"):
+        bad.reset(seed=0)
+    ints = ProductEnv(gym.make("FrozenLake-v1"), TASK, lambda o: {o})
+    with pytest.raises(ValueError, match=r"atom names \(str\), got 0"):
+        ints.reset(seed=0)
