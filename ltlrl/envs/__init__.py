@@ -21,3 +21,12 @@ from ltlrl.envs.driving import driving_task  # noqa: E402
 from ltlrl.envs.highway import highway_task  # noqa: E402
 
 __all__ += ["driving", "driving_task", "experts", "highway", "highway_task"]
+
+# continuous chapter-4 world (a 2-D point robot)
+from ltlrl.envs.point_robot import PointRobotEnv, discretise  # noqa: E402
+
+if "ltlrl/PointRobot-v0" not in _gym.registry:
+    _gym.register(id="ltlrl/PointRobot-v0", entry_point="ltlrl.envs.point_robot:PointRobotEnv",
+                  max_episode_steps=200)
+
+__all__ += ["PointRobotEnv", "discretise"]

@@ -519,9 +519,12 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                 delta = learn_r + gamma * cont * v1 - v0
                 grad = -pi
                 grad[np.arange(act.size), act] += 1.0
-                np.add.at(w, q[v], beta * delta[v, None] * x[v])
-                np.add.at(wtheta, q[v], alpha * delta[v, None, None] * x[v, :, None]
-                          * grad[v, None, :])
+                dv = np.where(v, delta, 0.0)
+                for qq in np.unique(q[v]):
+                    sel = q == qq
+                    xs = x[sel]
+                    w[qq] += beta * (dv[sel] @ xs)
+                    wtheta[qq] += alpha * (xs.T @ (dv[sel, None] * grad[sel]))
             # statistics (task reward only)
             ep_ret += np.where(v, rew, 0.0)
             ep_disc += np.where(v, rew * gamma ** ep_len, 0.0)
