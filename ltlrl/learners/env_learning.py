@@ -321,7 +321,7 @@ def _potential_fn(potential: Any, obs_space, n_q: int, batched_ok: bool):
             out = np.array([float(potential(o[i], int(q[i]))) for i in range(len(q))])
             if not np.isfinite(out).all():
                 i = int(np.flatnonzero(~np.isfinite(out))[0])
-                raise ValueError(f"Expected a finite potential, got {out[i]!r} at "
+                raise ValueError(f"Expected a finite potential, got {float(out[i])!r} at "
                                  f"observation {o[i]!r}, q={int(q[i])}")
             return out
         return fn

@@ -142,3 +142,55 @@ def test_labeller_unknown_or_non_string_atoms_named():
     ints = ProductEnv(gym.make("FrozenLake-v1"), TASK, lambda o: {o})
     with pytest.raises(ValueError, match=r"atom names \(str\), got 0"):
         ints.reset(seed=0)
+
+
+# ------------------------------------------------------------------ Box observations (linear FA)
+CORRIDOR = "S...........\n............\n...........1\n"  # 12 x 3, r1 in the bottom-right cell
+
+
+def corridor(noise=0.1, steps=20):
+    from ltlrl.envs import PointRobotEnv
+
+    return ProductEnv(gym.wrappers.TimeLimit(PointRobotEnv(map_text=CORRIDOR, noise=noise),
+                                             steps), "F r1")
+
+
+def test_linear_actor_critic_box_shaped_learns_unshaped_does_not():
+    from ltlrl.envs import PointRobotEnv
+
+    base = PointRobotEnv(map_text=CORRIDOR)
+    phi = DistancePotential(corridor().automaton, base.distance, gamma=0.95, batched=True)
+    feats = RBFFeatures([0, 0], [12, 3], (13, 4))
+    for seed in (1,):
+        # 13 moves needed in 20 steps: a uniform random walk (almost) never gets there
+        shaped = learn_env(corridor, episodes=200, potential=phi, gamma=0.95, features=feats,
+                           seed=seed)
+        assert shaped.history.success_rate[-3:].min() >= 0.75
+        shaped.policy.greedy = False  # the learnt softmax policy
+        assert evaluate_env(corridor(), shaped.policy, episodes=40) >= 0.75
+        plain = learn_env(corridor, episodes=200, gamma=0.95, features=feats, seed=seed)
+        assert plain.history.first_success is None
+        assert plain.history.extra["w"].shape == (corridor().automaton.n_states, feats.n_features)
+
+
+def test_box_bad_inputs_named():
+    with pytest.raises(ValueError, match="q_learning"):
+        learn_env(corridor, algorithm="q_learning", episodes=1)
+    with pytest.raises(ValueError, match="shaping='reward'"):
+        learn_env(corridor, shaping="init", potential=lambda o, q: 0.0, episodes=1)
+
+    class Escape(gym.ObservationWrapper):
+        def observation(self, obs):
+            return obs + 50.0
+
+    def escaping():
+        from ltlrl.envs import PointRobotEnv
+
+        inner = PointRobotEnv(map_text=CORRIDOR)
+        return ProductEnv(Escape(inner), "F r1", lambda o: frozenset())
+
+    with pytest.raises(ValueError, match="Expected observations in the observation space Box"):
+        learn_env(escaping, episodes=1)
+    nan_phi = lambda o, q: float("nan")  # noqa: E731
+    with pytest.raises(ValueError, match="finite potential, got nan"):
+        learn_env(corridor, potential=nan_phi, episodes=1)
