@@ -138,6 +138,7 @@ class DistancePotential:
         finite = d_aut[np.isfinite(d_aut)]
         self.stages = float(max(finite.max(), 1.0)) if finite.size else 1.0
         self.automaton_distance = d_aut
+        self._cache: dict[tuple[int, Any], float] = {}
 
     # ------------------------------------------------------------------ distances
     def _check(self, d: np.ndarray, atom: str, obs: Any) -> np.ndarray:
@@ -177,28 +178,53 @@ class DistancePotential:
         return (self.stages - self.automaton_distance[q] + goal_value) / self.stages
 
     def __call__(self, obs: Any, q: int | None = None) -> float:
-        """``Phi(obs, q)``; ``obs`` may also be the pair ``(obs, q)`` of a ProductEnv."""
+        """``Phi(obs, q)``; ``obs`` may also be the pair ``(obs, q)`` of a ProductEnv.
+
+        Integer observations (``Discrete`` spaces) are cached per ``(obs, q)``: ``distance``
+        must be a pure function of its arguments."""
         if q is None:
             try:
                 obs, q = obs
             except (TypeError, ValueError):
                 raise ValueError("Expected an observation (obs, q) of a ProductEnv, or "
                                  f"phi(obs, q), got {obs!r}") from None
+        key = None
+        if isinstance(obs, (int, np.integer)) and not isinstance(obs, (bool, np.bool_)):
+            key = (int(obs), q)
+            hit = self._cache.get(key)
+            if hit is not None:
+                return hit
         q = self._check_q(q)
         if self.accepting[q]:
             return self.scale
         if self.rejecting[q] or not self.goals[q]:
             return 0.0
-        atoms = {a for goal in self.goals[q] for a in goal}
-        if self.batched:
-            dist = {a: float(self._check(np.asarray(self.distance(np.asarray(obs)[None], a),
-                                                    dtype=np.float64).reshape(-1), a,
-                                         np.asarray(obs)[None])[0]) for a in atoms}
-        else:
-            dist = {a: self._atom_distance(obs, a) for a in atoms}
-        return self.scale * float(self._finish(self._goal_value(dist, q), q))
+        dist: dict[str, float] = {}
+        best = 0.0
+        for goal in self.goals[q]:
+            d = 0.0
+            for a in goal:
+                da = dist.get(a)
+                if da is None:
+                    if self.batched:
+                        arr = np.asarray(self.distance(np.asarray(obs)[None], a),
+                                         dtype=np.float64).reshape(-1)
+                        da = float(self._check(arr, a, np.asarray(obs)[None])[0])
+                    else:
+                        da = self._atom_distance(obs, a)
+                    dist[a] = da
+                d = max(d, da)
+            best = max(best, self.gamma ** (d / self.unit))
+        if self.method == "staged":
+            best = (self.stages - float(self.automaton_distance[q]) + best) / self.stages
+        out = self.scale * best
+        if key is not None:
+            self._cache[key] = out
+        return out
 
     def _check_q(self, q: Any) -> int:
+        if type(q) is int and 0 <= q < len(self.goals):
+            return q
         if isinstance(q, (bool, np.bool_)) or not isinstance(q, (int, np.integer)):
             raise ValueError(f"Expected an automaton state (int), got {q!r}")
         if not 0 <= int(q) < len(self.goals):
