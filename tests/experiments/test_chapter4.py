@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+
 import json
 
 import pytest
 
-pytest.importorskip("ltlrl.ltl")
 from ltlrl.experiments.chapter4 import SETTINGS, reproduce_chapter4  # noqa: E402
 
 

@@ -3,12 +3,12 @@ plus the chapter-4 learning claim through the automatic decomposition."""
 
 from __future__ import annotations
 
+
 import json
 
 import numpy as np
 import pytest
 
-pytest.importorskip("ltlrl.ltl")
 from ltlrl.cli import main  # noqa: E402
 from ltlrl.experiments.comparison import (VARIANTS, build_task, make_variants,  # noqa: E402
                                           run_comparison)

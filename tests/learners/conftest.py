@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 from types import SimpleNamespace
 
 import numpy as np
@@ -82,8 +84,8 @@ class Chapter4DFA:
 
 def chapter4_product(violation: str = "sink", slip: float = 0.1):
     """The chapter-4 world composed with the hand-written DFA above."""
-    envs = pytest.importorskip("ltlrl.envs")
-    compose_mod = pytest.importorskip("ltlrl.product.compose")
+    envs = importlib.import_module("ltlrl.envs")
+    compose_mod = importlib.import_module("ltlrl.product.compose")
     world = envs.chapter4_world(slip=slip)
     return compose_mod.compose(world.to_mdp(), Chapter4DFA(), violation=violation)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import json
 from concurrent.futures import ThreadPoolExecutor
 
@@ -15,8 +17,8 @@ from tests.learners.test_learning import SMALL_MAP
 
 @pytest.fixture(scope="module")
 def product():
-    envs = pytest.importorskip("ltlrl.envs")
-    compose = pytest.importorskip("ltlrl.product.compose").compose
+    envs = importlib.import_module("ltlrl.envs")
+    compose = importlib.import_module("ltlrl.product.compose").compose
     return compose(envs.GridWorld.from_ascii(SMALL_MAP, slip=0.1).to_mdp(), Chapter4DFA())
 
 
@@ -79,9 +81,9 @@ def test_compare_bad_input(product):
 def test_success_probabilities_agree_with_the_product_stage():
     """pmax and a policy's success probability on the real chapter-4 pipeline (translate +
     compose, finite semantics) agree with ltlrl.product's max_satisfaction/evaluate_policy."""
-    ltl = pytest.importorskip("ltlrl.ltl")
-    envs = pytest.importorskip("ltlrl.envs")
-    prod_mod = pytest.importorskip("ltlrl.product")
+    ltl = importlib.import_module("ltlrl.ltl")
+    envs = importlib.import_module("ltlrl.envs")
+    prod_mod = importlib.import_module("ltlrl.product")
     from ltlrl.learners import max_reachability_probability, reachability_probability
     mdp = envs.chapter4_world().to_mdp()
     product = prod_mod.compose(mdp, ltl.translate(envs.CHAPTER4_TASK, semantics="finite"))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -221,7 +223,7 @@ def test_soft_vi_nonconvergence_is_reported():
 
 
 def test_works_on_labelled_mdp():
-    product = pytest.importorskip("ltlrl.product")
+    product = importlib.import_module("ltlrl.product")
     LabelledMDP = getattr(product, "LabelledMDP", None)
     if LabelledMDP is None:
         pytest.skip("ltlrl.product.LabelledMDP not available yet")

@@ -3,6 +3,8 @@ policy (thresholds far above what the uniform policy or a broken learner reaches
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
@@ -22,8 +24,8 @@ S......
 
 @pytest.fixture(scope="module")
 def small_product():
-    envs = pytest.importorskip("ltlrl.envs")
-    compose = pytest.importorskip("ltlrl.product.compose").compose
+    envs = importlib.import_module("ltlrl.envs")
+    compose = importlib.import_module("ltlrl.product.compose").compose
     return compose(envs.GridWorld.from_ascii(SMALL_MAP, slip=0.1).to_mdp(), Chapter4DFA())
 
 
@@ -221,8 +223,8 @@ def test_task_reward_arrays_and_errors(small_product):
 
 
 def test_task_reward_penalty_mode_on_stay_product():
-    envs = pytest.importorskip("ltlrl.envs")
-    compose = pytest.importorskip("ltlrl.product.compose").compose
+    envs = importlib.import_module("ltlrl.envs")
+    compose = importlib.import_module("ltlrl.product.compose").compose
     product = compose(envs.GridWorld.from_ascii(SMALL_MAP, slip=0.1).to_mdp(), Chapter4DFA(),
                       violation="stay")
     arr = TaskReward(violation="penalty", penalty=-5).arrays(product)

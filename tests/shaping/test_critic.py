@@ -16,10 +16,10 @@ Task ``F(r1 & F r3) & G !o`` (finite semantics), gamma = 1/2. Hand-derived dista
 
 from __future__ import annotations
 
+
 import numpy as np
 import pytest
 
-pytest.importorskip("ltlrl.ltl")
 from ltlrl.envs import GridWorld  # noqa: E402
 from ltlrl.ltl import translate  # noqa: E402
 from ltlrl.product.compose import compose  # noqa: E402

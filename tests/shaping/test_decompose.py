@@ -3,13 +3,15 @@ parity, the chapter-4 task), checked semantically against the automaton itself."
 
 from __future__ import annotations
 
+import importlib
+
 import itertools
 
 import networkx as nx
 import numpy as np
 import pytest
 
-ltl = pytest.importorskip("ltlrl.ltl")
+ltl = importlib.import_module("ltlrl.ltl")
 if not hasattr(ltl, "translate"):  # pragma: no cover - only while ltl is being written
     pytest.skip("ltlrl.ltl.translate not available yet", allow_module_level=True)
 

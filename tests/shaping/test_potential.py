@@ -3,6 +3,8 @@ MDP solved exactly, and the telescoping sum through the gymnasium wrapper."""
 
 from __future__ import annotations
 
+import importlib
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -29,7 +31,7 @@ def test_potential_shaping_arithmetic():
 
 def test_policy_invariance_on_the_chapter4_product():
     """Q~ = Q - phi (Eq. 4.6) exactly, so the greedy policies agree (Eq. 4.7)."""
-    learners = pytest.importorskip("ltlrl.learners")
+    learners = importlib.import_module("ltlrl.learners")
     from ltlrl.envs import chapter4_world
     from ltlrl.envs.chapter4 import CHAPTER4_TASK
     from ltlrl.ltl import translate
