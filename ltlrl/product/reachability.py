@@ -378,6 +378,9 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
                     ev = None  # not an improvement everywhere: keep policy iteration monotone
                 if ev is not None:
                     pol = cand
+                else:
+                    # the sweeps mislead (near-ties they cannot resolve): plain steps from now
+                    sweeps = 0
         if ev is None:
             ev = _evaluate(B, plain)
             factorisations += 1
