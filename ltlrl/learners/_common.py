@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ltlrl.product.mdp import check_transition_probabilities
+from ltlrl.product.mdp import check_enabled, check_transition_probabilities
 
 #: Tolerance on the row sums of ``P`` accepted by :func:`check_mdp`.
 ROW_SUM_TOLERANCE = 1e-8
@@ -43,12 +43,18 @@ class Model:
         n_actions: ``A``.
         P: CSR ``(S*A, S)`` float64 with sorted indices and no explicit zeros.
         initial: ``(S,)`` initial distribution.
+        enabled: bool ``(S, A)`` enabled-action mask of the MDP (``mdp.enabled``), or
+            ``None`` when every action is enabled. ``P``'s rows of disabled actions are
+            copies of the state's first enabled action (``ltlrl.product.graph.mask_choices``),
+            so a max over actions is right even where the mask is not looked at; learners
+            never sample a disabled action and DP gives them reward ``-inf``.
     """
 
     n_states: int
     n_actions: int
     P: sp.csr_matrix
     initial: np.ndarray
+    enabled: np.ndarray | None = None
 
 
 def _int_attr(mdp: Any, name: str) -> int:
@@ -111,7 +117,30 @@ def check_mdp(mdp: Any) -> Model:
     if not hasattr(mdp, "initial"):
         raise ValueError(f"Expected an MDP-like object with attribute 'initial', "
                          f"got {type(mdp).__name__}")
-    return Model(S, A, P, initial_distribution(mdp.initial, S))
+    enabled = check_enabled(getattr(mdp, "enabled", None), S, A)
+    if enabled is not None:
+        from ltlrl.product.graph import mask_choices
+
+        P = mask_choices(P, A, enabled)
+    return Model(S, A, P, initial_distribution(mdp.initial, S), enabled)
+
+
+def mask_reward(r: np.ndarray, model: Model) -> np.ndarray:
+    """``r`` ``(S, A)`` with ``-inf`` on the disabled actions of ``model`` (forbidden)."""
+    if model.enabled is None:
+        return r
+    return np.where(model.enabled, r, -np.inf)
+
+
+def masked_probabilities(pi: np.ndarray, model: Model) -> np.ndarray:
+    """Action probabilities ``(S, A)`` restricted to the enabled actions and renormalised
+    (uniform over the enabled actions of a state with no mass on them)."""
+    if model.enabled is None:
+        return pi
+    out = np.where(model.enabled, pi, 0.0)
+    sums = out.sum(axis=1, keepdims=True)
+    uniform = model.enabled / model.enabled.sum(axis=1, keepdims=True)
+    return np.where(sums > 0, out / np.where(sums > 0, sums, 1.0), uniform)
 
 
 def reward_array(reward: Any, model: Model, name: str = "reward") -> np.ndarray:
@@ -219,6 +248,7 @@ def policy_matrix(policy: Any, model: Model) -> np.ndarray:
             raise ValueError(f"Expected actions in [0, {A}), got {int(p[s])} at state {s}")
         out = np.zeros((S, A))
         out[np.arange(S), p] = 1.0
+        _check_policy_enabled(out, model)
         return out
     if p.shape != (S, A):
         raise ValueError(f"Expected a policy of shape ({S},) (integer actions) or ({S}, {A}) "
@@ -233,7 +263,19 @@ def policy_matrix(policy: Any, model: Model) -> np.ndarray:
     if bad.size:
         raise ValueError(f"Expected policy probabilities to sum to 1 in every state, got "
                          f"{sums[bad[0]]:.9g} at state {int(bad[0])}")
-    return p / sums[:, None]
+    p = p / sums[:, None]
+    _check_policy_enabled(p, model)
+    return p
+
+
+def _check_policy_enabled(p: np.ndarray, model: Model) -> None:
+    if model.enabled is None:
+        return
+    bad = np.argwhere((p > 0) & ~model.enabled)
+    if bad.size:
+        s, a = map(int, bad[0])
+        raise ValueError(f"Expected a policy over the enabled actions only, got probability "
+                         f"{p[s, a]:.6g} for the disabled action {a} at state {s}")
 
 
 def policy_operator(pi: np.ndarray, model: Model) -> sp.csr_matrix:

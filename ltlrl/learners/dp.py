@@ -27,6 +27,7 @@ import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import breadth_first_order
 
 from ltlrl.learners._common import (Model, check_count, check_gamma, check_mdp, check_positive,
+                                    mask_reward,
                                     policy_matrix, policy_operator, reward_array, state_array,
                                     terminal_mask)
 
@@ -133,7 +134,7 @@ class _Problem:
 def _check_problem(mdp: Any, reward: Any, gamma: Any, terminal: Any, tol: Any, max_iter: Any,
                    v0: Any) -> _Problem:
     model = check_mdp(mdp)
-    r = reward_array(reward, model)
+    r = mask_reward(reward_array(reward, model), model)   # disabled actions: forbidden
     term = terminal_mask(terminal, model)
     _check_some_action(r, term)
     if v0 is None:
@@ -474,7 +475,7 @@ def policy_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = Non
         improvement steps.
     """
     model = check_mdp(mdp)
-    r = reward_array(reward, model)
+    r = mask_reward(reward_array(reward, model), model)   # disabled actions: forbidden
     term = terminal_mask(terminal, model)
     g = check_gamma(gamma)
     max_iter = check_count(max_iter, "max_iter")
@@ -593,4 +594,8 @@ def max_reachability_probability(mdp: Any, target: Any, *, avoid: Any = None,
         pol[new] = hits[new].argmax(axis=1)
         frontier = new
     x[~live & ~tgt] = 0.0
+    if model.enabled is not None:  # a disabled action's row copies the first enabled one
+        from ltlrl.product.graph import enabled_actions
+
+        pol = enabled_actions(pol, model.enabled)
     return x, pol

@@ -113,6 +113,8 @@ def reinforce(mdp: Any, reward: Any = None, *, gamma: float, iterations: int,
     rng = as_generator(seed)
     S, A = task.model.n_states, task.model.n_actions
     theta = np.zeros((S, A))
+    if task.model.enabled is not None:
+        theta[~task.model.enabled] = -np.inf   # softmax 0: a disabled action is never taken
     b_state = np.zeros(S)
     records = []
     steps = 0

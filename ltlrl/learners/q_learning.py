@@ -19,7 +19,7 @@ from ltlrl.learners._common import (SeedLike, as_generator, check_count, check_g
                                     check_positive, reward_array)
 from ltlrl.learners._task import episode_stats, make_task
 from ltlrl.learners.history import TrainingHistory
-from ltlrl.learners.sampling import Rollouts, start_states
+from ltlrl.learners.sampling import Rollouts, sample_actions, start_states
 
 __all__ = ["QLearning", "q_learning", "greedy_policy"]
 
@@ -64,6 +64,13 @@ class QLearning:
         self.q = (np.zeros((S, self.task.model.n_actions)) if q_init is None
                   else reward_array(q_init, self.task.model, "q_init"))
         self.q[self.task.terminal] = 0.0
+        enabled = self.task.model.enabled
+        if enabled is not None:
+            # disabled actions: never greedy, never explored, never bootstrapped from
+            self.q[~enabled & ~self.task.terminal[:, None]] = -np.inf
+            self._explore_cdf = np.cumsum(enabled / enabled.sum(axis=1, keepdims=True), axis=1)
+        else:
+            self._explore_cdf = None
         if potential is None:
             self.potential = np.zeros(S)
         else:
@@ -103,7 +110,11 @@ class QLearning:
             a = np.argmax(best * rng.random((z.size, A)), axis=1)
             explore = rng.random(z.size) < self.epsilon
             if explore.any():
-                a[explore] = rng.integers(0, A, size=int(explore.sum()))
+                if self._explore_cdf is None:
+                    a[explore] = rng.integers(0, A, size=int(explore.sum()))
+                else:  # uniform over the enabled actions
+                    a[explore] = sample_actions(self._explore_cdf, z[explore],
+                                                rng.random(int(explore.sum())))
             z1 = task.sampler.next_from_rows(z * A + a, rng.random(z.size))
             r = task.step_rewards(z, a, z1)
             rewards.append((idx, r))

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ltlrl.learners._common import (Model, SeedLike, as_generator, check_count, check_mdp,
-                                    policy_matrix, terminal_mask)
+                                    masked_probabilities, policy_matrix, terminal_mask)
 
 __all__ = ["TransitionSampler", "Rollouts", "rollout", "sample_actions"]
 
@@ -102,6 +102,11 @@ def _run(sampler: TransitionSampler, policy_cdf: np.ndarray, starts: np.ndarray,
          terminal: np.ndarray, rng: np.random.Generator) -> Rollouts:
     n = starts.shape[0]
     A = sampler.n_actions
+    if sampler.model.enabled is not None:
+        # never sample a disabled action: the policy restricted to the enabled ones
+        pi = np.diff(policy_cdf, axis=1, prepend=0.0)
+        policy_cdf = np.cumsum(masked_probabilities(np.clip(pi, 0.0, None), sampler.model),
+                               axis=1)
     states = np.empty((n, horizon + 1), dtype=np.int64)
     actions = np.full((n, horizon), -1, dtype=np.int64)
     states[:, 0] = starts

@@ -106,6 +106,17 @@ class ProductMDP:
         return -1
 
     @property
+    def enabled(self) -> np.ndarray | None:
+        """Bool ``(S_p, A)``: the MDP's enabled actions of each product state's MDP state
+        (:attr:`LabelledMDP.enabled`), or ``None`` when every action is enabled."""
+        mask = getattr(self.mdp, "enabled", None)
+        if mask is None:
+            return None
+        out = mask[self.mdp_state]
+        out.flags.writeable = False
+        return out
+
+    @property
     def labels(self) -> tuple[frozenset[str], ...]:
         """``L(mdp_state[i])`` for every product state."""
         labs = self.mdp.labels

@@ -35,7 +35,40 @@ __all__ = [
     "closed_subset",
     "maximal_end_components",
     "gather_rows",
+    "mask_choices",
+    "enabled_actions",
 ]
+
+
+def mask_choices(T: sp.spmatrix, n_actions: int, enabled: np.ndarray | None
+                 ) -> sp.csr_matrix:
+    """``T`` (CSR ``(S*A, S)``) with the row of every disabled choice ``(s, a)``
+    (``enabled[s, a]`` false) replaced by the row of the first enabled action of ``s``.
+
+    A duplicate of an enabled choice changes no maximum or minimum over choices, so every
+    planner solves the masked problem exactly on the result; a policy that picks a replaced
+    row is mapped back by :func:`enabled_actions`. ``enabled=None``: ``T`` unchanged."""
+    if enabled is None:
+        return sp.csr_matrix(T)
+    S = T.shape[1]
+    first = np.asarray(enabled).argmax(axis=1)
+    src = (np.arange(S)[:, None] * n_actions + np.where(enabled, np.arange(n_actions)[None, :],
+                                                          first[:, None])).ravel()
+    return sp.csr_matrix(T)[src]
+
+
+def enabled_actions(policy: np.ndarray, enabled: np.ndarray | None,
+                    states: np.ndarray | None = None) -> np.ndarray:
+    """``policy`` (actions, ``(..., S)``) with each disabled action replaced by the first
+    enabled action of its state (the choice :func:`mask_choices` copied into it)."""
+    if enabled is None:
+        return policy
+    policy = np.asarray(policy)
+    S = enabled.shape[0]
+    st = np.broadcast_to(np.arange(S) if states is None else states, policy.shape)
+    first = enabled.argmax(axis=1)
+    ok = enabled[st, policy]
+    return np.where(ok, policy, first[st]).astype(policy.dtype)
 
 
 def gather_rows(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

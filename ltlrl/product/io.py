@@ -107,7 +107,7 @@ def from_choices(n_states: int, group_start: np.ndarray, rows: np.ndarray, cols:
                       shape=(n_states * A, n_states))
     enabled = np.arange(A)[None, :] < np.maximum(k, 1)[:, None]
     enabled.flags.writeable = False
-    mdp = LabelledMDP.from_sparse(P, labels, initial, atoms=atoms)
+    mdp = LabelledMDP.from_sparse(P, labels, initial, atoms=atoms).with_enabled(enabled)
     cl = None if choice_labels is None else tuple(tuple(c) for c in choice_labels)
     return ImportedModel(mdp=mdp, enabled=enabled, choice_labels=cl, source=source)
 

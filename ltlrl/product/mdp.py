@@ -81,6 +81,24 @@ def as_atom_set(value: Any, where: str) -> frozenset[str]:
     return atoms
 
 
+def check_enabled(enabled: Any, n_states: int, n_actions: int) -> np.ndarray | None:
+    """An enabled-action mask checked: bool ``(S, A)`` (read-only) with an enabled action in
+    every state, or ``None`` for ``None`` or a mask that enables everything."""
+    if enabled is None:
+        return None
+    mask = np.array(enabled)
+    if mask.shape != (n_states, n_actions) or mask.dtype != np.bool_:
+        raise ValueError(f"Expected an enabled-action mask of booleans with shape ({n_states}, "
+                         f"{n_actions}), got {mask.dtype} of shape {mask.shape}")
+    none = np.flatnonzero(~mask.any(axis=1))
+    if none.size:
+        raise ValueError(f"Expected at least one enabled action in every state, got none at "
+                         f"state {int(none[0])}")
+    if mask.all():
+        return None
+    return _readonly(mask)
+
+
 def _labels_tuple(labels: Sequence[Iterable[str]], n_states: int) -> tuple[frozenset[str], ...]:
     if isinstance(labels, (str, bytes)):
         raise ValueError(f"Expected a sequence of {n_states} iterables of atom names for labels, "
@@ -150,7 +168,8 @@ class LabelledMDP:
     """
 
     __slots__ = ("_n_states", "_n_actions", "_transitions", "_labels", "_atoms", "_initial",
-                 "_state_names", "_action_names", "_positions", "_label_table", "_frozen")
+                 "_state_names", "_action_names", "_positions", "_label_table", "_frozen",
+                 "_enabled")
 
     def __init__(self, transitions: sp.spmatrix | sp.sparray, labels: Sequence[Iterable[str]],
                  initial: int, *, state_names: Sequence[str] | None = None,
@@ -436,6 +455,24 @@ class LabelledMDP:
     def positions(self) -> np.ndarray | None:
         return self._positions
 
+    @property
+    def enabled(self) -> np.ndarray | None:
+        """Bool ``(S, A)`` read-only: the actions enabled in each state (state-dependent
+        choices), or ``None`` when every action is enabled everywhere. Set by
+        :meth:`with_enabled` (and the model readers of :mod:`ltlrl.product.io`); every planner,
+        learner and IRL routine of ltlrl uses only enabled actions."""
+        return getattr(self, "_enabled", None)
+
+    def with_enabled(self, enabled: Any) -> LabelledMDP:
+        """The same MDP with the enabled-action mask ``enabled`` (bool ``(S, A)``; every
+        state needs at least one enabled action; ``None`` or all-true: no mask)."""
+        new = LabelledMDP(self._transitions, self._labels, self._initial,
+                          state_names=self._state_names, action_names=self._action_names,
+                          positions=self._positions, atoms=self._atoms)
+        mask = check_enabled(enabled, self._n_states, self._n_actions)
+        object.__setattr__(new, "_enabled", mask)
+        return new
+
     # ------------------------------------------------------------------ helpers
     def label_table(self) -> tuple[tuple[frozenset[str], ...], np.ndarray]:
         """Distinct labels and the index of each state's label.
@@ -459,9 +496,10 @@ class LabelledMDP:
         ``s -> labels``)."""
         if callable(labels):
             labels = [labels(s) for s in range(self._n_states)]
-        return LabelledMDP(self._transitions, labels, self._initial,
-                           state_names=self._state_names, action_names=self._action_names,
-                           positions=self._positions)
+        out = LabelledMDP(self._transitions, labels, self._initial,
+                          state_names=self._state_names, action_names=self._action_names,
+                          positions=self._positions)
+        return out if self.enabled is None else out.with_enabled(self.enabled)
 
     def to_dense(self) -> np.ndarray:
         """``P`` as a dense ``(S, A, S)`` array (for small models and tests only)."""

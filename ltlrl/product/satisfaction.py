@@ -50,13 +50,14 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .compose import ProductMDP, compose
-from .graph import SparseGraph, attractor, maximal_end_components
+from .graph import (SparseGraph, attractor, enabled_actions, mask_choices,
+                    maximal_end_components)
 from .mdp import LabelledMDP
 from .reachability import (check_horizon, evaluate_bounded_reachability,
                            evaluate_reachability, max_bounded_reachability, max_reachability)
 
 __all__ = ["Satisfaction", "max_satisfaction", "solve_product", "winning_states",
-           "evaluate_policy", "evaluate_time_policy"]
+           "evaluate_policy", "evaluate_time_policy", "product_graph"]
 
 _SEMANTICS = ("infinite", "finite")
 
@@ -116,6 +117,31 @@ def _priorities(automaton: Any) -> np.ndarray:
                      f"semantics, got {automaton.acceptance!r}")
 
 
+def product_graph(product: ProductMDP) -> SparseGraph:
+    """The :class:`SparseGraph` planners solve on: the product's transitions with disabled
+    choices (``product.enabled``) replaced by copies of enabled ones
+    (:func:`~ltlrl.product.graph.mask_choices`)."""
+    T = mask_choices(product.transitions, product.n_actions, product.enabled)
+    return SparseGraph.from_transitions(T, product.n_actions)
+
+
+def _check_enabled_policy(product: ProductMDP, policy: np.ndarray, what: str) -> None:
+    enabled = product.enabled
+    if enabled is None:
+        return
+    S = product.n_states
+    if policy.ndim == 1:
+        bad = ~enabled[np.arange(S), policy]
+    elif policy.ndim == 2 and policy.shape[1] == S and np.issubdtype(policy.dtype, np.integer):
+        bad = ~enabled[np.arange(S)[None, :], policy].all(axis=0)
+    else:  # (T, S, A) probabilities
+        bad = ((policy > 0) & ~enabled[None]).any(axis=(0, 2))
+    if bad.any():
+        s = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"Expected {what} to use enabled actions only, got a disabled action "
+                         f"at product state {s} (MDP state {int(product.mdp_state[s])})")
+
+
 def winning_states(product: ProductMDP, graph: SparseGraph | None = None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """Winning end components of an infinite-semantics product, with a strategy inside them.
@@ -127,7 +153,7 @@ def winning_states(product: ProductMDP, graph: SparseGraph | None = None
     good states with positive probability (so almost surely infinitely often); 0 elsewhere.
     """
     if graph is None:
-        graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
+        graph = product_graph(product)
     S, A = graph.n_states, graph.n_actions
     prio = _priorities(product.automaton)[product.automaton_state]
     acc_sink = np.asarray(product.accepting, dtype=bool)
@@ -227,11 +253,12 @@ def solve_product(product: ProductMDP, *, semantics: str | None = None,
     if product.violation != "sink":
         raise ValueError("Expected a product built with violation='sink' (a violation must "
                          f"end the task to compute its probability), got {product.violation!r}")
-    graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
+    graph = product_graph(product)
     if horizon is not None:
         target = _bounded_target(product, semantics)
         bounded = max_bounded_reachability(graph, target, horizon)
-        values, time_policy = bounded.values, bounded.policy
+        values = bounded.values
+        time_policy = enabled_actions(bounded.policy, product.enabled)
         policy = time_policy[0].astype(np.int64)
         for arr in (values, policy, target, time_policy):
             arr.flags.writeable = False
@@ -244,7 +271,7 @@ def solve_product(product: ProductMDP, *, semantics: str | None = None,
     else:
         target, inner = winning_states(product, graph)
     reach = max_reachability(graph, target)
-    policy = np.where(target, inner, reach.policy)
+    policy = enabled_actions(np.where(target, inner, reach.policy), product.enabled)
     values = reach.values
     for arr in (values, policy, target):
         arr.flags.writeable = False
@@ -331,6 +358,7 @@ def evaluate_policy(product: ProductMDP, policy: np.ndarray, *,
     acceptance = product.automaton.acceptance
     if semantics is None:
         semantics = "finite" if acceptance == "finite" else "infinite"
+    _check_enabled_policy(product, policy, "the policy")
     graph = SparseGraph.from_transitions(product.transitions, A)
     if semantics == "finite":
         return evaluate_reachability(graph, policy, product.accepting)
@@ -372,5 +400,7 @@ def evaluate_time_policy(product: ProductMDP, time_policy: np.ndarray, *,
     """
     semantics = _check_semantics(product, semantics)
     target = _bounded_target(product, semantics)
+    if product.enabled is not None:
+        _check_enabled_policy(product, np.asarray(time_policy), "the time policy")
     graph = SparseGraph.from_transitions(product.transitions, product.n_actions)
     return evaluate_bounded_reachability(graph, time_policy, target)
