@@ -293,7 +293,7 @@ def _find_product(env: gym.Env):
         e = e.env
 
 
-class DistanceShapingWrapper(PotentialShapingWrapper):
+class DistanceShapingWrapper(PotentialShapingWrapper, gym.utils.RecordConstructorArgs):
     """Adds ``gamma * Phi(s') - Phi(s)`` (Eq. 4.1) with a :class:`DistancePotential` to a
     :class:`~ltlrl.product.ProductEnv` (or a wrapper around one): any RL library can then
     learn the shaped task. The automaton is the ProductEnv's own, so the automaton states
@@ -308,6 +308,9 @@ class DistanceShapingWrapper(PotentialShapingWrapper):
     def __init__(self, env: gym.Env, distance: Callable[[Any, str], float], *, gamma: float,
                  method: str = "thesis", unit: float = 1.0, scale: float = 1.0,
                  batched: bool = False) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, distance=distance, gamma=gamma,
+                                                 method=method, unit=unit, scale=scale,
+                                                 batched=batched)
         product = _find_product(env)
         if product is None:
             raise ValueError(f"Expected a ProductEnv (or a wrapper of one), got "

@@ -84,3 +84,27 @@ def test_registered_and_wrapped_by_productenv():
     assert info["label"] == {"o"} and term and info["violation"]
     from gymnasium.utils.env_checker import check_env
     check_env(gym.make("ltlrl/PointRobot-v0").unwrapped)
+
+
+def test_flattened_shaped_env_passes_check_env():
+    # the form an SB3 user trains on: the (obs, q) pair flattened, shaping inside
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+    from gymnasium.wrappers import FlattenObservation
+
+    from ltlrl.shaping import DistanceShapingWrapper
+
+    robot = PointRobotEnv()
+    env = FlattenObservation(DistanceShapingWrapper(
+        ProductEnv(gym.make("ltlrl/PointRobot-v0"), CHAPTER4_TASK), robot.distance, gamma=0.99))
+    assert env.observation_space.shape == (2 + 4,)  # position + one-hot of 4 automaton states
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(obs, [0.5, 9.5, 1.0, 0.0, 0.0, 0.0])  # q0 one-hot
+    obs, r, *_ = env.step(0)  # right; task reward 0, so r = gamma Phi(s') - Phi(s)
+    inner = env.env
+    want = 0.99 * inner.phi(obs[:2], 0) - inner.phi(np.array([0.5, 9.5]), 0)
+    assert r == pytest.approx(want)
