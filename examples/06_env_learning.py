@@ -49,7 +49,7 @@ def robot(args) -> list[dict]:
             res = learn_env(make, episodes=10**9, max_steps=args.budget, n_envs=16,
                             potential=phi if shaped else None, gamma=0.99, alpha=0.5, beta=0.5,
                             features=RBFFeatures([0, 0], [15, 10], (16, 11)), seed=seed)
-            rate = evaluate_env(make(), res.policy, episodes=100, seed=10_000)
+            rate = evaluate_env(make(), res.policy, episodes=args.eval_episodes, seed=10_000)
             succ = np.nan_to_num(res.history.success_rate)
             hit = np.flatnonzero(succ >= 0.8 * pmax)
             row = {"task": "robot", "shaped": shaped, "seed": seed, "steps": res.steps,
@@ -90,7 +90,8 @@ def frozenlake(args) -> list[dict]:
                 res = learn_env(make, algorithm=algorithm, episodes=10**9,
                                 max_steps=args.budget, potential=phi if shaped else None,
                                 gamma=0.99, seed=seed)
-                rate = evaluate_env(make(), res.policy, episodes=500, seed=10_000)
+                rate = evaluate_env(make(), res.policy, episodes=5 * args.eval_episodes,
+                                    seed=10_000)
                 row = {"task": "frozenlake8x8", "algorithm": algorithm, "shaped": shaped,
                        "seed": seed, "steps": res.steps,
                        "steps_per_second": round(res.steps_per_second),
@@ -107,6 +108,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--unshaped-seeds", type=int, default=3)
     parser.add_argument("--budget", type=int, default=100_000, help="env steps per run")
+    parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--method", choices=("thesis", "staged"), default="thesis")
     args = parser.parse_args(argv)
     t0 = time.time()

@@ -194,3 +194,19 @@ def test_box_bad_inputs_named():
     nan_phi = lambda o, q: float("nan")  # noqa: E731
     with pytest.raises(ValueError, match="finite potential, got nan"):
         learn_env(corridor, potential=nan_phi, episodes=1)
+
+
+def test_example_06_runs_with_a_tiny_budget():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "06_env_learning.py"
+    spec = importlib.util.spec_from_file_location("ltlrl_example_06", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows = mod.main(["--task", "robot", "--seeds", "1", "--unshaped-seeds", "1",
+                     "--budget", "320", "--eval-episodes", "3"])
+    assert [r["shaped"] for r in rows] == [True, False]
+    assert all(r["steps"] == 320 for r in rows)
+    # the discretised world with noise 0.1 is solvable within 200 steps
+    assert rows[0]["pmax_discretised"] == pytest.approx(1.0, abs=1e-5)
