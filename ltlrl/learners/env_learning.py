@@ -15,10 +15,16 @@ Algorithms (``algorithm=``):
     softmax policy ``pi(a | z) ∝ exp(theta[z, a])`` (Eq. 4.34) and critic ``V(z)``; on every
     transition ``delta = r + gamma V(z') - V(z)`` (``V = 0`` after a terminating step;
     bootstrapped after a truncated one), ``theta[z] += alpha * delta * (e_a - pi(z))`` and
-    ``V(z) += beta * delta`` (Eq. 2.51; the transitions of one batch step are applied together
-    with ``np.add.at``).
+    ``V(z) += beta * delta`` (Eq. 2.51). The transitions of one batch step are applied
+    together: a state visited ``k`` times in the batch moves its critic by
+    ``1 - (1 - beta) ** k`` times the mean of its ``k`` TD errors (the exact result of ``k``
+    sequential steps towards the common target, as ``ActorCritic``'s ``"sequential"`` critic
+    update) and its actor by ``alpha`` times the mean of its ``k`` gradient terms -- so that
+    many copies in the same state (all of them, right after the first reset) do not multiply
+    the step. Linear function approximation sums the batch's gradient terms per ``q``.
 ``"q_learning"``
-    epsilon-greedy tabular Q-learning, ``Q(z, a) += alpha (r + gamma max Q(z') - Q(z, a))``.
+    epsilon-greedy tabular Q-learning, ``Q(z, a) += alpha (r + gamma max Q(z') - Q(z, a))``
+    (batched as the critic above: ``1 - (1 - alpha) ** k`` times the mean TD error).
 
 State representation: a ``Discrete`` observation ``s`` gives the tabular index
 ``z = s * n_q + q``; a ``Box`` observation goes through linear function approximation (thesis
@@ -278,6 +284,13 @@ class EnvLearningResult:
 
 
 # ---------------------------------------------------------------------------- helpers
+def _rate(step: float, visits: np.ndarray) -> np.ndarray | float:
+    """Batched step size of a state (or state-action) visited ``k`` times in one batch step:
+    ``1 - (1 - step) ** k`` (the exact result of ``k`` sequential steps towards the common
+    mean target, as ``ActorCritic(critic_update="sequential")``), or ``step`` when > 1."""
+    return 1.0 - (1.0 - step) ** visits if step <= 1.0 else step
+
+
 def _softmax(x: np.ndarray) -> np.ndarray:
     e = np.exp(x - x.max(axis=1, keepdims=True))
     return e / e.sum(axis=1, keepdims=True)
@@ -506,13 +519,20 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                 if algorithm == "q_learning":
                     target = learn_r + gamma * cont * qtab[x2].max(axis=1)
                     td = target - qtab[x, act]
-                    np.add.at(qtab, (x[v], act[v]), alpha * td[v])
+                    keys, inv, cnt = np.unique(x[v] * n_a + act[v], return_inverse=True,
+                                               return_counts=True)
+                    mean_td = np.bincount(inv, weights=td[v], minlength=keys.size) / cnt
+                    qtab.reshape(-1)[keys] += _rate(alpha, cnt) * mean_td
                 else:
                     delta = learn_r + gamma * cont * values[x2] - values[x]
                     grad = -pi
                     grad[np.arange(act.size), act] += 1.0
-                    np.add.at(theta, x[v], alpha * delta[v, None] * grad[v])
-                    np.add.at(values, x[v], beta * delta[v])
+                    uz, inv, cnt = np.unique(x[v], return_inverse=True, return_counts=True)
+                    mean_delta = np.bincount(inv, weights=delta[v], minlength=uz.size) / cnt
+                    step = np.zeros((uz.size, n_a))
+                    np.add.at(step, inv, delta[v, None] * grad[v])
+                    theta[uz] += alpha * step / cnt[:, None]
+                    values[uz] += _rate(beta, cnt) * mean_delta
             else:
                 v1 = np.einsum("nk,nk->n", x2, w[q2])
                 v0 = np.einsum("nk,nk->n", x, w[q])
@@ -525,6 +545,10 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     xs = x[sel]
                     w[qq] += beta * (dv[sel] @ xs)
                     wtheta[qq] += alpha * (xs.T @ (dv[sel, None] * grad[sel]))
+            if not np.isfinite(learn_r).all() or (tabular and algorithm == "actor_critic" and
+                                                  not np.isfinite(values[x]).all()):
+                raise ValueError("Expected finite learner values, got NaN/inf: the learner "
+                                 "diverged (lower alpha / beta, or check the potential's scale)")
             # statistics (task reward only)
             ep_ret += np.where(v, rew, 0.0)
             ep_disc += np.where(v, rew * gamma ** ep_len, 0.0)

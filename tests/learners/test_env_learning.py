@@ -210,3 +210,10 @@ def test_example_06_runs_with_a_tiny_budget():
     assert all(r["steps"] == 320 for r in rows)
     # the discretised world with noise 0.1 is solvable within 200 steps
     assert rows[0]["pmax_discretised"] == pytest.approx(1.0, abs=1e-5)
+
+
+def test_many_copies_in_one_state_do_not_blow_up_the_critic():
+    # 64 copies start in the same state: a summed step of 64 * beta would diverge
+    res = learn_env(make, episodes=256, n_envs=64, potential=potential(), seed=0)
+    assert np.isfinite(res.history.value).all()
+    assert np.abs(res.history.value).max() <= 1.0 + 1e-9  # returns and Phi lie in [0, 1]

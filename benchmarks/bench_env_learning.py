@@ -1,0 +1,84 @@
+"""Throughput of learning from env.step (issue 11): learn_env on FrozenLake 8x8 and the point
+robot, and the per-step overhead of ProductEnv + DistanceShapingWrapper.
+
+    python benchmarks/bench_env_learning.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import ltlrl.envs  # noqa: F401
+from ltlrl.envs import CHAPTER4_TASK, PointRobotEnv
+from ltlrl.learners import RBFFeatures, learn_env
+from ltlrl.product import ProductEnv
+from ltlrl.shaping import DistancePotential, DistanceShapingWrapper
+
+TASK = "F goal & G !hole"
+
+
+def base():
+    return gym.make("FrozenLake-v1", map_name="8x8", is_slippery=True, max_episode_steps=200)
+
+
+DESC = base().unwrapped.desc.astype(str).ravel()
+LAB = [frozenset({"goal"}) if c == "G" else frozenset({"hole"}) if c == "H" else frozenset()
+       for c in DESC]
+
+
+def product():
+    return ProductEnv(base(), TASK, lambda o: LAB[o])
+
+
+def dist(o, a):
+    r, c = divmod(int(o), 8)
+    return float(abs(7 - r) + abs(7 - c)) if a == "goal" else 0.0
+
+
+def per_step_us(env, n=50_000) -> float:
+    env.reset(seed=0)
+    acts = np.random.default_rng(0).integers(4, size=n).tolist()
+    t = time.perf_counter()
+    for a in acts:
+        _, _, te, tr, _ = env.step(a)
+        if te or tr:
+            env.reset()
+    return (time.perf_counter() - t) / n * 1e6
+
+
+def main() -> None:
+    for rep in range(3):
+        b = per_step_us(base())
+        p = per_step_us(product())
+        s = per_step_us(DistanceShapingWrapper(product(), dist, gamma=0.99))
+        print(f"FrozenLake 8x8 step: raw {b:.1f} us, ProductEnv {p:.1f} us (+{p - b:.1f}), "
+              f"+ DistanceShapingWrapper {s:.1f} us (+{s - b:.1f} over raw)")
+    phi = DistancePotential(product().automaton, dist, gamma=0.99)
+    for n_envs, vec, pot in [(16, "loop", None), (16, "loop", phi), (64, "loop", phi),
+                             (16, "sync", phi)]:
+        best = 0.0
+        for rep in range(2):
+            res = learn_env(product, episodes=10**9, max_steps=100_000, n_envs=n_envs,
+                            vectorization=vec, potential=pot, seed=rep)
+            best = max(best, res.steps_per_second)
+        print(f"learn_env actor_critic FrozenLake 8x8, {n_envs} envs, {vec}, "
+              f"{'shaped' if pot is not None else 'unshaped'}: {best:,.0f} env steps/s")
+    robot = PointRobotEnv()
+
+    def make():
+        return ProductEnv(gym.make("ltlrl/PointRobot-v0"), CHAPTER4_TASK)
+
+    rphi = DistancePotential(make().automaton, robot.distance, gamma=0.99, batched=True)
+    res = learn_env(make, episodes=10**9, max_steps=30_000, potential=rphi,
+                    features=RBFFeatures([0, 0], [15, 10], (16, 11)), seed=0)
+    print(f"learn_env linear actor_critic point robot, 16 envs, shaped: "
+          f"{res.steps_per_second:,.0f} env steps/s")
+    print(f"point robot raw step: {per_step_us(gym.make('ltlrl/PointRobot-v0')):.1f} us, "
+          f"ProductEnv {per_step_us(make()):.1f} us")
+
+
+if __name__ == "__main__":
+    main()
