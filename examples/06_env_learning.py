@@ -1,6 +1,7 @@
 """Learn the chapter-4 task from ``env.step`` on a continuous point robot (and FrozenLake 8x8).
 
-    python examples/06_env_learning.py [--seeds 10] [--budget 100000] [--task robot|frozenlake]
+    python examples/06_env_learning.py [--seeds 10] [--budget 100000]
+                                       [--task robot|frozenlake|keydoor]
 
 * ``robot``: the chapter-4 world as a 2-D point robot (``ltlrl/PointRobot-v0``: Box position,
   4 headings, Gaussian noise 0.1). The reference is the exact step-bounded Pmax of its cell
@@ -11,6 +12,8 @@
   unshaped, for a budget of env steps; the greedy policy is then evaluated on 100 episodes.
 * ``frozenlake``: FrozenLake 8x8 (slippery), ``F goal & G !hole``, tabular actor-critic and
   Q-learning from ``env.step``, against the exact step-bounded Pmax.
+* ``keydoor``: the key-and-door grid (``examples/key_and_door.txt``), ``F(k & F d) & G !o``,
+  the same learners, shaped with the Manhattan distance to the key / door cells.
 
 Prints one JSON line per run and a summary.
 """
@@ -102,9 +105,52 @@ def frozenlake(args) -> list[dict]:
     return out
 
 
+def keydoor(args) -> list[dict]:
+    """The key-and-door grid of examples/key_and_door.txt (MiniGrid-like: fetch the key, then
+    the door, never touch a wall), ``F(k & F d) & G !o``, slip 0.1, from ``env.step``."""
+    from pathlib import Path
+
+    from ltlrl.envs import GridWorldEnv
+
+    text = Path(__file__).resolve().with_name("key_and_door.txt").read_text()
+    task = "F(k & F d) & G !o"
+
+    def make():
+        return ProductEnv(gym.wrappers.TimeLimit(GridWorldEnv(text, slip=0.1), HORIZON), task)
+
+    grid = make().unwrapped
+    mdp = grid.to_mdp()
+    pmax = max_satisfaction(mdp, task, semantics="finite", horizon=HORIZON).probability
+    pos = np.asarray(mdp.positions)
+    cells = {a: pos[[a in lab for lab in mdp.labels]] for a in mdp.atoms}
+
+    def dist(o, atom):
+        return float(np.abs(cells[atom] - pos[int(o)]).sum(axis=1).min())
+
+    phi = DistancePotential(make().automaton, dist, gamma=0.99)
+    out = []
+    for algorithm in ("actor_critic", "q_learning"):
+        for shaped in (True, False):
+            for seed in range(args.seeds):
+                res = learn_env(make, algorithm=algorithm, episodes=10**9,
+                                max_steps=args.budget, potential=phi if shaped else None,
+                                gamma=0.99, seed=seed)
+                rate = evaluate_env(make(), res.policy, episodes=5 * args.eval_episodes,
+                                    seed=10_000)
+                row = {"task": "keydoor", "algorithm": algorithm, "shaped": shaped,
+                       "seed": seed, "steps": res.steps,
+                       "steps_per_second": round(res.steps_per_second),
+                       "greedy_success": rate, "pmax_bounded": pmax,
+                       "reached_90pct": rate >= 0.9 * pmax}
+                print(json.dumps(row), flush=True)
+                out.append(row)
+    return out
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", choices=("robot", "frozenlake"), default="robot")
+    parser.add_argument("--task", choices=("robot", "frozenlake", "keydoor"),
+                        default="robot")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--unshaped-seeds", type=int, default=3)
     parser.add_argument("--budget", type=int, default=100_000, help="env steps per run")
@@ -112,7 +158,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--method", choices=("thesis", "staged"), default="thesis")
     args = parser.parse_args(argv)
     t0 = time.time()
-    rows = robot(args) if args.task == "robot" else frozenlake(args)
+    rows = {"robot": robot, "frozenlake": frozenlake, "keydoor": keydoor}[args.task](args)
     groups: dict[str, list[dict]] = {}
     for r in rows:
         groups.setdefault(f"{r.get('algorithm', 'linear_ac')} shaped={r['shaped']}", []).append(r)
