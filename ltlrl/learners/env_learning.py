@@ -208,9 +208,8 @@ def _make_batch(env: Any, n_envs: int, vectorization: str):
     if vectorization not in _VECTORIZATION:
         raise ValueError(f"Expected vectorization in {_VECTORIZATION}, got {vectorization!r}")
     if isinstance(env, gym.Env):
-        first = env
-        factory = lambda: copy.deepcopy(first)  # noqa: E731
-        envs = [first] + [copy.deepcopy(first) for _ in range(n_envs - 1)]
+        factory = None
+        envs = [env] + [copy.deepcopy(env) for _ in range(n_envs - 1)]
     elif callable(env):
         factory = env
         envs = None
@@ -311,7 +310,7 @@ def _check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = Tr
     return v
 
 
-def _potential_fn(potential: Any, obs_space, n_q: int, batched_ok: bool):
+def _potential_fn(potential: Any, obs_space, n_q: int):
     """A function ``(obs_batch, q_batch) -> (N,)`` for the potential, or None."""
     if potential is None:
         return None
@@ -433,13 +432,13 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     if not tabular and shaping == "init":
         raise ValueError("Expected shaping='reward' for Box observations (shaping='init' "
                          "needs a tabular critic)")
-    phi_fn = _potential_fn(potential, obs_space, n_q, True)
+    phi_fn = _potential_fn(potential, obs_space, n_q)
     if phi_fn is not None and tabular and not isinstance(potential, np.ndarray):
         # a Discrete observation space: tabulate Phi once over (obs, q)
         n0, st0 = int(obs_space.n), int(obs_space.start)
         tab = phi_fn(np.repeat(np.arange(n0) + st0, n_q), np.tile(np.arange(n_q), n0))
         phi_fn = _potential_fn(np.asarray(tab, dtype=np.float64).reshape(n0, n_q), obs_space,
-                               n_q, True)
+                               n_q)
 
     # ---- representation
     if tabular:

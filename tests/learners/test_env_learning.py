@@ -217,3 +217,13 @@ def test_many_copies_in_one_state_do_not_blow_up_the_critic():
     res = learn_env(make, episodes=256, n_envs=64, potential=potential(), seed=0)
     assert np.isfinite(res.history.value).all()
     assert np.abs(res.history.value).max() <= 1.0 + 1e-9  # returns and Phi lie in [0, 1]
+
+
+def test_single_env_is_copied_and_learns():
+    env = make()
+    res = learn_env(env, n_envs=8, episodes=400, potential=potential(), seed=0)
+    assert evaluate_env(make(), res.policy, episodes=1) == 1.0
+    sync = learn_env(make(), n_envs=4, episodes=8, vectorization="sync", seed=0)
+    assert sync.history.iterations == 2  # log_every = n_envs = 4 episodes
+    with pytest.raises(ValueError, match="vectorization"):
+        learn_env(make, vectorization="threads", episodes=1)
