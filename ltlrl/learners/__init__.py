@@ -40,7 +40,8 @@ __all__ = [
     "tabular_model", "td0", "value_iteration",
 ]
 from ltlrl.learners.env_learning import (  # noqa: E402
-    ENV_ALGORITHMS, EnvLearningResult, EnvPolicy, RBFFeatures, evaluate_env, learn_env)
+    ENV_ALGORITHMS, EnvLearningResult, EnvPolicy, RBFFeatures, compare_env, evaluate_env,
+    learn_env)
 
-__all__ += ["ENV_ALGORITHMS", "EnvLearningResult", "EnvPolicy", "RBFFeatures", "evaluate_env",
-            "learn_env"]
+__all__ += ["ENV_ALGORITHMS", "EnvLearningResult", "EnvPolicy", "RBFFeatures", "compare_env",
+            "evaluate_env", "learn_env"]

@@ -55,8 +55,8 @@ from gymnasium import spaces
 
 from ltlrl.learners.history import TrainingHistory
 
-__all__ = ["learn_env", "EnvLearningResult", "EnvPolicy", "RBFFeatures", "evaluate_env",
-           "ENV_ALGORITHMS"]
+__all__ = ["learn_env", "compare_env", "EnvLearningResult", "EnvPolicy", "RBFFeatures",
+           "evaluate_env", "ENV_ALGORITHMS"]
 
 #: The algorithms of :func:`learn_env`.
 ENV_ALGORITHMS = ("actor_critic", "q_learning")
@@ -637,3 +637,74 @@ def evaluate_env(env: gym.Env, policy: Callable[[Any], int], *, episodes: int = 
                 wins += bool(term and info.get("accepting", r > 0))
                 break
     return wins / int(episodes)
+
+
+def compare_env(make: Callable[[], gym.Env], *, potential: Any, runs: int = 5,
+                episodes: int = 10**9, max_steps: int | None = 100_000,
+                algorithm: str = "actor_critic", eval_episodes: int = 100, seed: int = 0,
+                out: Any = None, **kwargs: Any) -> dict[str, Any]:
+    """Shaped vs unshaped :func:`learn_env` on an environment without a map.
+
+    Runs ``runs`` seeds (``seed, seed + 1, ...``) of ``learn_env(make, potential=potential)``
+    (variant ``"shaped"``) and of ``learn_env(make)`` (``"unshaped"``), with the same budget
+    (``episodes`` / ``max_steps``) and ``kwargs``, and evaluates each greedy policy on
+    ``eval_episodes`` episodes of a fresh ``make()``. Returns (and with ``out`` a folder,
+    writes as ``results.json`` next to ``learning_curves.png``)::
+
+        {"algorithm": ..., "runs": R, "max_steps": ..., "variants": {name: {
+            "success_rate": [[...per history block...] x R], "greedy_success": [R floats],
+            "steps": [R ints], "steps_per_second": [R floats]}}}
+    """
+    import json
+
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise ValueError(f"Expected runs a positive int, got {runs!r}")
+    if potential is None:
+        raise ValueError("Expected a potential for the shaped variant, got None")
+    folder = None
+    if out is not None:
+        from ltlrl.experiments.files import check_output_folder
+
+        folder = check_output_folder(out)
+    result: dict[str, Any] = {"algorithm": algorithm, "runs": int(runs),
+                              "max_steps": max_steps, "variants": {}}
+    for name, pot in (("shaped", potential), ("unshaped", None)):
+        v: dict[str, list] = {"success_rate": [], "greedy_success": [], "steps": [],
+                              "steps_per_second": []}
+        for r in range(int(runs)):
+            res = learn_env(make, algorithm=algorithm, episodes=episodes, max_steps=max_steps,
+                            potential=pot, seed=int(seed) + r, **kwargs)
+            v["success_rate"].append([float(x) for x in np.nan_to_num(
+                res.history.success_rate)])
+            v["greedy_success"].append(evaluate_env(make(), res.policy, episodes=eval_episodes,
+                                                    seed=10_000 + r))
+            v["steps"].append(int(res.steps))
+            v["steps_per_second"].append(float(res.steps_per_second))
+        result["variants"][name] = v
+    if folder is not None:
+        from ltlrl.experiments.files import write_text_atomic
+
+        write_text_atomic(folder / "results.json", json.dumps(result, indent=1))
+        _plot_curves(result, folder / "learning_curves.png")
+    return result
+
+
+def _plot_curves(result: dict[str, Any], path: Any) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for name, v in result["variants"].items():
+        n = min(len(c) for c in v["success_rate"])
+        curves = np.array([c[:n] for c in v["success_rate"]])
+        x = np.arange(n)
+        ax.plot(x, curves.mean(axis=0), label=name)
+        ax.fill_between(x, curves.min(axis=0), curves.max(axis=0), alpha=0.2)
+    ax.set_xlabel("history block (log_every episodes)")
+    ax.set_ylabel("training success rate")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -227,3 +227,20 @@ def test_single_env_is_copied_and_learns():
     assert sync.history.iterations == 2  # log_every = n_envs = 4 episodes
     with pytest.raises(ValueError, match="vectorization"):
         learn_env(make, vectorization="threads", episodes=1)
+
+
+def test_compare_env_writes_results_and_curves(tmp_path):
+    import json
+
+    from ltlrl.learners import compare_env
+
+    res = compare_env(make, potential=potential(), runs=2, episodes=320, max_steps=None,
+                      eval_episodes=1, out=tmp_path)
+    shaped, plain = res["variants"]["shaped"], res["variants"]["unshaped"]
+    assert shaped["greedy_success"] == [1.0, 1.0] and plain["greedy_success"] == [0.0, 0.0]
+    assert len(shaped["success_rate"]) == 2 and len(shaped["success_rate"][0]) == 20
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved == res
+    assert (tmp_path / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="potential"):
+        compare_env(make, potential=None)
