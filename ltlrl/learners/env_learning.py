@@ -15,10 +15,16 @@ Algorithms (``algorithm=``):
     softmax policy ``pi(a | z) ∝ exp(theta[z, a])`` (Eq. 4.34) and critic ``V(z)``; on every
     transition ``delta = r + gamma V(z') - V(z)`` (``V = 0`` after a terminating step;
     bootstrapped after a truncated one), ``theta[z] += alpha * delta * (e_a - pi(z))`` and
-    ``V(z) += beta * delta`` (Eq. 2.51; the transitions of one batch step are applied together
-    with ``np.add.at``).
+    ``V(z) += beta * delta`` (Eq. 2.51). The transitions of one batch step are applied
+    together: a state visited ``k`` times in the batch moves its critic by
+    ``1 - (1 - beta) ** k`` times the mean of its ``k`` TD errors (the exact result of ``k``
+    sequential steps towards the common target, as ``ActorCritic``'s ``"sequential"`` critic
+    update) and its actor by ``alpha`` times the mean of its ``k`` gradient terms -- so that
+    many copies in the same state (all of them, right after the first reset) do not multiply
+    the step. Linear function approximation sums the batch's gradient terms per ``q``.
 ``"q_learning"``
-    epsilon-greedy tabular Q-learning, ``Q(z, a) += alpha (r + gamma max Q(z') - Q(z, a))``.
+    epsilon-greedy tabular Q-learning, ``Q(z, a) += alpha (r + gamma max Q(z') - Q(z, a))``
+    (batched as the critic above: ``1 - (1 - alpha) ** k`` times the mean TD error).
 
 State representation: a ``Discrete`` observation ``s`` gives the tabular index
 ``z = s * n_q + q``; a ``Box`` observation goes through linear function approximation (thesis
@@ -49,8 +55,8 @@ from gymnasium import spaces
 
 from ltlrl.learners.history import TrainingHistory
 
-__all__ = ["learn_env", "EnvLearningResult", "EnvPolicy", "RBFFeatures", "evaluate_env",
-           "ENV_ALGORITHMS"]
+__all__ = ["learn_env", "compare_env", "EnvLearningResult", "EnvPolicy", "RBFFeatures",
+           "evaluate_env", "ENV_ALGORITHMS"]
 
 #: The algorithms of :func:`learn_env`.
 ENV_ALGORITHMS = ("actor_critic", "q_learning")
@@ -202,9 +208,8 @@ def _make_batch(env: Any, n_envs: int, vectorization: str):
     if vectorization not in _VECTORIZATION:
         raise ValueError(f"Expected vectorization in {_VECTORIZATION}, got {vectorization!r}")
     if isinstance(env, gym.Env):
-        first = env
-        factory = lambda: copy.deepcopy(first)  # noqa: E731
-        envs = [first] + [copy.deepcopy(first) for _ in range(n_envs - 1)]
+        factory = None
+        envs = [env] + [copy.deepcopy(env) for _ in range(n_envs - 1)]
     elif callable(env):
         factory = env
         envs = None
@@ -278,6 +283,13 @@ class EnvLearningResult:
 
 
 # ---------------------------------------------------------------------------- helpers
+def _rate(step: float, visits: np.ndarray) -> np.ndarray | float:
+    """Batched step size of a state (or state-action) visited ``k`` times in one batch step:
+    ``1 - (1 - step) ** k`` (the exact result of ``k`` sequential steps towards the common
+    mean target, as ``ActorCritic(critic_update="sequential")``), or ``step`` when > 1."""
+    return 1.0 - (1.0 - step) ** visits if step <= 1.0 else step
+
+
 def _softmax(x: np.ndarray) -> np.ndarray:
     e = np.exp(x - x.max(axis=1, keepdims=True))
     return e / e.sum(axis=1, keepdims=True)
@@ -298,7 +310,7 @@ def _check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = Tr
     return v
 
 
-def _potential_fn(potential: Any, obs_space, n_q: int, batched_ok: bool):
+def _potential_fn(potential: Any, obs_space, n_q: int):
     """A function ``(obs_batch, q_batch) -> (N,)`` for the potential, or None."""
     if potential is None:
         return None
@@ -420,13 +432,13 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     if not tabular and shaping == "init":
         raise ValueError("Expected shaping='reward' for Box observations (shaping='init' "
                          "needs a tabular critic)")
-    phi_fn = _potential_fn(potential, obs_space, n_q, True)
+    phi_fn = _potential_fn(potential, obs_space, n_q)
     if phi_fn is not None and tabular and not isinstance(potential, np.ndarray):
         # a Discrete observation space: tabulate Phi once over (obs, q)
         n0, st0 = int(obs_space.n), int(obs_space.start)
         tab = phi_fn(np.repeat(np.arange(n0) + st0, n_q), np.tile(np.arange(n_q), n0))
         phi_fn = _potential_fn(np.asarray(tab, dtype=np.float64).reshape(n0, n_q), obs_space,
-                               n_q, True)
+                               n_q)
 
     # ---- representation
     if tabular:
@@ -506,13 +518,20 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                 if algorithm == "q_learning":
                     target = learn_r + gamma * cont * qtab[x2].max(axis=1)
                     td = target - qtab[x, act]
-                    np.add.at(qtab, (x[v], act[v]), alpha * td[v])
+                    keys, inv, cnt = np.unique(x[v] * n_a + act[v], return_inverse=True,
+                                               return_counts=True)
+                    mean_td = np.bincount(inv, weights=td[v], minlength=keys.size) / cnt
+                    qtab.reshape(-1)[keys] += _rate(alpha, cnt) * mean_td
                 else:
                     delta = learn_r + gamma * cont * values[x2] - values[x]
                     grad = -pi
                     grad[np.arange(act.size), act] += 1.0
-                    np.add.at(theta, x[v], alpha * delta[v, None] * grad[v])
-                    np.add.at(values, x[v], beta * delta[v])
+                    uz, inv, cnt = np.unique(x[v], return_inverse=True, return_counts=True)
+                    mean_delta = np.bincount(inv, weights=delta[v], minlength=uz.size) / cnt
+                    step = np.zeros((uz.size, n_a))
+                    np.add.at(step, inv, delta[v, None] * grad[v])
+                    theta[uz] += alpha * step / cnt[:, None]
+                    values[uz] += _rate(beta, cnt) * mean_delta
             else:
                 v1 = np.einsum("nk,nk->n", x2, w[q2])
                 v0 = np.einsum("nk,nk->n", x, w[q])
@@ -525,6 +544,10 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     xs = x[sel]
                     w[qq] += beta * (dv[sel] @ xs)
                     wtheta[qq] += alpha * (xs.T @ (dv[sel, None] * grad[sel]))
+            if not np.isfinite(learn_r).all() or (tabular and algorithm == "actor_critic" and
+                                                  not np.isfinite(values[x]).all()):
+                raise ValueError("Expected finite learner values, got NaN/inf: the learner "
+                                 "diverged (lower alpha / beta, or check the potential's scale)")
             # statistics (task reward only)
             ep_ret += np.where(v, rew, 0.0)
             ep_disc += np.where(v, rew * gamma ** ep_len, 0.0)
@@ -614,3 +637,74 @@ def evaluate_env(env: gym.Env, policy: Callable[[Any], int], *, episodes: int = 
                 wins += bool(term and info.get("accepting", r > 0))
                 break
     return wins / int(episodes)
+
+
+def compare_env(make: Callable[[], gym.Env], *, potential: Any, runs: int = 5,
+                episodes: int = 10**9, max_steps: int | None = 100_000,
+                algorithm: str = "actor_critic", eval_episodes: int = 100, seed: int = 0,
+                out: Any = None, **kwargs: Any) -> dict[str, Any]:
+    """Shaped vs unshaped :func:`learn_env` on an environment without a map.
+
+    Runs ``runs`` seeds (``seed, seed + 1, ...``) of ``learn_env(make, potential=potential)``
+    (variant ``"shaped"``) and of ``learn_env(make)`` (``"unshaped"``), with the same budget
+    (``episodes`` / ``max_steps``) and ``kwargs``, and evaluates each greedy policy on
+    ``eval_episodes`` episodes of a fresh ``make()``. Returns (and with ``out`` a folder,
+    writes as ``results.json`` next to ``learning_curves.png``)::
+
+        {"algorithm": ..., "runs": R, "max_steps": ..., "variants": {name: {
+            "success_rate": [[...per history block...] x R], "greedy_success": [R floats],
+            "steps": [R ints], "steps_per_second": [R floats]}}}
+    """
+    import json
+
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise ValueError(f"Expected runs a positive int, got {runs!r}")
+    if potential is None:
+        raise ValueError("Expected a potential for the shaped variant, got None")
+    folder = None
+    if out is not None:
+        from ltlrl.experiments.files import check_output_folder
+
+        folder = check_output_folder(out)
+    result: dict[str, Any] = {"algorithm": algorithm, "runs": int(runs),
+                              "max_steps": max_steps, "variants": {}}
+    for name, pot in (("shaped", potential), ("unshaped", None)):
+        v: dict[str, list] = {"success_rate": [], "greedy_success": [], "steps": [],
+                              "steps_per_second": []}
+        for r in range(int(runs)):
+            res = learn_env(make, algorithm=algorithm, episodes=episodes, max_steps=max_steps,
+                            potential=pot, seed=int(seed) + r, **kwargs)
+            v["success_rate"].append([float(x) for x in np.nan_to_num(
+                res.history.success_rate)])
+            v["greedy_success"].append(evaluate_env(make(), res.policy, episodes=eval_episodes,
+                                                    seed=10_000 + r))
+            v["steps"].append(int(res.steps))
+            v["steps_per_second"].append(float(res.steps_per_second))
+        result["variants"][name] = v
+    if folder is not None:
+        from ltlrl.experiments.files import write_text_atomic
+
+        write_text_atomic(folder / "results.json", json.dumps(result, indent=1))
+        _plot_curves(result, folder / "learning_curves.png")
+    return result
+
+
+def _plot_curves(result: dict[str, Any], path: Any) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for name, v in result["variants"].items():
+        n = min(len(c) for c in v["success_rate"])
+        curves = np.array([c[:n] for c in v["success_rate"]])
+        x = np.arange(n)
+        ax.plot(x, curves.mean(axis=0), label=name)
+        ax.fill_between(x, curves.min(axis=0), curves.max(axis=0), alpha=0.2)
+    ax.set_xlabel("history block (log_every episodes)")
+    ax.set_ylabel("training success rate")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

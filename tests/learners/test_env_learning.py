@@ -194,3 +194,53 @@ def test_box_bad_inputs_named():
     nan_phi = lambda o, q: float("nan")  # noqa: E731
     with pytest.raises(ValueError, match="finite potential, got nan"):
         learn_env(corridor, potential=nan_phi, episodes=1)
+
+
+def test_example_06_runs_with_a_tiny_budget():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "06_env_learning.py"
+    spec = importlib.util.spec_from_file_location("ltlrl_example_06", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows = mod.main(["--task", "robot", "--seeds", "1", "--unshaped-seeds", "1",
+                     "--budget", "320", "--eval-episodes", "3"])
+    assert [r["shaped"] for r in rows] == [True, False]
+    assert all(r["steps"] == 320 for r in rows)
+    # the discretised world with noise 0.1 is solvable within 200 steps
+    assert rows[0]["pmax_discretised"] == pytest.approx(1.0, abs=1e-5)
+
+
+def test_many_copies_in_one_state_do_not_blow_up_the_critic():
+    # 64 copies start in the same state: a summed step of 64 * beta would diverge
+    res = learn_env(make, episodes=256, n_envs=64, potential=potential(), seed=0)
+    assert np.isfinite(res.history.value).all()
+    assert np.abs(res.history.value).max() <= 1.0 + 1e-9  # returns and Phi lie in [0, 1]
+
+
+def test_single_env_is_copied_and_learns():
+    env = make()
+    res = learn_env(env, n_envs=8, episodes=400, potential=potential(), seed=0)
+    assert evaluate_env(make(), res.policy, episodes=1) == 1.0
+    sync = learn_env(make(), n_envs=4, episodes=8, vectorization="sync", seed=0)
+    assert sync.history.iterations == 2  # log_every = n_envs = 4 episodes
+    with pytest.raises(ValueError, match="vectorization"):
+        learn_env(make, vectorization="threads", episodes=1)
+
+
+def test_compare_env_writes_results_and_curves(tmp_path):
+    import json
+
+    from ltlrl.learners import compare_env
+
+    res = compare_env(make, potential=potential(), runs=2, episodes=320, max_steps=None,
+                      eval_episodes=1, out=tmp_path)
+    shaped, plain = res["variants"]["shaped"], res["variants"]["unshaped"]
+    assert shaped["greedy_success"] == [1.0, 1.0] and plain["greedy_success"] == [0.0, 0.0]
+    assert len(shaped["success_rate"]) == 2 and len(shaped["success_rate"][0]) == 20
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved == res
+    assert (tmp_path / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="potential"):
+        compare_env(make, potential=None)
