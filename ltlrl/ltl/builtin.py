@@ -437,7 +437,9 @@ class _Breakpoint:
     the instances of ``psi`` (one started at each position) of the batch being checked,
     ``n`` that of the instances started since the batch began. Reading a letter progresses
     both and adds the new instance of ``psi`` to ``n``; when ``o`` becomes ``true`` the
-    batch is done: the state is *marked* (``flag``) and ``n`` becomes the batch. When either
+    batch is done: the state is *marked* (``flag``) and ``n`` becomes the batch (an empty
+    batch, ``o`` already ``true``, is replaced without a mark unless the new one is done
+    too: between two marks every instance started before the first is fulfilled). When either
     becomes ``false`` an instance of ``psi`` is violated and ``G psi`` is false for ever
     (the state is the component's ``dead`` sink). ``G psi`` holds iff every instance is
     satisfied after finitely many letters (co-safety), iff every batch finishes, iff marked
@@ -499,7 +501,9 @@ class _Breakpoint:
             if a == F or b == F:
                 ids[j] = self.dead
             elif a == T:
-                ids[j] = self.state_id(b, T, True)
+                # an empty batch (o true before) is not an event: mark only if the batch
+                # it is replaced by is already done too
+                ids[j] = self.state_id(b, T, o != T or b == T)
             else:
                 ids[j] = self.state_id(a, b, False)
         out = ids[inverse.reshape(-1)]
