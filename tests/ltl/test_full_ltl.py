@@ -39,9 +39,9 @@ REFUSED = {
     "LTL_LILY_PATTERNS": {18},
 }
 
-#: translated, but Spot's equivalence check of our 3402 states takes ~16 s (checked by
-#: hand: equivalent); LTL_LILY_PATTERNS 14, the same shape with two strong-fairness
-#: pairs instead of three, is checked
+#: translated, but Spot's equivalence check of our 730 states takes ~3.5 s (equivalent:
+#: benchmarks/bench_patterns.py checks it); LTL_LILY_PATTERNS 14, the same shape with two
+#: strong-fairness pairs instead of three, is checked here
 SLOW_CHECK = {("LTL_LILY_PATTERNS", 17)}
 
 
