@@ -731,6 +731,96 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
                                    edge_factory=edge_factory, formula=f, backend="builtin")
 
 
+# ---------------------------------------------------------------------- lifting
+def _prefix_independent(f: Formula, memo: dict) -> bool:
+    """Syntactically prefix-independent (``w |= f`` iff ``u w |= f`` for every finite
+    ``u``): ``G F a``, ``F G a``, constants, and ``X``, ``F``, ``G``, ``&``, ``|`` of such."""
+    hit = memo.get(f)
+    if hit is None:
+        op = f.op
+        if op in ("true", "false"):
+            hit = True
+        elif (op == "G" and f.args[0].op == "F") or (op == "F" and f.args[0].op == "G"):
+            hit = True
+        elif op in ("X", "F", "G", "&", "|"):
+            hit = all(_prefix_independent(a, memo) for a in f.args)
+        else:
+            hit = False
+        memo[f] = hit
+    return hit
+
+
+def _lift(f: Formula, memo: dict, pi: dict) -> Formula:
+    """An equivalent formula (infinite words, negation normal form) with recurrence and
+    persistence pulled up to the Boolean structure, so that more formulas split into
+    components of the builtin fragment. Rules (each a language equivalence): ``F`` over
+    ``|`` and ``G`` over ``&``; for a prefix-independent ``r``: ``X r = F r = G r = r``,
+    ``F(a & r) = F a & r``, ``G(a | r) = G a | r``; ``F G(a | F b) = F G a | G F b``,
+    ``G F(a & G b) = G F a & F G b``, ``F G(a & b) = F G a & F G b``, ``G F(a | b) = G F a |
+    G F b``, ``F F a = F a``, ``G G a = G a``."""
+    hit = memo.get(f)
+    if hit is not None:
+        return hit
+    op = f.op
+    args = [_lift(a, memo, pi) for a in f.args]
+
+    def again(g: Formula) -> Formula:
+        return _lift(g, memo, pi)
+
+    if op in ("&", "|"):
+        out = _mk(op, args)
+    elif op == "X":
+        out = args[0] if _prefix_independent(args[0], pi) else Formula("X", (args[0],))
+    elif op in ("F", "G"):
+        a = args[0]
+        spread, keep = ("|", "&") if op == "F" else ("&", "|")
+        dual = "G" if op == "F" else "F"
+        if _prefix_independent(a, pi) or a.op == op:
+            out = a
+        elif a.op == spread:
+            out = _mk(spread, [again(Formula(op, (x,))) for x in a.args])
+        elif a.op == keep and any(_prefix_independent(x, pi) for x in a.args):
+            ind = [x for x in a.args if _prefix_independent(x, pi)]
+            rest = [x for x in a.args if not _prefix_independent(x, pi)]
+            out = _mk(keep, [again(Formula(op, (_mk(keep, rest),)))] + ind)
+        elif a.op == dual and a.args[0].op == op:  # F G F b = G F b
+            out = a
+        elif a.op == dual and a.args[0].op == keep:
+            # F G(a | F b) = F G a | G F b; G F(a & G b) = G F a & F G b
+            inner = a.args[0].args
+            moved = [x for x in inner if x.op == op]
+            rest = [x for x in inner if x.op != op]
+            if moved and rest:
+                out = _mk(keep, [again(Formula(op, (Formula(dual, (_mk(keep, rest),)),)))]
+                          + [again(Formula(dual, (x,))) for x in moved])
+            else:
+                out = Formula(op, (a,))
+        elif a.op == dual and a.args[0].op == spread:
+            # F G(a & b) = F G a & F G b; G F(a | b) = G F a | G F b
+            out = _mk(spread, [again(Formula(op, (Formula(dual, (x,)),)))
+                               for x in a.args[0].args])
+        elif a.op == dual and a.args[0].op == dual:  # F G G a = F G a
+            out = again(Formula(op, (a.args[0],)))
+        else:
+            out = Formula(op, (a,))
+    elif args:
+        out = Formula(op, tuple(args))
+    else:
+        out = f
+    memo[f] = out
+    return out
+
+
+def _omega_supported(c: Formula) -> bool:
+    """Whether ``c`` is a component the builtin backend translates over infinite words."""
+    if c.is_cosafe() or c.is_safety():
+        return True
+    while c.op == "X":
+        c = c.args[0]
+    return ((c.op == "G" and c.args[0].is_cosafe())
+            or (c.op == "F" and c.args[0].is_safety()))
+
+
 # ---------------------------------------------------------------------- structure
 @dataclass(frozen=True)
 class _Node:
@@ -985,6 +1075,12 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
     comps: dict[Formula, int] = {}
     structure = _decompose(g, comps)
     components = list(comps)
+    if not finite and not all(map(_omega_supported, components)):
+        lifted = _lift(g, {}, {})
+        comps2: dict[Formula, int] = {}
+        structure2 = _decompose(lifted, comps2)
+        if all(map(_omega_supported, comps2)):
+            g, comps, structure, components = lifted, comps2, structure2, list(comps2)
     cosafe = [c.is_cosafe() for c in components]
     prog = _Progression(order, finite)
     prog.sources = sources

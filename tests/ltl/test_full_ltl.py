@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from ltlrl.ltl import UnsupportedFormulaError, parse, translate
+from ltlrl.ltl import UnsupportedFormulaError, translate
 from ltlrl.product import LabelledMDP, compose, evaluate_policy, max_satisfaction
 from ltlrl.product.satisfaction import solve_product
 
@@ -23,19 +23,23 @@ BUCHI = ["G F a", "G(a -> F b)", "G F a & G F b", "G F a | G F b", "G F a & G F 
 PARITY = ["F G a", "F G a | G F b", "F G !a & G F b", "G F a -> G F b", "F G a & G F b",
           "(G F a -> G F b) & F G !b", "F G(a | X b)", "F(G a) & G(b -> F a)",
           "X F G a | (a U b)", "G F a <-> G F b"]
+#: in the fragment only after lifting recurrence / persistence to the Boolean structure
+LIFTED = ["F(a & G F b)", "G(a | F G b)", "G F(F a | G b)", "F G(G a | F !b)", "X G F(a & X b)",
+          "F(a <-> X G b)", "G(a -> F G b)"]
 
 #: Spot's pattern families (spot.gen) that the builtin backend translates, with the
 #: patterns (1-based) it refuses (parts that are neither co-safe, safe, G of co-safe nor
-#: F of safe, e.g. G(a -> G F b) or (G F a) U b); LTL_LILY_PATTERNS 21, a co-safe |
-#: safe formula over 8 atoms that takes ~30 s, is left out
+#: F of safe, even after lifting, e.g. G(a -> G(b -> F c)) or F a U G b);
+#: LTL_LILY_PATTERNS 21, a co-safe | safe formula over 8 atoms that takes ~30 s, is left
+#: out
 REFUSED = {
     "LTL_DAC_PATTERNS": {4, 13, 14, 15, 19, 24, 28, 29, 30, 33, 34, 35, 37, 38, 39, 40, 41,
                          42, 43, 44, 45, 48, 49, 50, 53, 54, 55},
     "LTL_EH_PATTERNS": {1, 12},
     "LTL_HKRSS_PATTERNS": {39, 48, 52, 53, 54},
     "LTL_P_PATTERNS": {7, 13},
-    "LTL_SB_PATTERNS": {5, 6, 20, 21, 22, 23, 24},
-    "LTL_SEJK_PATTERNS": {1, 2, 3},
+    "LTL_SB_PATTERNS": {5, 6, 20},
+    "LTL_SEJK_PATTERNS": set(),
     "LTL_LILY_PATTERNS": {18},
 }
 
@@ -50,7 +54,7 @@ def spot():
     return pytest.importorskip("spot")
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED)
 def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
     aut = translate(spec, backend="builtin")
     assert aut.acceptance == "parity" and aut.backend == "builtin"
@@ -127,7 +131,7 @@ def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
     return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED)
 def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
     rng = np.random.default_rng(sum(map(ord, spec)))
     ours = translate(spec, backend="builtin")
@@ -173,7 +177,6 @@ def test_patrolling_task_by_hand():
 
 
 def test_still_refused_outside_the_fragment():
-    for spec in ["(G a) U b", "G(a -> F G b)", "F(a & G F b)"]:
+    for spec in ["(G a) U b", "G(a -> G(b -> F c))", "F a U G b", "a U (b R F G c)"]:
         with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
             translate(spec, backend="builtin")
-    assert parse("G(a -> F G b)").atoms == {"a", "b"}
