@@ -449,10 +449,16 @@ class _Breakpoint:
     which the sinks (``true``/``false``) keep.
     """
 
-    def __init__(self, prog: _Progression, psi: Formula, delay: int = 0) -> None:
+    def __init__(self, prog: _Progression, psi: Formula, delay: int = 0,
+                 hold: Formula | None = None) -> None:
         self.prog = prog
         self.psi = psi
         self.delay = delay  # X^delay G psi: no instance of psi for the first letters
+        # G(hold | G psi), hold propositional: wait (wait == -1, a marked state: waiting
+        # for ever satisfies it) while hold is true, then G psi from the first letter
+        # where it is false (G(hold | G psi) = hold W G psi, and G psi at some position
+        # before that letter implies G psi from it on)
+        self.hold = hold
         self.psi_bit = prog.obligation(psi, True)
         self.states: list[tuple[int, int, bool, int]] = []
         self.index: dict[tuple[int, int, bool, int], int] = {}
@@ -461,7 +467,14 @@ class _Breakpoint:
 
     def start(self, true_id: int, false_id: int, dead: int) -> None:
         self.true_id, self.false_id, self.dead = true_id, false_id, dead
-        self.initial = self.state_id(true_id, true_id, False, self.delay)
+        wait = self._after(self.delay + 1)
+        self.initial = self.state_id(true_id, true_id, wait < 0, wait)
+
+    def _after(self, wait: int) -> int:
+        """The wait counter after one more letter: ``-1`` (waiting for ``hold`` to fail)
+        once the ``X``s are read, if there is a ``hold``."""
+        wait -= 1
+        return -1 if wait == 0 and self.hold is not None else wait
 
     def state_id(self, o: int, n: int, flag: bool, wait: int = 0) -> int:
         key = (o, n, flag, wait)
@@ -482,9 +495,16 @@ class _Breakpoint:
             return hit
         prog = self.prog
         o, n, _, wait = self.states[-1 - sid]
-        if wait:
-            out = np.full(len(gather(())), self.state_id(o, n, False, wait - 1),
-                          dtype=np.int64)
+        if wait > 0:
+            nxt = self._after(wait)
+            out = np.full(len(gather(())), self.state_id(o, n, nxt < 0, nxt), dtype=np.int64)
+            self.cache[sid] = out
+            return out
+        if wait < 0:
+            masks = np.arange(len(gather(())), dtype=np.int64)
+            holds = self.hold.evaluate_masks(prog.order, masks)
+            fresh = self.successors(self.state_id(o, n, False, 0), gather)
+            out = np.where(holds, sid, fresh)
             self.cache[sid] = out
             return out
         npsi = self.with_psi.get(n)
@@ -512,11 +532,14 @@ class _Breakpoint:
 
     def formula(self, sid: int) -> Formula:
         """The language of state ``sid`` as a formula (from the next letter on):
-        ``X^wait (o & n & G psi)``."""
+        ``o & n & G psi``, or before the start ``X^wait G psi`` / ``X^wait G(hold | G
+        psi)``."""
         o, n, _, wait = self.states[-1 - sid]
-        out = _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
-                        Formula("G", (self.psi,))])
-        for _ in range(wait):
+        g_psi = Formula("G", (self.psi,))
+        if wait == 0:
+            return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n), g_psi])
+        out = g_psi if self.hold is None else Formula("G", (_mk("|", [self.hold, g_psi]),))
+        for _ in range(max(wait, 0)):
             out = Formula("X", (out,))
         return out
 
@@ -811,6 +834,23 @@ def _lift(f: Formula, memo: dict, pi: dict) -> Formula:
     return out
 
 
+def _triggered(c: Formula) -> tuple[str, Formula, Formula] | None:
+    """``G(p | G psi)`` (``p`` propositional, ``psi`` co-safe; ``G(a -> G(b -> F c))``):
+    ``("buchi", p, psi)``; its dual ``F(p & F phi)`` (``phi`` safe): ``("cobuchi", !p,
+    !phi)`` in negation normal form; else ``None``."""
+    if c.op not in ("G", "F") or c.args[0].op != ("|" if c.op == "G" else "&"):
+        return None
+    parts = c.args[0].args
+    inner = [x for x in parts if x.op == c.op
+             and (x.args[0].is_cosafe() if c.op == "G" else x.args[0].is_safety())]
+    props = [x for x in parts if x.is_propositional()]
+    if len(inner) != 1 or len(props) != len(parts) - 1:
+        return None
+    if c.op == "G":
+        return "buchi", _mk("|", props), inner[0].args[0]
+    return "cobuchi", nnf(Not(_mk("&", props)), False), nnf(Not(inner[0].args[0]), False)
+
+
 def _omega_supported(c: Formula) -> bool:
     """Whether ``c`` is a component the builtin backend translates over infinite words."""
     if c.is_cosafe() or c.is_safety():
@@ -818,7 +858,7 @@ def _omega_supported(c: Formula) -> bool:
     while c.op == "X":
         c = c.args[0]
     return ((c.op == "G" and c.args[0].is_cosafe())
-            or (c.op == "F" and c.args[0].is_safety()))
+            or (c.op == "F" and c.args[0].is_safety()) or _triggered(c) is not None)
 
 
 # ---------------------------------------------------------------------- structure
@@ -1096,12 +1136,16 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
             inner, delay = c, 0
             while inner.op == "X":  # X X G psi: the same, started `delay` letters later
                 inner, delay = inner.args[0], delay + 1
+            trig = _triggered(inner)
             if inner.op == "G" and inner.args[0].is_cosafe():
                 kind[k] = "buchi"
                 bps[k] = _Breakpoint(prog, inner.args[0], delay)
             elif inner.op == "F" and inner.args[0].is_safety():
                 kind[k] = "cobuchi"
                 bps[k] = _Breakpoint(prog, nnf(Not(inner.args[0]), False), delay)
+            elif trig is not None:
+                kind[k] = trig[0]
+                bps[k] = _Breakpoint(prog, trig[2], delay, trig[1])
             else:
                 raise _unsupported(f, c)
     n_masks = 1 << len(order)

@@ -26,15 +26,19 @@ PARITY = ["F G a", "F G a | G F b", "F G !a & G F b", "G F a -> G F b", "F G a &
 #: in the fragment only after lifting recurrence / persistence to the Boolean structure
 LIFTED = ["F(a & G F b)", "G(a | F G b)", "G F(F a | G b)", "F G(G a | F !b)", "X G F(a & X b)",
           "F(a <-> X G b)", "G(a -> F G b)"]
+#: G(p | G psi) with p propositional and psi co-safe, and its dual F(p & F phi), phi safe
+TRIGGERED = ["G(a -> G(b -> F c))", "G(a -> G(b -> (c & X F a)))", "F(a & F G b)",
+             "X G(a -> G F b)", "G(a | b | G(c -> F a)) & F G b", "X X G(a | G F b)",
+             "F(!a & F(b W c))"]
 
 #: Spot's pattern families (spot.gen) that the builtin backend translates, with the
 #: patterns (1-based) it refuses (parts that are neither co-safe, safe, G of co-safe nor
-#: F of safe, even after lifting, e.g. G(a -> G(b -> F c)) or F a U G b);
+#: F of safe, G(p | G co-safe), F(p & F safe), even after lifting, e.g. F a U G b);
 #: LTL_LILY_PATTERNS 21, a co-safe | safe formula over 8 atoms that takes ~30 s, is left
 #: out
 REFUSED = {
-    "LTL_DAC_PATTERNS": {4, 13, 14, 15, 19, 24, 28, 29, 30, 33, 34, 35, 37, 38, 39, 40, 41,
-                         42, 43, 44, 45, 48, 49, 50, 53, 54, 55},
+    "LTL_DAC_PATTERNS": {4, 13, 14, 15, 19, 24, 29, 30, 33, 34, 35, 37, 38, 39, 40, 41, 42,
+                         43, 44, 45, 49, 50, 54, 55},
     "LTL_EH_PATTERNS": {1, 12},
     "LTL_HKRSS_PATTERNS": {39, 48, 52, 53, 54},
     "LTL_P_PATTERNS": {7, 13},
@@ -54,7 +58,7 @@ def spot():
     return pytest.importorskip("spot")
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED)
 def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
     aut = translate(spec, backend="builtin")
     assert aut.acceptance == "parity" and aut.backend == "builtin"
@@ -119,7 +123,7 @@ def test_dwyer_patterns_translate_within_a_second(spot):
 
 
 def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
-               atoms: str = "abo", p_label: float = 0.35) -> LabelledMDP:
+               atoms: str = "abco", p_label: float = 0.35) -> LabelledMDP:
     """A random MDP: every (s, a) has 1-3 successors with Dirichlet probabilities."""
     P = np.zeros((n_states, n_actions, n_states))
     for s in range(n_states):
@@ -131,7 +135,7 @@ def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
     return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED)
 def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
     rng = np.random.default_rng(sum(map(ord, spec)))
     ours = translate(spec, backend="builtin")
@@ -177,6 +181,7 @@ def test_patrolling_task_by_hand():
 
 
 def test_still_refused_outside_the_fragment():
-    for spec in ["(G a) U b", "G(a -> G(b -> F c))", "F a U G b", "a U (b R F G c)"]:
+    for spec in ["(G a) U b", "G((a & !b & F b) -> (!c U b))", "F a U G b",
+                 "a U (b R F G c)"]:
         with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
             translate(spec, backend="builtin")
