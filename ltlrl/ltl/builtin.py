@@ -450,7 +450,7 @@ class _Breakpoint:
     """
 
     def __init__(self, prog: _Progression, psi: Formula, delay: int = 0,
-                 hold: Formula | None = None) -> None:
+                 hold: Formula | None = None, excuse: Formula | None = None) -> None:
         self.prog = prog
         self.psi = psi
         self.delay = delay  # X^delay G psi: no instance of psi for the first letters
@@ -459,9 +459,14 @@ class _Breakpoint:
         # where it is false (G(hold | G psi) = hold W G psi, and G psi at some position
         # before that letter implies G psi from it on)
         self.hold = hold
+        # G(psi | G s), s propositional (= G(F !s -> psi)): the instances of psi started
+        # since the last letter where s failed wait in q and join the batch n at the next
+        # such letter (if s never fails again they are excused)
+        self.excuse = excuse
+        self.with_q: dict[tuple[int, int], int] = {}
         self.psi_bit = prog.obligation(psi, True)
-        self.states: list[tuple[int, int, bool, int]] = []
-        self.index: dict[tuple[int, int, bool, int], int] = {}
+        self.states: list[tuple[int, int, bool, int, int]] = []  # (o, n, flag, wait, q)
+        self.index: dict[tuple[int, int, bool, int, int], int] = {}
         self.cache: dict[int, np.ndarray] = {}
         self.with_psi: dict[int, int] = {}
 
@@ -476,8 +481,16 @@ class _Breakpoint:
         wait -= 1
         return -1 if wait == 0 and self.hold is not None else wait
 
-    def state_id(self, o: int, n: int, flag: bool, wait: int = 0) -> int:
-        key = (o, n, flag, wait)
+    def _with_psi(self, r: int) -> int:
+        """Residual id of ``r & psi`` (``psi`` from the next letter on)."""
+        hit = self.with_psi.get(r)
+        if hit is None:
+            hit = self.with_psi[r] = self.prog.residual_id(
+                _and(self.prog.res[r], frozenset((self.psi_bit,))))
+        return hit
+
+    def state_id(self, o: int, n: int, flag: bool, wait: int = 0, q: int | None = None) -> int:
+        key = (o, n, flag, wait, self.true_id if q is None else q)
         i = self.index.get(key)
         if i is None:
             i = -1 - len(self.states)
@@ -494,7 +507,7 @@ class _Breakpoint:
         if hit is not None:
             return hit
         prog = self.prog
-        o, n, _, wait = self.states[-1 - sid]
+        o, n, _, wait, _ = self.states[-1 - sid]
         if wait > 0:
             nxt = self._after(wait)
             out = np.full(len(gather(())), self.state_id(o, n, nxt < 0, nxt), dtype=np.int64)
@@ -507,25 +520,40 @@ class _Breakpoint:
             out = np.where(holds, sid, fresh)
             self.cache[sid] = out
             return out
-        npsi = self.with_psi.get(n)
-        if npsi is None:
-            npsi = self.with_psi[n] = prog.residual_id(
-                _and(prog.res[n], frozenset((self.psi_bit,))))
-        po, to = prog.table(o)
-        pn, tn = prog.table(npsi)
-        pairs, inverse = np.unique(np.stack([to[gather(po)], tn[gather(pn)]], axis=1),
-                                   axis=0, return_inverse=True)
-        ids = np.empty(len(pairs), dtype=np.int64)
         T, F = self.true_id, self.false_id
-        for j, (a, b) in enumerate(pairs.tolist()):
+        q = self.states[-1 - sid][4]
+        npsi = self._with_psi(n)
+        po, to = prog.table(o)
+        o_next = to[gather(po)]
+        if self.excuse is None:
+            pn, tn = prog.table(npsi)
+            n_next = tn[gather(pn)]
+            q_next = np.full_like(n_next, T)
+        else:
+            qpsi = self._with_psi(q)
+            nq = self.with_q.get((n, qpsi))
+            if nq is None:
+                nq = self.with_q[(n, qpsi)] = prog.residual_id(
+                    _and(prog.res[n], prog.res[qpsi]))
+            fails = ~self.excuse.evaluate_masks(
+                prog.order, np.arange(len(gather(())), dtype=np.int64))
+            pn, tn = prog.table(n)
+            pnq, tnq = prog.table(nq)
+            pq, tq = prog.table(qpsi)
+            n_next = np.where(fails, tnq[gather(pnq)], tn[gather(pn)])
+            q_next = np.where(fails, T, tq[gather(pq)])
+        triples, inverse = np.unique(np.stack([o_next, n_next, q_next], axis=1),
+                                     axis=0, return_inverse=True)
+        ids = np.empty(len(triples), dtype=np.int64)
+        for j, (a, b, c) in enumerate(triples.tolist()):
             if a == F or b == F:
                 ids[j] = self.dead
             elif a == T:
                 # an empty batch (o true before) is not an event: mark only if the batch
                 # it is replaced by is already done too
-                ids[j] = self.state_id(b, T, o != T or b == T)
+                ids[j] = self.state_id(b, T, o != T or b == T, 0, c)
             else:
-                ids[j] = self.state_id(a, b, False)
+                ids[j] = self.state_id(a, b, False, 0, c)
         out = ids[inverse.reshape(-1)]
         self.cache[sid] = out
         return out
@@ -534,8 +562,14 @@ class _Breakpoint:
         """The language of state ``sid`` as a formula (from the next letter on):
         ``o & n & G psi``, or before the start ``X^wait G psi`` / ``X^wait G(hold | G
         psi)``."""
-        o, n, _, wait = self.states[-1 - sid]
+        o, n, _, wait, q = self.states[-1 - sid]
         g_psi = Formula("G", (self.psi,))
+        if self.excuse is not None:
+            g_s = Formula("G", (self.excuse,))
+            g_psi = Formula("G", (_mk("|", [self.psi, g_s]),))
+            if wait == 0:
+                return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
+                                 _mk("|", [self.prog.formula_of(q), g_s]), g_psi])
         if wait == 0:
             return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n), g_psi])
         out = g_psi if self.hold is None else Formula("G", (_mk("|", [self.hold, g_psi]),))
@@ -851,6 +885,26 @@ def _triggered(c: Formula) -> tuple[str, Formula, Formula] | None:
     return "cobuchi", nnf(Not(_mk("&", props)), False), nnf(Not(inner[0].args[0]), False)
 
 
+def _excused(c: Formula) -> tuple[str, Formula, Formula] | None:
+    """``G(psi | G s)`` (``psi`` co-safe, ``s`` propositional; ``G((a & F b) -> (!c U
+    b))``): ``("buchi", psi, s)``; its dual ``F(phi & F p)`` (``phi`` safe, ``p``
+    propositional): ``("cobuchi", !phi, !p)`` in negation normal form; else ``None``."""
+    if c.op not in ("G", "F") or c.args[0].op != ("|" if c.op == "G" else "&"):
+        return None
+    parts = c.args[0].args
+    excuse = [x for x in parts if x.op == c.op and x.args[0].is_propositional()]
+    rest = [x for x in parts if not (x.op == c.op and x.args[0].is_propositional())]
+    if len(excuse) != 1 or not rest:
+        return None
+    if c.op == "G":
+        psi = _mk("|", rest)
+        return ("buchi", psi, excuse[0].args[0]) if psi.is_cosafe() else None
+    phi = _mk("&", rest)
+    if not phi.is_safety():
+        return None
+    return "cobuchi", nnf(Not(phi), False), nnf(Not(excuse[0].args[0]), False)
+
+
 def _omega_supported(c: Formula) -> bool:
     """Whether ``c`` is a component the builtin backend translates over infinite words."""
     if c.is_cosafe() or c.is_safety():
@@ -858,7 +912,8 @@ def _omega_supported(c: Formula) -> bool:
     while c.op == "X":
         c = c.args[0]
     return ((c.op == "G" and c.args[0].is_cosafe())
-            or (c.op == "F" and c.args[0].is_safety()) or _triggered(c) is not None)
+            or (c.op == "F" and c.args[0].is_safety()) or _triggered(c) is not None
+            or _excused(c) is not None)
 
 
 # ---------------------------------------------------------------------- structure
@@ -1146,6 +1201,9 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
             elif trig is not None:
                 kind[k] = trig[0]
                 bps[k] = _Breakpoint(prog, trig[2], delay, trig[1])
+            elif (exc := _excused(inner)) is not None:
+                kind[k] = exc[0]
+                bps[k] = _Breakpoint(prog, exc[1], delay, excuse=exc[2])
             else:
                 raise _unsupported(f, c)
     n_masks = 1 << len(order)

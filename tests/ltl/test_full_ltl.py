@@ -30,18 +30,22 @@ LIFTED = ["F(a & G F b)", "G(a | F G b)", "G F(F a | G b)", "F G(G a | F !b)", "
 TRIGGERED = ["G(a -> G(b -> F c))", "G(a -> G(b -> (c & X F a)))", "F(a & F G b)",
              "X G(a -> G F b)", "G(a | b | G(c -> F a)) & F G b", "X X G(a | G F b)",
              "F(!a & F(b W c))"]
+#: G(psi | G s), s propositional, psi co-safe (Dwyer's "after q until r" shapes), and its
+#: dual F(phi & F p)
+EXCUSED = ["G((a & !b & F b) -> (!c U b))", "G(F a | G b)", "G(a -> (F b | G c))",
+           "F(a & !b & G(c | X a) & F b)", "G((a & F b) -> (!c U (b | (!c & a & X(!c U b)))))"]
 
 #: Spot's pattern families (spot.gen) that the builtin backend translates, with the
 #: patterns (1-based) it refuses (parts that are neither co-safe, safe, G of co-safe nor
-#: F of safe, G(p | G co-safe), F(p & F safe), even after lifting, e.g. F a U G b);
+#: F of safe, G(p | G co-safe), G(co-safe | G p), or their duals, even after lifting,
+#: e.g. F a U G b);
 #: LTL_LILY_PATTERNS 21, a co-safe | safe formula over 8 atoms that takes ~30 s, is left
 #: out
 REFUSED = {
-    "LTL_DAC_PATTERNS": {4, 13, 14, 15, 19, 24, 29, 30, 33, 34, 35, 37, 38, 39, 40, 41, 42,
-                         43, 44, 45, 49, 50, 54, 55},
+    "LTL_DAC_PATTERNS": {13, 15, 30, 33, 37, 38, 39, 40, 41, 42, 43, 44, 45, 50, 55},
     "LTL_EH_PATTERNS": {1, 12},
-    "LTL_HKRSS_PATTERNS": {39, 48, 52, 53, 54},
-    "LTL_P_PATTERNS": {7, 13},
+    "LTL_HKRSS_PATTERNS": {39, 48},
+    "LTL_P_PATTERNS": {7},
     "LTL_SB_PATTERNS": {5, 6, 20},
     "LTL_SEJK_PATTERNS": set(),
     "LTL_LILY_PATTERNS": {18},
@@ -58,7 +62,7 @@ def spot():
     return pytest.importorskip("spot")
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED)
 def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
     aut = translate(spec, backend="builtin")
     assert aut.acceptance == "parity" and aut.backend == "builtin"
@@ -135,7 +139,7 @@ def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
     return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED)
 def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
     rng = np.random.default_rng(sum(map(ord, spec)))
     ours = translate(spec, backend="builtin")
@@ -181,7 +185,7 @@ def test_patrolling_task_by_hand():
 
 
 def test_still_refused_outside_the_fragment():
-    for spec in ["(G a) U b", "G((a & !b & F b) -> (!c U b))", "F a U G b",
+    for spec in ["(G a) U b", "G((a & !b) -> ((b -> (!a U c)) W a))", "F a U G b",
                  "a U (b R F G c)"]:
         with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
             translate(spec, backend="builtin")
