@@ -53,9 +53,10 @@ __all__ = ["translate_builtin", "nnf", "FRAGMENT", "MAX_CLAUSES"]
 FRAGMENT = ("over infinite words: positive Boolean combinations (after negation normal "
             "form, with X pushed through & and |) of syntactically co-safe formulas "
             "(X, F, U, M), syntactically safe formulas (X, G, R, W), G of a co-safe "
-            "formula and F of a safe one, e.g. 'F(a & F b) & G !c', "
-            "'G F a & G(b -> F c) | F G !d'; over finite traces (semantics='finite'): every "
-            "LTLf formula")
+            "formula, F of a safe one, G(p | G co-safe) and G(co-safe | G p) with p "
+            "propositional and their duals, also after lifting G F / F G parts to the "
+            "Boolean structure, e.g. 'F(a & F b) & G !c', 'G F a & G(b -> F c) | F G !d'; "
+            "over finite traces (semantics='finite'): every LTLf formula")
 
 
 # ---------------------------------------------------------------------- NNF
@@ -1135,8 +1136,8 @@ def _unsupported(f: Formula, sub: Formula) -> UnsupportedFormulaError:
     return UnsupportedFormulaError(
         f"Expected a formula of the builtin backend's fragment ({FRAGMENT}), got "
         f"{shorten(str(f))} over infinite words, whose part {_shown(sub)} is neither "
-        f"syntactically co-safe nor syntactically safe, nor G of a co-safe formula nor F of "
-        f"a safe one. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
+        f"syntactically co-safe nor syntactically safe, nor of the recurrence / persistence "
+        f"shapes. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
         f"semantics='finite' if the task is episodic.")
 
 
