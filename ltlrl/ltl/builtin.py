@@ -22,8 +22,8 @@ and Kabanza, LTLf as De Giacomo and Vardi):
    Finite traces: a component accepts when its residual has a clause of weak obligations
    only (the trace may end now); the state accepts when the Boolean structure of step 2
    evaluates true. Every LTLf formula is handled (progression is complete there).
-   Infinite words: only components that are syntactically co-safe or syntactically safe
-   are accepted. A co-safe component is *satisfied* when its residual is ``true`` (a
+   Infinite words: components that are syntactically co-safe or syntactically safe
+   here (recurrence and persistence components: step 6). A co-safe component is *satisfied* when its residual is ``true`` (a
    satisfied co-safe formula reaches ``true`` after finitely many letters); a safety
    component is *alive* while its residual is not ``false`` (a violated syntactic safety
    formula reaches ``false`` after finitely many letters). Along a run these statuses
@@ -35,6 +35,14 @@ and Kabanza, LTLf as De Giacomo and Vardi):
    acceptance of transient states is first normalised by the colouring of Dax, Eisinger
    and Klaedtke (2007) (as in Spot's ``minimize_wdba``), so that the result is the minimal
    weak deterministic Büchi automaton.
+6. **Recurrence and persistence** (infinite words): components ``G psi`` (``psi``
+   co-safe), ``G(p | G psi)``, ``G(psi | G p)`` (``p`` propositional) are deterministic
+   Büchi components by a breakpoint construction (:class:`_Breakpoint`), their duals
+   ``F phi`` (``phi`` safe), ``F(p & F phi)``, ``F(phi & F p)`` the complements (co-Büchi);
+   formulas with other components are first lifted (:func:`_lift`). The Emerson-Lei
+   acceptance over their marks, fixed in each strongly connected component of the
+   product, becomes parity min even (a counter for one generalised Rabin pair, else a
+   latest-appearance record) and the result is Moore-minimised: :func:`_omega_automaton`.
 """
 
 from __future__ import annotations
