@@ -459,7 +459,8 @@ class _Breakpoint:
     """
 
     def __init__(self, prog: _Progression, psi: Formula, delay: int = 0,
-                 hold: Formula | None = None, excuse: Formula | None = None) -> None:
+                 hold: Formula | None = None, excuse: Formula | None = None,
+                 stop: Formula | None = None) -> None:
         self.prog = prog
         self.psi = psi
         self.delay = delay  # X^delay G psi: no instance of psi for the first letters
@@ -473,6 +474,9 @@ class _Breakpoint:
         # such letter (if s never fails again they are excused)
         self.excuse = excuse
         self.with_q: dict[tuple[int, int], int] = {}
+        # stop R psi, stop propositional: no new instance after the first letter where
+        # stop holds (wait == -2 from then on)
+        self.stop = stop
         self.psi_bit = prog.obligation(psi, True)
         self.states: list[tuple[int, int, bool, int, int]] = []  # (o, n, flag, wait, q)
         self.index: dict[tuple[int, int, bool, int, int], int] = {}
@@ -522,7 +526,7 @@ class _Breakpoint:
             out = np.full(len(gather(())), self.state_id(o, n, nxt < 0, nxt), dtype=np.int64)
             self.cache[sid] = out
             return out
-        if wait < 0:
+        if wait == -1:
             masks = np.arange(len(gather(())), dtype=np.int64)
             holds = self.hold.evaluate_masks(prog.order, masks)
             fresh = self.successors(self.state_id(o, n, False, 0), gather)
@@ -534,10 +538,19 @@ class _Breakpoint:
         npsi = self._with_psi(n)
         po, to = prog.table(o)
         o_next = to[gather(po)]
-        if self.excuse is None:
+        w_next = None
+        if wait == -2:  # stopped: no new instances
+            pn, tn = prog.table(n)
+            n_next = tn[gather(pn)]
+            q_next = np.full_like(n_next, T)
+            w_next = np.full_like(n_next, -2)
+        elif self.excuse is None:
             pn, tn = prog.table(npsi)
             n_next = tn[gather(pn)]
             q_next = np.full_like(n_next, T)
+            if self.stop is not None:
+                w_next = np.where(self.stop.evaluate_masks(
+                    prog.order, np.arange(len(gather(())), dtype=np.int64)), -2, 0)
         else:
             qpsi = self._with_psi(q)
             nq = self.with_q.get((n, qpsi))
@@ -551,18 +564,20 @@ class _Breakpoint:
             pq, tq = prog.table(qpsi)
             n_next = np.where(fails, tnq[gather(pnq)], tn[gather(pn)])
             q_next = np.where(fails, T, tq[gather(pq)])
-        triples, inverse = np.unique(np.stack([o_next, n_next, q_next], axis=1),
+        if w_next is None:
+            w_next = np.zeros_like(n_next)
+        triples, inverse = np.unique(np.stack([o_next, n_next, q_next, w_next], axis=1),
                                      axis=0, return_inverse=True)
         ids = np.empty(len(triples), dtype=np.int64)
-        for j, (a, b, c) in enumerate(triples.tolist()):
+        for j, (a, b, c, w) in enumerate(triples.tolist()):
             if a == F or b == F:
                 ids[j] = self.dead
             elif a == T:
                 # an empty batch (o true before) is not an event: mark only if the batch
                 # it is replaced by is already done too
-                ids[j] = self.state_id(b, T, o != T or b == T, 0, c)
+                ids[j] = self.state_id(b, T, o != T or b == T, w, c)
             else:
-                ids[j] = self.state_id(a, b, False, 0, c)
+                ids[j] = self.state_id(a, b, False, w, c)
         out = ids[inverse.reshape(-1)]
         self.cache[sid] = out
         return out
@@ -579,6 +594,11 @@ class _Breakpoint:
             if wait == 0:
                 return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
                                  _mk("|", [self.prog.formula_of(q), g_s]), g_psi])
+        if wait == -2:
+            return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n)])
+        if wait == 0 and self.stop is not None:
+            return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
+                             Formula("R", (self.stop, self.psi))])
         if wait == 0:
             return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n), g_psi])
         out = g_psi if self.hold is None else Formula("G", (_mk("|", [self.hold, g_psi]),))
@@ -914,6 +934,17 @@ def _excused(c: Formula) -> tuple[str, Formula, Formula] | None:
     return "cobuchi", nnf(Not(phi), False), nnf(Not(excuse[0].args[0]), False)
 
 
+def _released(c: Formula) -> tuple[str, Formula, Formula] | None:
+    """``p R psi`` (``p`` propositional, ``psi`` co-safe: ``psi`` at every letter up to the
+    first where ``p`` holds): ``("buchi", psi, p)``; its dual ``p U phi`` (``phi`` safe;
+    ``a U (b & G c)``): ``("cobuchi", !phi, !p)`` in negation normal form; else ``None``."""
+    if c.op == "R" and c.args[0].is_propositional() and c.args[1].is_cosafe():
+        return "buchi", c.args[1], c.args[0]
+    if c.op == "U" and c.args[0].is_propositional() and c.args[1].is_safety():
+        return "cobuchi", nnf(Not(c.args[1]), False), nnf(Not(c.args[0]), False)
+    return None
+
+
 def _omega_supported(c: Formula) -> bool:
     """Whether ``c`` is a component the builtin backend translates over infinite words."""
     if c.is_cosafe() or c.is_safety():
@@ -922,7 +953,7 @@ def _omega_supported(c: Formula) -> bool:
         c = c.args[0]
     return ((c.op == "G" and c.args[0].is_cosafe())
             or (c.op == "F" and c.args[0].is_safety()) or _triggered(c) is not None
-            or _excused(c) is not None)
+            or _excused(c) is not None or _released(c) is not None)
 
 
 # ---------------------------------------------------------------------- structure
@@ -1213,6 +1244,9 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
             elif (exc := _excused(inner)) is not None:
                 kind[k] = exc[0]
                 bps[k] = _Breakpoint(prog, exc[1], delay, excuse=exc[2])
+            elif (rel := _released(inner)) is not None:
+                kind[k] = rel[0]
+                bps[k] = _Breakpoint(prog, rel[1], delay, stop=rel[2])
             else:
                 raise _unsupported(f, c)
     n_masks = 1 << len(order)

@@ -34,17 +34,21 @@ TRIGGERED = ["G(a -> G(b -> F c))", "G(a -> G(b -> (c & X F a)))", "F(a & F G b)
 #: dual F(phi & F p)
 EXCUSED = ["G((a & !b & F b) -> (!c U b))", "G(F a | G b)", "G(a -> (F b | G c))",
            "F(a & !b & G(c | X a) & F b)", "G((a & F b) -> (!c U (b | (!c & a & X(!c U b)))))"]
+#: p R psi (psi co-safe) and its dual p U phi (phi safe), p propositional
+RELEASED = ["a U (b & G c)", "!a U G !(b & c)", "a R F b", "a R (b | F c)",
+            "F a -> (!a U (a & (!b W (b W G !b))))", "X(a U G b) & G F c"]
 
 #: Spot's pattern families (spot.gen) that the builtin backend translates, with the
 #: patterns (1-based) it refuses (parts that are neither co-safe, safe, G of co-safe nor
-#: F of safe, G(p | G co-safe), G(co-safe | G p), or their duals, even after lifting,
+#: F of safe, G(p | G co-safe), G(co-safe | G p), p R co-safe, or their duals, even after
+#: lifting,
 #: e.g. F a U G b);
 #: LTL_LILY_PATTERNS 21, a co-safe | safe formula over 8 atoms that takes ~30 s, is left
 #: out
 REFUSED = {
-    "LTL_DAC_PATTERNS": {13, 15, 30, 33, 37, 38, 39, 40, 41, 42, 43, 44, 45, 50, 55},
-    "LTL_EH_PATTERNS": {1, 12},
-    "LTL_HKRSS_PATTERNS": {39, 48},
+    "LTL_DAC_PATTERNS": {15, 30, 33, 37, 38, 39, 40, 41, 42, 43, 44, 45, 50, 55},
+    "LTL_EH_PATTERNS": {12},
+    "LTL_HKRSS_PATTERNS": {39},
     "LTL_P_PATTERNS": {7},
     "LTL_SB_PATTERNS": {5, 6, 20},
     "LTL_SEJK_PATTERNS": set(),
@@ -62,7 +66,8 @@ def spot():
     return pytest.importorskip("spot")
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
+                                  + RELEASED)
 def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
     aut = translate(spec, backend="builtin")
     assert aut.acceptance == "parity" and aut.backend == "builtin"
@@ -139,7 +144,8 @@ def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
     return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
+                                  + RELEASED)
 def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
     rng = np.random.default_rng(sum(map(ord, spec)))
     ours = translate(spec, backend="builtin")
