@@ -36,10 +36,11 @@ and Kabanza, LTLf as De Giacomo and Vardi):
    and Klaedtke (2007) (as in Spot's ``minimize_wdba``), so that the result is the minimal
    weak deterministic Büchi automaton.
 6. **Recurrence and persistence** (infinite words): components ``G psi`` (``psi``
-   co-safe), ``G(p | G psi)``, ``G(psi | G p)`` (``p`` propositional) are deterministic
-   Büchi components by a breakpoint construction (:class:`_Breakpoint`), their duals
-   ``F phi`` (``phi`` safe), ``F(p & F phi)``, ``F(phi & F p)`` the complements (co-Büchi);
-   formulas with other components are first lifted (:func:`_lift`). The Emerson-Lei
+   co-safe), ``G(p | G psi)``, ``G(psi | G p)``, ``p R psi`` (``p`` propositional) are
+   deterministic Büchi components by a breakpoint construction (:class:`_Breakpoint`),
+   their duals ``F phi`` (``phi`` safe), ``F(p & F phi)``, ``F(phi & F p)``, ``p U phi``
+   the complements (co-Büchi); formulas with other components are first lifted
+   (:func:`_lift`). The Emerson-Lei
    acceptance over their marks, fixed in each strongly connected component of the
    product, becomes parity min even (a counter for one generalised Rabin pair, else a
    latest-appearance record) and the result is Moore-minimised: :func:`_omega_automaton`.
@@ -61,8 +62,8 @@ __all__ = ["translate_builtin", "nnf", "FRAGMENT", "MAX_CLAUSES"]
 FRAGMENT = ("over infinite words: positive Boolean combinations (after negation normal "
             "form, with X pushed through & and |) of syntactically co-safe formulas "
             "(X, F, U, M), syntactically safe formulas (X, G, R, W), G of a co-safe "
-            "formula, F of a safe one, G(p | G co-safe) and G(co-safe | G p) with p "
-            "propositional and their duals, also after lifting G F / F G parts to the "
+            "formula, F of a safe one, G(p | G co-safe), G(co-safe | G p) and p R co-safe "
+            "with p propositional and their duals, also after lifting G F / F G parts to the "
             "Boolean structure, e.g. 'F(a & F b) & G !c', 'G F a & G(b -> F c) | F G !d'; "
             "over finite traces (semantics='finite'): every LTLf formula")
 
