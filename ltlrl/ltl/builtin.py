@@ -844,7 +844,8 @@ def _lift(f: Formula, memo: dict, pi: dict) -> Formula:
     ``|`` and ``G`` over ``&``; for a prefix-independent ``r``: ``X r = F r = G r = r``,
     ``F(a & r) = F a & r``, ``G(a | r) = G a | r``; ``F G(a | F b) = F G a | G F b``,
     ``G F(a & G b) = G F a & F G b``, ``F G(a & b) = F G a & F G b``, ``G F(a | b) = G F a |
-    G F b``, ``F F a = F a``, ``G G a = G a``."""
+    G F b``, ``F F a = F a``, ``G G a = G a``, ``(G a) U b = b | (G a & F b)``, ``(G a) W b
+    = b | G a`` and their duals."""
     hit = memo.get(f)
     if hit is not None:
         return hit
@@ -890,6 +891,16 @@ def _lift(f: Formula, memo: dict, pi: dict) -> Formula:
             out = again(Formula(op, (a.args[0],)))
         else:
             out = Formula(op, (a,))
+    elif op in ("U", "W") and args[0].op == "G":
+        # (G a) U b = b | (G a & F b); (G a) W b = b | G a
+        b = args[1]
+        out = _mk("|", [b, _mk("&", [args[0], again(Formula("F", (b,)))])
+                        if op == "U" else args[0]])
+    elif op in ("R", "M") and args[0].op == "F":
+        # (F a) R b = b & (F a | G b); (F a) M b = b & F a
+        b = args[1]
+        out = _mk("&", [b, _mk("|", [args[0], again(Formula("G", (b,)))])
+                        if op == "R" else args[0]])
     elif args:
         out = Formula(op, tuple(args))
     else:

@@ -25,7 +25,7 @@ PARITY = ["F G a", "F G a | G F b", "F G !a & G F b", "G F a -> G F b", "F G a &
           "X F G a | (a U b)", "G F a <-> G F b"]
 #: in the fragment only after lifting recurrence / persistence to the Boolean structure
 LIFTED = ["F(a & G F b)", "G(a | F G b)", "G F(F a | G b)", "F G(G a | F !b)", "X G F(a & X b)",
-          "F(a <-> X G b)", "G(a -> F G b)"]
+          "F(a <-> X G b)", "G(a -> F G b)", "(G a) U b", "(F a) R b", "(G(a | F b)) U c"]
 #: G(p | G psi) with p propositional and psi co-safe, and its dual F(p & F phi), phi safe
 TRIGGERED = ["G(a -> G(b -> F c))", "G(a -> G(b -> (c & X F a)))", "F(a & F G b)",
              "X G(a -> G F b)", "G(a | b | G(c -> F a)) & F G b", "X X G(a | G F b)",
@@ -50,7 +50,7 @@ REFUSED = {
     "LTL_EH_PATTERNS": {12},
     "LTL_HKRSS_PATTERNS": {39},
     "LTL_P_PATTERNS": {7},
-    "LTL_SB_PATTERNS": {5, 6, 20},
+    "LTL_SB_PATTERNS": {5, 20},
     "LTL_SEJK_PATTERNS": set(),
     "LTL_LILY_PATTERNS": {18},
 }
@@ -70,7 +70,9 @@ def spot():
                                   + RELEASED)
 def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
     aut = translate(spec, backend="builtin")
-    assert aut.acceptance == "parity" and aut.backend == "builtin"
+    # (G a) U b lifts to b | (G a & F b): co-safe and safe parts only, a weak Büchi automaton
+    assert aut.acceptance == ("buchi" if spec in ("(G a) U b", "(F a) R b") else "parity")
+    assert aut.backend == "builtin"
     assert spot_equivalent(aut, spot.formula(spec)), spec
     sp = spot.automaton(aut.to_hoa())
     assert sp.is_deterministic() and spot.is_complete(sp)
@@ -191,7 +193,7 @@ def test_patrolling_task_by_hand():
 
 
 def test_still_refused_outside_the_fragment():
-    for spec in ["(G a) U b", "G((a & !b) -> ((b -> (!a U c)) W a))", "F a U G b",
+    for spec in ["(a U F G b) U c", "G((a & !b) -> ((b -> (!a U c)) W a))", "F a U G b",
                  "a U (b R F G c)"]:
         with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
             translate(spec, backend="builtin")

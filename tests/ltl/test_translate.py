@@ -198,8 +198,8 @@ def test_builtin_residuals_are_the_languages_of_their_states(spot):
 
 
 def test_builtin_refuses_outside_fragment_and_names_it():
-    for spec in ["(G a) U b", "a U (b R F G c)", "G((a & !b) -> ((b -> (!a U c)) W a))",
-                 "F a U G b"]:
+    for spec in ["(a U F G b) U c", "a U (b R F G c)",
+                 "G((a & !b) -> ((b -> (!a U c)) W a))", "F a U G b"]:
         with pytest.raises(UnsupportedFormulaError) as info:
             translate(spec, backend="builtin")
         msg = str(info.value)
