@@ -197,3 +197,20 @@ def test_still_refused_outside_the_fragment():
                  "a U (b R F G c)"]:
         with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
             translate(spec, backend="builtin")
+
+
+def test_random_formulas_equivalent_or_refused(spot):
+    """Seeded random LTL (spot.randltl, 3 atoms, all operators): whatever the builtin
+    backend translates is language-equivalent to Spot (at this seed 249 of 400 are
+    translated; the rest refused)."""
+    done = 0
+    for i, sf in enumerate(spot.randltl(["a", "b", "c"], seed=5, tree_size=(5, 22))):
+        if i == 400:
+            break
+        try:
+            aut = translate(str(sf), backend="builtin")
+        except UnsupportedFormulaError:
+            continue
+        assert spot_equivalent(aut, sf), str(sf)
+        done += 1
+    assert done >= 200
