@@ -12,7 +12,6 @@ import statistics
 import sys
 import time
 
-import spot
 import spot.gen as sg
 
 from ltlrl.ltl import UnsupportedFormulaError, translate

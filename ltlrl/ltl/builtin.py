@@ -23,10 +23,11 @@ and Kabanza, LTLf as De Giacomo and Vardi):
    only (the trace may end now); the state accepts when the Boolean structure of step 2
    evaluates true. Every LTLf formula is handled (progression is complete there).
    Infinite words: components that are syntactically co-safe or syntactically safe
-   here (recurrence and persistence components: step 6). A co-safe component is *satisfied* when its residual is ``true`` (a
-   satisfied co-safe formula reaches ``true`` after finitely many letters); a safety
-   component is *alive* while its residual is not ``false`` (a violated syntactic safety
-   formula reaches ``false`` after finitely many letters). Along a run these statuses
+   here (recurrence and persistence components: step 6). A co-safe component is
+   *satisfied* when its residual is ``true`` (a satisfied co-safe formula reaches
+   ``true`` after finitely many letters); a safety component is *alive* while its
+   residual is not ``false`` (a violated syntactic safety formula reaches ``false`` after
+   finitely many letters). Along a run these statuses
    change at most once, so the Boolean structure over them is eventually constant and
    equals the truth of the formula on the word: Büchi acceptance with the states where
    it is true is exact, and the automaton is weak.
@@ -825,9 +826,8 @@ def _prefix_independent(f: Formula, memo: dict) -> bool:
     hit = memo.get(f)
     if hit is None:
         op = f.op
-        if op in ("true", "false"):
-            hit = True
-        elif (op == "G" and f.args[0].op == "F") or (op == "F" and f.args[0].op == "G"):
+        if (op in ("true", "false") or (op == "G" and f.args[0].op == "F")
+                or (op == "F" and f.args[0].op == "G")):
             hit = True
         elif op in ("X", "F", "G", "&", "|"):
             hit = all(_prefix_independent(a, memo) for a in f.args)
