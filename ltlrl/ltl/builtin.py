@@ -22,11 +22,12 @@ and Kabanza, LTLf as De Giacomo and Vardi):
    Finite traces: a component accepts when its residual has a clause of weak obligations
    only (the trace may end now); the state accepts when the Boolean structure of step 2
    evaluates true. Every LTLf formula is handled (progression is complete there).
-   Infinite words: only components that are syntactically co-safe or syntactically safe
-   are accepted. A co-safe component is *satisfied* when its residual is ``true`` (a
-   satisfied co-safe formula reaches ``true`` after finitely many letters); a safety
-   component is *alive* while its residual is not ``false`` (a violated syntactic safety
-   formula reaches ``false`` after finitely many letters). Along a run these statuses
+   Infinite words: components that are syntactically co-safe or syntactically safe
+   here (recurrence and persistence components: step 6). A co-safe component is
+   *satisfied* when its residual is ``true`` (a satisfied co-safe formula reaches
+   ``true`` after finitely many letters); a safety component is *alive* while its
+   residual is not ``false`` (a violated syntactic safety formula reaches ``false`` after
+   finitely many letters). Along a run these statuses
    change at most once, so the Boolean structure over them is eventually constant and
    equals the truth of the formula on the word: Büchi acceptance with the states where
    it is true is exact, and the automaton is weak.
@@ -35,6 +36,15 @@ and Kabanza, LTLf as De Giacomo and Vardi):
    acceptance of transient states is first normalised by the colouring of Dax, Eisinger
    and Klaedtke (2007) (as in Spot's ``minimize_wdba``), so that the result is the minimal
    weak deterministic Büchi automaton.
+6. **Recurrence and persistence** (infinite words): components ``G psi`` (``psi``
+   co-safe), ``G(p | G psi)``, ``G(psi | G p)``, ``p R psi`` (``p`` propositional) are
+   deterministic Büchi components by a breakpoint construction (:class:`_Breakpoint`),
+   their duals ``F phi`` (``phi`` safe), ``F(p & F phi)``, ``F(phi & F p)``, ``p U phi``
+   the complements (co-Büchi); formulas with other components are first lifted
+   (:func:`_lift`). The Emerson-Lei
+   acceptance over their marks, fixed in each strongly connected component of the
+   product, becomes parity min even (a counter for one generalised Rabin pair, else a
+   latest-appearance record) and the result is Moore-minimised: :func:`_omega_automaton`.
 """
 
 from __future__ import annotations
@@ -53,9 +63,10 @@ __all__ = ["translate_builtin", "nnf", "FRAGMENT", "MAX_CLAUSES"]
 FRAGMENT = ("over infinite words: positive Boolean combinations (after negation normal "
             "form, with X pushed through & and |) of syntactically co-safe formulas "
             "(X, F, U, M), syntactically safe formulas (X, G, R, W), G of a co-safe "
-            "formula and F of a safe one, e.g. 'F(a & F b) & G !c', "
-            "'G F a & G(b -> F c) | F G !d'; over finite traces (semantics='finite'): every "
-            "LTLf formula")
+            "formula, F of a safe one, G(p | G co-safe), G(co-safe | G p) and p R co-safe "
+            "with p propositional and their duals, also after lifting G F / F G parts to the "
+            "Boolean structure, e.g. 'F(a & F b) & G !c', 'G F a & G(b -> F c) | F G !d'; "
+            "over finite traces (semantics='finite'): every LTLf formula")
 
 
 # ---------------------------------------------------------------------- NNF
@@ -437,7 +448,9 @@ class _Breakpoint:
     the instances of ``psi`` (one started at each position) of the batch being checked,
     ``n`` that of the instances started since the batch began. Reading a letter progresses
     both and adds the new instance of ``psi`` to ``n``; when ``o`` becomes ``true`` the
-    batch is done: the state is *marked* (``flag``) and ``n`` becomes the batch. When either
+    batch is done: the state is *marked* (``flag``) and ``n`` becomes the batch (an empty
+    batch, ``o`` already ``true``, is replaced without a mark unless the new one is done
+    too: between two marks every instance started before the first is fulfilled). When either
     becomes ``false`` an instance of ``psi`` is violated and ``G psi`` is false for ever
     (the state is the component's ``dead`` sink). ``G psi`` holds iff every instance is
     satisfied after finitely many letters (co-safety), iff every batch finishes, iff marked
@@ -447,22 +460,52 @@ class _Breakpoint:
     which the sinks (``true``/``false``) keep.
     """
 
-    def __init__(self, prog: _Progression, psi: Formula, delay: int = 0) -> None:
+    def __init__(self, prog: _Progression, psi: Formula, delay: int = 0,
+                 hold: Formula | None = None, excuse: Formula | None = None,
+                 stop: Formula | None = None) -> None:
         self.prog = prog
         self.psi = psi
         self.delay = delay  # X^delay G psi: no instance of psi for the first letters
+        # G(hold | G psi), hold propositional: wait (wait == -1, a marked state: waiting
+        # for ever satisfies it) while hold is true, then G psi from the first letter
+        # where it is false (G(hold | G psi) = hold W G psi, and G psi at some position
+        # before that letter implies G psi from it on)
+        self.hold = hold
+        # G(psi | G s), s propositional (= G(F !s -> psi)): the instances of psi started
+        # since the last letter where s failed wait in q and join the batch n at the next
+        # such letter (if s never fails again they are excused)
+        self.excuse = excuse
+        self.with_q: dict[tuple[int, int], int] = {}
+        # stop R psi, stop propositional: no new instance after the first letter where
+        # stop holds (wait == -2 from then on)
+        self.stop = stop
         self.psi_bit = prog.obligation(psi, True)
-        self.states: list[tuple[int, int, bool, int]] = []
-        self.index: dict[tuple[int, int, bool, int], int] = {}
+        self.states: list[tuple[int, int, bool, int, int]] = []  # (o, n, flag, wait, q)
+        self.index: dict[tuple[int, int, bool, int, int], int] = {}
         self.cache: dict[int, np.ndarray] = {}
         self.with_psi: dict[int, int] = {}
 
     def start(self, true_id: int, false_id: int, dead: int) -> None:
         self.true_id, self.false_id, self.dead = true_id, false_id, dead
-        self.initial = self.state_id(true_id, true_id, False, self.delay)
+        wait = self._after(self.delay + 1)
+        self.initial = self.state_id(true_id, true_id, wait < 0, wait)
 
-    def state_id(self, o: int, n: int, flag: bool, wait: int = 0) -> int:
-        key = (o, n, flag, wait)
+    def _after(self, wait: int) -> int:
+        """The wait counter after one more letter: ``-1`` (waiting for ``hold`` to fail)
+        once the ``X``s are read, if there is a ``hold``."""
+        wait -= 1
+        return -1 if wait == 0 and self.hold is not None else wait
+
+    def _with_psi(self, r: int) -> int:
+        """Residual id of ``r & psi`` (``psi`` from the next letter on)."""
+        hit = self.with_psi.get(r)
+        if hit is None:
+            hit = self.with_psi[r] = self.prog.residual_id(
+                _and(self.prog.res[r], frozenset((self.psi_bit,))))
+        return hit
+
+    def state_id(self, o: int, n: int, flag: bool, wait: int = 0, q: int | None = None) -> int:
+        key = (o, n, flag, wait, self.true_id if q is None else q)
         i = self.index.get(key)
         if i is None:
             i = -1 - len(self.states)
@@ -479,40 +522,89 @@ class _Breakpoint:
         if hit is not None:
             return hit
         prog = self.prog
-        o, n, _, wait = self.states[-1 - sid]
-        if wait:
-            out = np.full(len(gather(())), self.state_id(o, n, False, wait - 1),
-                          dtype=np.int64)
+        o, n, _, wait, _ = self.states[-1 - sid]
+        if wait > 0:
+            nxt = self._after(wait)
+            out = np.full(len(gather(())), self.state_id(o, n, nxt < 0, nxt), dtype=np.int64)
             self.cache[sid] = out
             return out
-        npsi = self.with_psi.get(n)
-        if npsi is None:
-            npsi = self.with_psi[n] = prog.residual_id(
-                _and(prog.res[n], frozenset((self.psi_bit,))))
-        po, to = prog.table(o)
-        pn, tn = prog.table(npsi)
-        pairs, inverse = np.unique(np.stack([to[gather(po)], tn[gather(pn)]], axis=1),
-                                   axis=0, return_inverse=True)
-        ids = np.empty(len(pairs), dtype=np.int64)
+        if wait == -1:
+            masks = np.arange(len(gather(())), dtype=np.int64)
+            holds = self.hold.evaluate_masks(prog.order, masks)
+            fresh = self.successors(self.state_id(o, n, False, 0), gather)
+            out = np.where(holds, sid, fresh)
+            self.cache[sid] = out
+            return out
         T, F = self.true_id, self.false_id
-        for j, (a, b) in enumerate(pairs.tolist()):
+        q = self.states[-1 - sid][4]
+        npsi = self._with_psi(n)
+        po, to = prog.table(o)
+        o_next = to[gather(po)]
+        w_next = None
+        if wait == -2:  # stopped: no new instances
+            pn, tn = prog.table(n)
+            n_next = tn[gather(pn)]
+            q_next = np.full_like(n_next, T)
+            w_next = np.full_like(n_next, -2)
+        elif self.excuse is None:
+            pn, tn = prog.table(npsi)
+            n_next = tn[gather(pn)]
+            q_next = np.full_like(n_next, T)
+            if self.stop is not None:
+                w_next = np.where(self.stop.evaluate_masks(
+                    prog.order, np.arange(len(gather(())), dtype=np.int64)), -2, 0)
+        else:
+            qpsi = self._with_psi(q)
+            nq = self.with_q.get((n, qpsi))
+            if nq is None:
+                nq = self.with_q[(n, qpsi)] = prog.residual_id(
+                    _and(prog.res[n], prog.res[qpsi]))
+            fails = ~self.excuse.evaluate_masks(
+                prog.order, np.arange(len(gather(())), dtype=np.int64))
+            pn, tn = prog.table(n)
+            pnq, tnq = prog.table(nq)
+            pq, tq = prog.table(qpsi)
+            n_next = np.where(fails, tnq[gather(pnq)], tn[gather(pn)])
+            q_next = np.where(fails, T, tq[gather(pq)])
+        if w_next is None:
+            w_next = np.zeros_like(n_next)
+        triples, inverse = np.unique(np.stack([o_next, n_next, q_next, w_next], axis=1),
+                                     axis=0, return_inverse=True)
+        ids = np.empty(len(triples), dtype=np.int64)
+        for j, (a, b, c, w) in enumerate(triples.tolist()):
             if a == F or b == F:
                 ids[j] = self.dead
             elif a == T:
-                ids[j] = self.state_id(b, T, True)
+                # an empty batch (o true before) is not an event: mark only if the batch
+                # it is replaced by is already done too
+                ids[j] = self.state_id(b, T, o != T or b == T, w, c)
             else:
-                ids[j] = self.state_id(a, b, False)
+                ids[j] = self.state_id(a, b, False, w, c)
         out = ids[inverse.reshape(-1)]
         self.cache[sid] = out
         return out
 
     def formula(self, sid: int) -> Formula:
         """The language of state ``sid`` as a formula (from the next letter on):
-        ``X^wait (o & n & G psi)``."""
-        o, n, _, wait = self.states[-1 - sid]
-        out = _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
-                        Formula("G", (self.psi,))])
-        for _ in range(wait):
+        ``o & n & G psi``, or before the start ``X^wait G psi`` / ``X^wait G(hold | G
+        psi)``."""
+        o, n, _, wait, q = self.states[-1 - sid]
+        g_psi = Formula("G", (self.psi,))
+        if self.excuse is not None:
+            g_s = Formula("G", (self.excuse,))
+            g_psi = Formula("G", (_mk("|", [self.psi, g_s]),))
+            if wait == 0:
+                return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
+                                 _mk("|", [self.prog.formula_of(q), g_s]), g_psi])
+        if wait == -2:
+            return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n)])
+        if wait == 0 and self.stop is not None:
+            return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n),
+                             Formula("R", (self.stop, self.psi))])
+        if wait == 0:
+            return _mk("&", [self.prog.formula_of(o), self.prog.formula_of(n), g_psi])
+        out = g_psi if self.hold is None else Formula("G", (_mk("|", [self.hold, g_psi]),))
+        for _ in range(max(wait, 0)):
             out = Formula("X", (out,))
         return out
 
@@ -725,6 +817,155 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
     return Automaton._from_backend(initial=0, atoms=order, acceptance="parity",
                                    node_attrs=node_attrs, table=final_table,
                                    edge_factory=edge_factory, formula=f, backend="builtin")
+
+
+# ---------------------------------------------------------------------- lifting
+def _prefix_independent(f: Formula, memo: dict) -> bool:
+    """Syntactically prefix-independent (``w |= f`` iff ``u w |= f`` for every finite
+    ``u``): ``G F a``, ``F G a``, constants, and ``X``, ``F``, ``G``, ``&``, ``|`` of such."""
+    hit = memo.get(f)
+    if hit is None:
+        op = f.op
+        if (op in ("true", "false") or (op == "G" and f.args[0].op == "F")
+                or (op == "F" and f.args[0].op == "G")):
+            hit = True
+        elif op in ("X", "F", "G", "&", "|"):
+            hit = all(_prefix_independent(a, memo) for a in f.args)
+        else:
+            hit = False
+        memo[f] = hit
+    return hit
+
+
+def _lift(f: Formula, memo: dict, pi: dict) -> Formula:
+    """An equivalent formula (infinite words, negation normal form) with recurrence and
+    persistence pulled up to the Boolean structure, so that more formulas split into
+    components of the builtin fragment. Rules (each a language equivalence): ``F`` over
+    ``|`` and ``G`` over ``&``; for a prefix-independent ``r``: ``X r = F r = G r = r``,
+    ``F(a & r) = F a & r``, ``G(a | r) = G a | r``; ``F G(a | F b) = F G a | G F b``,
+    ``G F(a & G b) = G F a & F G b``, ``F G(a & b) = F G a & F G b``, ``G F(a | b) = G F a |
+    G F b``, ``F F a = F a``, ``G G a = G a``, ``(G a) U b = b | (G a & F b)``, ``(G a) W b
+    = b | G a`` and their duals."""
+    hit = memo.get(f)
+    if hit is not None:
+        return hit
+    op = f.op
+    args = [_lift(a, memo, pi) for a in f.args]
+
+    def again(g: Formula) -> Formula:
+        return _lift(g, memo, pi)
+
+    if op in ("&", "|"):
+        out = _mk(op, args)
+    elif op == "X":
+        out = args[0] if _prefix_independent(args[0], pi) else Formula("X", (args[0],))
+    elif op in ("F", "G"):
+        a = args[0]
+        spread, keep = ("|", "&") if op == "F" else ("&", "|")
+        dual = "G" if op == "F" else "F"
+        if _prefix_independent(a, pi) or a.op == op:
+            out = a
+        elif a.op == spread:
+            out = _mk(spread, [again(Formula(op, (x,))) for x in a.args])
+        elif a.op == keep and any(_prefix_independent(x, pi) for x in a.args):
+            ind = [x for x in a.args if _prefix_independent(x, pi)]
+            rest = [x for x in a.args if not _prefix_independent(x, pi)]
+            out = _mk(keep, [again(Formula(op, (_mk(keep, rest),)))] + ind)
+        elif a.op == dual and a.args[0].op == op:  # F G F b = G F b
+            out = a
+        elif a.op == dual and a.args[0].op == keep:
+            # F G(a | F b) = F G a | G F b; G F(a & G b) = G F a & F G b
+            inner = a.args[0].args
+            moved = [x for x in inner if x.op == op]
+            rest = [x for x in inner if x.op != op]
+            if moved and rest:
+                out = _mk(keep, [again(Formula(op, (Formula(dual, (_mk(keep, rest),)),)))]
+                          + [again(Formula(dual, (x,))) for x in moved])
+            else:
+                out = Formula(op, (a,))
+        elif a.op == dual and a.args[0].op == spread:
+            # F G(a & b) = F G a & F G b; G F(a | b) = G F a | G F b
+            out = _mk(spread, [again(Formula(op, (Formula(dual, (x,)),)))
+                               for x in a.args[0].args])
+        elif a.op == dual and a.args[0].op == dual:  # F G G a = F G a
+            out = again(Formula(op, (a.args[0],)))
+        else:
+            out = Formula(op, (a,))
+    elif op in ("U", "W") and args[0].op == "G":
+        # (G a) U b = b | (G a & F b); (G a) W b = b | G a
+        b = args[1]
+        out = _mk("|", [b, _mk("&", [args[0], again(Formula("F", (b,)))])
+                        if op == "U" else args[0]])
+    elif op in ("R", "M") and args[0].op == "F":
+        # (F a) R b = b & (F a | G b); (F a) M b = b & F a
+        b = args[1]
+        out = _mk("&", [b, _mk("|", [args[0], again(Formula("G", (b,)))])
+                        if op == "R" else args[0]])
+    elif args:
+        out = Formula(op, tuple(args))
+    else:
+        out = f
+    memo[f] = out
+    return out
+
+
+def _triggered(c: Formula) -> tuple[str, Formula, Formula] | None:
+    """``G(p | G psi)`` (``p`` propositional, ``psi`` co-safe; ``G(a -> G(b -> F c))``):
+    ``("buchi", p, psi)``; its dual ``F(p & F phi)`` (``phi`` safe): ``("cobuchi", !p,
+    !phi)`` in negation normal form; else ``None``."""
+    if c.op not in ("G", "F") or c.args[0].op != ("|" if c.op == "G" else "&"):
+        return None
+    parts = c.args[0].args
+    inner = [x for x in parts if x.op == c.op
+             and (x.args[0].is_cosafe() if c.op == "G" else x.args[0].is_safety())]
+    props = [x for x in parts if x.is_propositional()]
+    if len(inner) != 1 or len(props) != len(parts) - 1:
+        return None
+    if c.op == "G":
+        return "buchi", _mk("|", props), inner[0].args[0]
+    return "cobuchi", nnf(Not(_mk("&", props)), False), nnf(Not(inner[0].args[0]), False)
+
+
+def _excused(c: Formula) -> tuple[str, Formula, Formula] | None:
+    """``G(psi | G s)`` (``psi`` co-safe, ``s`` propositional; ``G((a & F b) -> (!c U
+    b))``): ``("buchi", psi, s)``; its dual ``F(phi & F p)`` (``phi`` safe, ``p``
+    propositional): ``("cobuchi", !phi, !p)`` in negation normal form; else ``None``."""
+    if c.op not in ("G", "F") or c.args[0].op != ("|" if c.op == "G" else "&"):
+        return None
+    parts = c.args[0].args
+    excuse = [x for x in parts if x.op == c.op and x.args[0].is_propositional()]
+    rest = [x for x in parts if not (x.op == c.op and x.args[0].is_propositional())]
+    if len(excuse) != 1 or not rest:
+        return None
+    if c.op == "G":
+        psi = _mk("|", rest)
+        return ("buchi", psi, excuse[0].args[0]) if psi.is_cosafe() else None
+    phi = _mk("&", rest)
+    if not phi.is_safety():
+        return None
+    return "cobuchi", nnf(Not(phi), False), nnf(Not(excuse[0].args[0]), False)
+
+
+def _released(c: Formula) -> tuple[str, Formula, Formula] | None:
+    """``p R psi`` (``p`` propositional, ``psi`` co-safe: ``psi`` at every letter up to the
+    first where ``p`` holds): ``("buchi", psi, p)``; its dual ``p U phi`` (``phi`` safe;
+    ``a U (b & G c)``): ``("cobuchi", !phi, !p)`` in negation normal form; else ``None``."""
+    if c.op == "R" and c.args[0].is_propositional() and c.args[1].is_cosafe():
+        return "buchi", c.args[1], c.args[0]
+    if c.op == "U" and c.args[0].is_propositional() and c.args[1].is_safety():
+        return "cobuchi", nnf(Not(c.args[1]), False), nnf(Not(c.args[0]), False)
+    return None
+
+
+def _omega_supported(c: Formula) -> bool:
+    """Whether ``c`` is a component the builtin backend translates over infinite words."""
+    if c.is_cosafe() or c.is_safety():
+        return True
+    while c.op == "X":
+        c = c.args[0]
+    return ((c.op == "G" and c.args[0].is_cosafe())
+            or (c.op == "F" and c.args[0].is_safety()) or _triggered(c) is not None
+            or _excused(c) is not None or _released(c) is not None)
 
 
 # ---------------------------------------------------------------------- structure
@@ -946,8 +1187,8 @@ def _unsupported(f: Formula, sub: Formula) -> UnsupportedFormulaError:
     return UnsupportedFormulaError(
         f"Expected a formula of the builtin backend's fragment ({FRAGMENT}), got "
         f"{shorten(str(f))} over infinite words, whose part {_shown(sub)} is neither "
-        f"syntactically co-safe nor syntactically safe, nor G of a co-safe formula nor F of "
-        f"a safe one. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
+        f"syntactically co-safe nor syntactically safe, nor of the recurrence / persistence "
+        f"shapes. Use backend='spot' (pip install \"ltlrl[spot]\"), or "
         f"semantics='finite' if the task is episodic.")
 
 
@@ -981,6 +1222,12 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
     comps: dict[Formula, int] = {}
     structure = _decompose(g, comps)
     components = list(comps)
+    if not finite and not all(map(_omega_supported, components)):
+        lifted = _lift(g, {}, {})
+        comps2: dict[Formula, int] = {}
+        structure2 = _decompose(lifted, comps2)
+        if all(map(_omega_supported, comps2)):
+            g, comps, structure, components = lifted, comps2, structure2, list(comps2)
     cosafe = [c.is_cosafe() for c in components]
     prog = _Progression(order, finite)
     prog.sources = sources
@@ -996,12 +1243,22 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
             inner, delay = c, 0
             while inner.op == "X":  # X X G psi: the same, started `delay` letters later
                 inner, delay = inner.args[0], delay + 1
+            trig = _triggered(inner)
             if inner.op == "G" and inner.args[0].is_cosafe():
                 kind[k] = "buchi"
                 bps[k] = _Breakpoint(prog, inner.args[0], delay)
             elif inner.op == "F" and inner.args[0].is_safety():
                 kind[k] = "cobuchi"
                 bps[k] = _Breakpoint(prog, nnf(Not(inner.args[0]), False), delay)
+            elif trig is not None:
+                kind[k] = trig[0]
+                bps[k] = _Breakpoint(prog, trig[2], delay, trig[1])
+            elif (exc := _excused(inner)) is not None:
+                kind[k] = exc[0]
+                bps[k] = _Breakpoint(prog, exc[1], delay, excuse=exc[2])
+            elif (rel := _released(inner)) is not None:
+                kind[k] = rel[0]
+                bps[k] = _Breakpoint(prog, rel[1], delay, stop=rel[2])
             else:
                 raise _unsupported(f, c)
     n_masks = 1 << len(order)

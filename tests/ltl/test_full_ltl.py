@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from ltlrl.ltl import UnsupportedFormulaError, parse, translate
+from ltlrl.ltl import UnsupportedFormulaError, translate
 from ltlrl.product import LabelledMDP, compose, evaluate_policy, max_satisfaction
 from ltlrl.product.satisfaction import solve_product
 
@@ -23,25 +23,41 @@ BUCHI = ["G F a", "G(a -> F b)", "G F a & G F b", "G F a | G F b", "G F a & G F 
 PARITY = ["F G a", "F G a | G F b", "F G !a & G F b", "G F a -> G F b", "F G a & G F b",
           "(G F a -> G F b) & F G !b", "F G(a | X b)", "F(G a) & G(b -> F a)",
           "X F G a | (a U b)", "G F a <-> G F b"]
+#: in the fragment only after lifting recurrence / persistence to the Boolean structure
+LIFTED = ["F(a & G F b)", "G(a | F G b)", "G F(F a | G b)", "F G(G a | F !b)", "X G F(a & X b)",
+          "F(a <-> X G b)", "G(a -> F G b)", "(G a) U b", "(F a) R b", "(G(a | F b)) U c"]
+#: G(p | G psi) with p propositional and psi co-safe, and its dual F(p & F phi), phi safe
+TRIGGERED = ["G(a -> G(b -> F c))", "G(a -> G(b -> (c & X F a)))", "F(a & F G b)",
+             "X G(a -> G F b)", "G(a | b | G(c -> F a)) & F G b", "X X G(a | G F b)",
+             "F(!a & F(b W c))"]
+#: G(psi | G s), s propositional, psi co-safe (Dwyer's "after q until r" shapes), and its
+#: dual F(phi & F p)
+EXCUSED = ["G((a & !b & F b) -> (!c U b))", "G(F a | G b)", "G(a -> (F b | G c))",
+           "F(a & !b & G(c | X a) & F b)", "G((a & F b) -> (!c U (b | (!c & a & X(!c U b)))))"]
+#: p R psi (psi co-safe) and its dual p U phi (phi safe), p propositional
+RELEASED = ["a U (b & G c)", "!a U G !(b & c)", "a R F b", "a R (b | F c)",
+            "F a -> (!a U (a & (!b W (b W G !b))))", "X(a U G b) & G F c"]
 
 #: Spot's pattern families (spot.gen) that the builtin backend translates, with the
 #: patterns (1-based) it refuses (parts that are neither co-safe, safe, G of co-safe nor
-#: F of safe, e.g. G(a -> G F b) or (G F a) U b); LTL_LILY_PATTERNS 21, a co-safe |
-#: safe formula over 8 atoms that takes ~30 s, is left out
+#: F of safe, G(p | G co-safe), G(co-safe | G p), p R co-safe, or their duals, even after
+#: lifting,
+#: e.g. F a U G b);
+#: LTL_LILY_PATTERNS 21, a co-safe | safe formula over 8 atoms that takes ~30 s, is left
+#: out
 REFUSED = {
-    "LTL_DAC_PATTERNS": {4, 13, 14, 15, 19, 24, 28, 29, 30, 33, 34, 35, 37, 38, 39, 40, 41,
-                         42, 43, 44, 45, 48, 49, 50, 53, 54, 55},
-    "LTL_EH_PATTERNS": {1, 12},
-    "LTL_HKRSS_PATTERNS": {39, 48, 52, 53, 54},
-    "LTL_P_PATTERNS": {7, 13},
-    "LTL_SB_PATTERNS": {5, 6, 20, 21, 22, 23, 24},
-    "LTL_SEJK_PATTERNS": {1, 2, 3},
+    "LTL_DAC_PATTERNS": {15, 30, 33, 37, 38, 39, 40, 41, 42, 43, 44, 45, 50, 55},
+    "LTL_EH_PATTERNS": {12},
+    "LTL_HKRSS_PATTERNS": {39},
+    "LTL_P_PATTERNS": {7},
+    "LTL_SB_PATTERNS": {5, 20},
+    "LTL_SEJK_PATTERNS": set(),
     "LTL_LILY_PATTERNS": {18},
 }
 
-#: translated, but Spot's equivalence check of our 3402 states takes ~16 s (checked by
-#: hand: equivalent); LTL_LILY_PATTERNS 14, the same shape with two strong-fairness
-#: pairs instead of three, is checked
+#: translated, but Spot's equivalence check of our 730 states takes ~3.5 s (equivalent:
+#: benchmarks/bench_patterns.py checks it); LTL_LILY_PATTERNS 14, the same shape with two
+#: strong-fairness pairs instead of three, is checked here
 SLOW_CHECK = {("LTL_LILY_PATTERNS", 17)}
 
 
@@ -50,10 +66,13 @@ def spot():
     return pytest.importorskip("spot")
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
+                                  + RELEASED)
 def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
     aut = translate(spec, backend="builtin")
-    assert aut.acceptance == "parity" and aut.backend == "builtin"
+    # (G a) U b lifts to b | (G a & F b): co-safe and safe parts only, a weak Büchi automaton
+    assert aut.acceptance == ("buchi" if spec in ("(G a) U b", "(F a) R b") else "parity")
+    assert aut.backend == "builtin"
     assert spot_equivalent(aut, spot.formula(spec)), spec
     sp = spot.automaton(aut.to_hoa())
     assert sp.is_deterministic() and spot.is_complete(sp)
@@ -115,7 +134,7 @@ def test_dwyer_patterns_translate_within_a_second(spot):
 
 
 def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
-               atoms: str = "abo", p_label: float = 0.35) -> LabelledMDP:
+               atoms: str = "abco", p_label: float = 0.35) -> LabelledMDP:
     """A random MDP: every (s, a) has 1-3 successors with Dirichlet probabilities."""
     P = np.zeros((n_states, n_actions, n_states))
     for s in range(n_states):
@@ -127,7 +146,8 @@ def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
     return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
 
 
-@pytest.mark.parametrize("spec", BUCHI + PARITY)
+@pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
+                                  + RELEASED)
 def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
     rng = np.random.default_rng(sum(map(ord, spec)))
     ours = translate(spec, backend="builtin")
@@ -173,7 +193,24 @@ def test_patrolling_task_by_hand():
 
 
 def test_still_refused_outside_the_fragment():
-    for spec in ["(G a) U b", "G(a -> F G b)", "F(a & G F b)"]:
+    for spec in ["(a U F G b) U c", "G((a & !b) -> ((b -> (!a U c)) W a))", "F a U G b",
+                 "a U (b R F G c)"]:
         with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
             translate(spec, backend="builtin")
-    assert parse("G(a -> F G b)").atoms == {"a", "b"}
+
+
+def test_random_formulas_equivalent_or_refused(spot):
+    """Seeded random LTL (spot.randltl, 3 atoms, all operators): whatever the builtin
+    backend translates is language-equivalent to Spot (at this seed 249 of 400 are
+    translated; the rest refused)."""
+    done = 0
+    for i, sf in enumerate(spot.randltl(["a", "b", "c"], seed=5, tree_size=(5, 22))):
+        if i == 400:
+            break
+        try:
+            aut = translate(str(sf), backend="builtin")
+        except UnsupportedFormulaError:
+            continue
+        assert spot_equivalent(aut, sf), str(sf)
+        done += 1
+    assert done >= 200
