@@ -9,15 +9,18 @@ thesis Sec. 2.2 for value and policy iteration). The solver
 2. cuts the remaining *maybe* states into strongly connected components, levelled
    topologically, and solves them batch by batch (like Storm's topological solver), the
    values of later batches being final;
-3. in each batch runs *optimistic* policy iteration (Puterman Sec. 6.5): policy evaluation
-   is an exact sparse linear solve ``(I - P_sigma) x = b`` (sparse LU,
-   :func:`scipy.sparse.linalg.splu`, one step of iterative refinement at the end); the
-   improvement step first runs ``K`` Bellman sweeps ``y <- max(y, T y)`` from the exact
-   values (``K`` chosen so that the sweeps cost about one factorisation) and switches the
-   actions that are strictly better for ``y``. Plain policy iteration moves the "better
-   route" front by a few cells per factorisation on grid-like models (an open field with
-   scattered obstacles needed 25 steps per batch); the sweeps move it ``K`` cells, so the
-   number of factorisations (3-6 per batch) hardly depends on the layout.
+3. in each batch, after a few cheap rounds of monotone *modified* policy iteration
+   (approximate evaluations by sweeps from 0, Puterman Sec. 6.5) that choose the starting
+   policy, runs *optimistic* policy iteration: policy evaluation is an exact sparse linear
+   solve ``(I - P_sigma) x = b`` (sparse LU, :func:`scipy.sparse.linalg.splu`, one step of
+   iterative refinement at the end); the improvement step first runs ``K`` Bellman sweeps
+   ``y <- max(y, T y)`` from the exact values (``K`` chosen so that the sweeps cost about one
+   factorisation) and switches the actions that are strictly better for ``y``, near-ties
+   broken towards fewer expected steps. Plain policy iteration moves the "better route"
+   front by a few cells per factorisation on grid-like models (an open field with scattered
+   obstacles needed 25 steps per batch); the sweeps move it ``K`` cells. A sweep-chosen
+   policy is kept only if it is proper, well conditioned and raises the values everywhere;
+   otherwise the plain step is taken (and, after ``MAX_REJECTIONS``, only plain steps).
 
 Why this is sound and exact: the initial policy moves closer to the ``Pmax = 1`` states with
 positive probability from every maybe state (backward BFS witness), so it leaves the maybe
@@ -65,6 +68,12 @@ NOISE_LEVEL = 1e-11
 SWEEP_COST_RATIO = 4.0
 MIN_SWEEPS = 10
 MAX_SWEEPS = 1000
+#: Modified policy iteration before the first factorisation (``_warm_up``): at most
+#: ``MPI_ROUNDS`` rounds of ``max(MPI_SWEEPS, sqrt(batch size) / 2)`` evaluation sweeps; stop
+#: when at most ``MPI_STOP_FRACTION`` of the batch switches.
+MPI_ROUNDS = 50
+MPI_SWEEPS = 20
+MPI_STOP_FRACTION = 0.002
 #: A policy whose expected number of steps in a batch exceeds this is treated as numerically
 #: improper (its linear system as singular): a sweep-chosen policy like that is replaced by
 #: the plain policy-iteration step.
@@ -72,6 +81,8 @@ MAX_EXPECTED_STEPS = 1e9
 #: A sweep-chosen switch needs an improvement (for the swept values) of more than this: near-ties
 #: of values that the sweeps have not resolved can close near-cycles of huge expected time.
 SWEEP_SWITCH_TOLERANCE = 1e-12
+#: After this many rejected sweep-chosen policies a batch continues with plain steps only.
+MAX_REJECTIONS = 1
 
 
 @dataclass(frozen=True)
@@ -305,6 +316,38 @@ def _evaluate(B: _Batch, pol: np.ndarray):
     return np.clip(x, 0.0, 1.0), t, lu, system, b
 
 
+def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
+    """Cheap rounds before the first factorisation (monotone modified policy iteration).
+
+    Each round evaluates the current policy approximately by ``max(MPI_SWEEPS, sqrt(m) / 2)``
+    sweeps ``x <- max(x, P_sigma x + b)`` started from the previous ``x`` (first ``0``) and
+    switches actions that are strictly better for ``x``. Started from ``x = 0`` (so
+    ``x <= T_sigma x``), the sweeps increase ``x`` monotonically and ``x <= T_sigma' x`` holds
+    after every switch, so, exactly as for policy iteration, a closed class of a new policy
+    inside the batch would contradict a strict improvement: every policy stays proper. Only
+    the starting policy of the exact loop changes; the rounds stop when at most
+    ``MPI_STOP_FRACTION`` of the batch switches. On layouts with few route choices (the
+    scaled chapter-4 worlds) this alone gives an optimal policy."""
+    m = B.m
+    x = np.zeros(m)
+    sweeps = max(MPI_SWEEPS, int(np.sqrt(m) / 2))
+    pol = pol.copy()
+    for _ in range(MPI_ROUNDS):
+        rows = B._rows(pol)
+        M, b = B.Ti[rows], B.c[rows]
+        for _ in range(sweeps):
+            y = M @ x
+            y += b
+            np.maximum(y, x, out=x)
+        q = B.q(x)
+        best = q.argmax(axis=1)
+        better = q[B.idx, best] > q[B.idx, pol] + IMPROVEMENT_TOLERANCE
+        pol[better] = best[better]
+        if int(better.sum()) <= MPI_STOP_FRACTION * m:
+            break
+    return pol
+
+
 def _switch(q: np.ndarray, pol: np.ndarray, tq: np.ndarray, tol: float,
             allowed: np.ndarray | None = None) -> np.ndarray:
     """Policy improvement on Q-values ``q`` ``(m, A)``: a state switches iff its best action
@@ -339,9 +382,12 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     B = _Batch(graph, batch, values, local)
     m, idx = B.m, B.idx
     pol = policy[batch].copy()
+    if MPI_ROUNDS:
+        pol = _warm_up(B, pol)
     steps = factorisations = 0
     sweeps = None
     force_plain = was_plain = False
+    rejected = 0
     ev = _evaluate(B, pol)
     factorisations += 1
     if ev is None:  # cannot happen for the proper initial policy unless it is ill-conditioned
@@ -369,8 +415,7 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
                 np.maximum(y, B.bellman(y), out=y)
             # only where the sweeps raised the value or a plain step switches: a switch among
             # states the sweeps left alone is a near-tie
-            cand = _switch(B.q(y), pol, tq, SWEEP_SWITCH_TOLERANCE,
-                           allowed=(y > x + SWEEP_SWITCH_TOLERANCE) | (plain != pol))
+            cand = _switch(B.q(y), pol, tq, SWEEP_SWITCH_TOLERANCE)
             if cand is not pol and B.proper(cand):
                 ev = _evaluate(B, cand)
                 factorisations += 1
@@ -379,8 +424,12 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
                 if ev is not None:
                     pol = cand
                 else:
-                    # the sweeps mislead (near-ties they cannot resolve): plain steps from now
-                    sweeps = 0
+                    # the sweeps mislead: on near-ties (flat values) the greedy policy of the
+                    # swept values can be nearly closed, its tiny slack times a huge expected
+                    # time a real loss; after MAX_REJECTIONS of them, plain steps only
+                    rejected += 1
+                    if rejected >= MAX_REJECTIONS:
+                        sweeps = 0
         if ev is None:
             ev = _evaluate(B, plain)
             factorisations += 1

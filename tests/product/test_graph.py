@@ -227,12 +227,16 @@ def test_sweeps_between_evaluations_cut_factorisations_not_accuracy(monkeypatch)
     prod = compose(grid.to_mdp(), translate("F a & G !o", semantics="finite"))
     g = SparseGraph.from_transitions(prod.transitions, prod.n_actions)
     target = np.asarray(prod.accepting)
-    fast = max_reachability(g, target)
+    default = max_reachability(g, target)                 # warm-up rounds, then sweeps
+    monkeypatch.setattr(reach, "MPI_ROUNDS", 0)
+    fast = max_reachability(g, target)                    # sweeps only
     monkeypatch.setattr(reach, "MIN_SWEEPS", 0)
     monkeypatch.setattr(reach, "MAX_SWEEPS", 0)
-    plain = max_reachability(g, target)
+    plain = max_reachability(g, target)                   # plain policy iteration
     np.testing.assert_allclose(fast.values, plain.values, atol=1e-12)
+    np.testing.assert_allclose(default.values, plain.values, atol=1e-12)
     assert fast.factorisations * 2 <= plain.factorisations
+    assert default.factorisations <= fast.factorisations
     assert 0 < fast.error_bound < 1e-12
     vi = value_iteration(g.T, g.n_actions, target, n=20_000)
     np.testing.assert_allclose(fast.values, vi, atol=1e-9)
