@@ -67,13 +67,16 @@ NOISE_LEVEL = 1e-11
 #: (``_lu_flops``) -- clipped to ``[MIN_SWEEPS, MAX_SWEEPS]``.
 SWEEP_COST_RATIO = 4.0
 MIN_SWEEPS = 10
-MAX_SWEEPS = 1000
+MAX_SWEEPS = 400
 #: Modified policy iteration before the first factorisation (``_warm_up``): at most
 #: ``MPI_ROUNDS`` rounds of ``max(MPI_SWEEPS, sqrt(batch size) / 2)`` evaluation sweeps; stop
 #: when at most ``MPI_STOP_FRACTION`` of the batch switches.
 MPI_ROUNDS = 50
 MPI_SWEEPS = 20
 MPI_STOP_FRACTION = 0.002
+#: ... and at most this many sweeps in all (on a 240 000-state batch 50 rounds of 245 sweeps
+#: cost 15 factorisations).
+MPI_TOTAL_SWEEPS = 5000
 #: A policy whose expected number of steps in a batch exceeds this is treated as numerically
 #: improper (its linear system as singular): a sweep-chosen policy like that is replaced by
 #: the plain policy-iteration step.
@@ -331,8 +334,9 @@ def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
     m = B.m
     x = np.zeros(m)
     sweeps = max(MPI_SWEEPS, int(np.sqrt(m) / 2))
+    rounds = max(1, min(MPI_ROUNDS, MPI_TOTAL_SWEEPS // sweeps))
     pol = pol.copy()
-    for _ in range(MPI_ROUNDS):
+    for _ in range(rounds):
         rows = B._rows(pol)
         M, b = B.Ti[rows], B.c[rows]
         for _ in range(sweeps):
