@@ -101,8 +101,9 @@ def solver_stats(sat) -> dict:
     else:
         target, _ = winning_states(prod, graph)
     r = max_reachability(graph, target)
-    return {"factorisations": r.factorisations, "iterations": r.iterations,
-            "error_bound": r.error_bound}
+    # (getattr: older ltlrl versions, run for a before/after comparison, lack the counters)
+    return {"factorisations": getattr(r, "factorisations", -1), "iterations": r.iterations,
+            "error_bound": getattr(r, "error_bound", float("nan"))}
 
 
 def run_storm(mdp, formula):
