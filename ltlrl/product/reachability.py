@@ -19,8 +19,9 @@ thesis Sec. 2.2 for value and policy iteration). The solver
    broken towards fewer expected steps. Plain policy iteration moves the "better route"
    front by a few cells per factorisation on grid-like models (an open field with scattered
    obstacles needed 25 steps per batch); the sweeps move it ``K`` cells. A sweep-chosen
-   policy is kept only if it is proper, well conditioned and raises the values everywhere;
-   otherwise the plain step is taken (and, after ``MAX_REJECTIONS``, only plain steps).
+   policy is kept only if it is proper, well conditioned and raises the values everywhere
+   (one repair first: where it lowered values, the plain step's actions); otherwise the
+   plain step is taken (and, after ``MAX_REJECTIONS``, only plain steps).
 
 Why this is sound and exact: the initial policy moves closer to the ``Pmax = 1`` states with
 positive probability from every maybe state (backward BFS witness), so it leaves the maybe
@@ -84,6 +85,9 @@ MAX_EXPECTED_STEPS = 1e9
 #: A sweep-chosen switch needs an improvement (for the swept values) of more than this: near-ties
 #: of values that the sweeps have not resolved can close near-cycles of huge expected time.
 SWEEP_SWITCH_TOLERANCE = 1e-12
+#: A sweep-chosen policy that lowers some values is repaired once (the plain step's actions
+#: where it lowered them) before it is rejected.
+REPAIR_CANDIDATES = True
 #: After this many rejected sweep-chosen policies a batch continues with plain steps only.
 MAX_REJECTIONS = 1
 
@@ -419,10 +423,18 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
                 np.maximum(y, B.bellman(y), out=y)
             # only where the sweeps raised the value or a plain step switches: a switch among
             # states the sweeps left alone is a near-tie
-            cand = _switch(B.q(y), pol, tq, SWEEP_SWITCH_TOLERANCE)
+            qy = B.q(y)
+            cand = _switch(qy, pol, tq, SWEEP_SWITCH_TOLERANCE)
             if cand is not pol and B.proper(cand):
                 ev = _evaluate(B, cand)
                 factorisations += 1
+                if ev is not None and np.min(ev[0] - x) < -NOISE_LEVEL and REPAIR_CANDIDATES:
+                    # worse somewhere (a nearly closed region): keep the candidate where it
+                    # raised the values and take the plain step elsewhere, once
+                    worse = ev[0] < x - NOISE_LEVEL
+                    cand = np.where(worse, plain, cand)
+                    ev = _evaluate(B, cand) if B.proper(cand) else None
+                    factorisations += ev is not None
                 if ev is not None and np.min(ev[0] - x) < -NOISE_LEVEL:
                     ev = None  # not an improvement everywhere: keep policy iteration monotone
                 if ev is not None:
