@@ -262,6 +262,13 @@ class LabelledMDP:
         return read_prism(path, constants).mdp
 
     @classmethod
+    def from_jani(cls, path: Any, constants: Any = None) -> LabelledMDP:
+        """A JANI model file built by stormpy, as :meth:`from_prism`."""
+        from .io import read_jani
+
+        return read_jani(path, constants).mdp
+
+    @classmethod
     def from_dense(cls, P: np.ndarray | Sequence, labels: Sequence[Iterable[str]],
                    initial: int, *, state_names: Sequence[str] | None = None,
                    action_names: Sequence[str] | None = None,

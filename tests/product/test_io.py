@@ -141,3 +141,18 @@ def test_random_drn_models_with_random_choice_counts_match_storm(seed, tmp_path)
             continue
         ref = storm_sound_pmax(model, formula)
         assert max_satisfaction(im.mdp, formula).probability == pytest.approx(ref, abs=TOL)
+
+
+def test_dtmcs_and_jani_models():
+    """A DTMC (one choice per state) reads as a one-action MDP; JANI through stormpy too
+    (its die has no labels but ``init``/``deadlock``: the same 13 states as PRISM's)."""
+    from ltlrl.product.io import read_jani
+
+    die = read_prism(examples.prism_dtmc_die)
+    assert die.mdp.n_actions == 1 and die.mdp.n_states == 13
+    assert max_satisfaction(die.mdp, 'F ("done" & "six")').probability == pytest.approx(1 / 6)
+    jani = read_jani(examples.jani_dtmc_die)
+    assert jani.mdp.n_states == 13 and {"init", "deadlock"} <= jani.mdp.atoms
+    assert max_satisfaction(jani.mdp, 'F "deadlock"').probability == 0.0
+    assert read_model(examples.jani_dtmc_die).mdp.n_states == 13
+    assert LabelledMDP.from_jani(examples.jani_dtmc_die).n_states == 13
