@@ -38,7 +38,10 @@ is ``Pmax``, ``v >= Pmax``. Hence ``v = Pmax`` and the final policy is optimal; 
 "iterate until the change is small" (the sweeps only choose the next policy; the exact loop
 decides). :attr:`ReachabilityResult.error_bound` bounds the round-off of the final linear
 solves: ``max_s E[steps in the batch] * |b - (I - P_sigma) x|_inf`` plus the largest
-improvement left below the tolerance times the same expected time, over all batches.
+improvement left below the tolerance times the same expected time, over all batches. (One
+exception to exactness: should a plain step's system be numerically singular -- expected
+steps beyond ``MAX_EXPECTED_STEPS`` -- the loop stops at the last policy, and the improvement
+it leaves enters ``error_bound`` in the same way; not observed on the benchmark maps.)
 """
 
 from __future__ import annotations
