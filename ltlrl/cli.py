@@ -203,12 +203,15 @@ def _run_cluster(args: argparse.Namespace) -> int:
 def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     from ltlrl.experiments.sweep import parse_executor_spec
 
-    p = sub.add_parser("reproduce", help="reproduce the experiments of a thesis chapter "
-                                         "(figures and JSON in an output folder)")
-    p.add_argument("chapter", choices=["chapter3", "chapter4"])
+    p = sub.add_parser("reproduce", help="reproduce the experiments of a thesis chapter, or "
+                                         "the task-constrained clustering study (figures "
+                                         "and JSON in an output folder)")
+    p.add_argument("chapter", choices=["chapter3", "chapter4", "clustering"],
+                   help="chapter3, chapter4, or clustering (plain against task-constrained "
+                        "behaviour clustering, docs/task_clustering.md)")
     p.add_argument("--runs", type=int, default=None,
                    help="independent runs (default: the thesis's, 100 for chapter 3, 20 for "
-                        "chapter 4)")
+                        "chapter 4; 20 data sets per setting for clustering)")
     p.add_argument("--out", default=None,
                    help="output folder (default results/<chapter>)")
     p.add_argument("--seed", type=int, default=0,
@@ -233,6 +236,13 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
         result = reproduce_chapter3(out, seed=args.seed, executor=args.executor,
                                     progress=not args.quiet, **kw)
+        for line in summary_lines(result):
+            print(line)
+    elif args.chapter == "clustering":
+        from ltlrl.experiments.task_clustering import reproduce_task_clustering, summary_lines
+
+        result = reproduce_task_clustering(out, seed=args.seed, executor=args.executor,
+                                           progress=not args.quiet, **kw)
         for line in summary_lines(result):
             print(line)
     else:

@@ -201,7 +201,8 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                         vi_tol: float = 1e-6, seed: SeedLike = None,
                         progress: bool = True, proposal: str = "prior",
                         proposal_steps: int = 10, split_proposals: int = 4,
-                        warm_start: bool = True) -> ClusteringResult:
+                        warm_start: bool = True,
+                        split_iterations: int = 10) -> ClusteringResult:
     """Non-parametric behaviour-clustering IRL with a CRP prior (Algorithm 4).
 
     Starts with no clusters (``beta_i = 0``, line 4). Each sweep:
@@ -254,6 +255,9 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             converged). Or any direction of :func:`bcirl`.
         split_proposals: restricted EMs tried per split move (the best is kept; see
             :func:`~ltlrl.irl.proposals.split_cluster`).
+        split_iterations: rounds of each restricted EM (``n_iter`` of
+            :func:`~ltlrl.irl.proposals.split_cluster`; fewer rounds make a split move
+            cheaper, the split moves being most of the cost of ``"split-merge"``).
         others: as in :func:`bcirl`.
 
     Returns:
@@ -286,6 +290,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     direction = _check_direction(m_step)
     proposal_steps = check_count(proposal_steps, "proposal_steps", minimum=0)
     split_proposals = check_count(split_proposals, "split_proposals")
+    split_iterations = check_count(split_iterations, "split_iterations")
     n, d = prob.n, prob.dim
 
     thetas = np.zeros((0, d))
@@ -370,7 +375,7 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
         if proposal == "split-merge":  # split move (ltlrl.irl.proposals)
             split = split_cluster(prob, rng, thetas, policies, L, beta.argmax(axis=1),
                                   alpha=alpha, step_size=step0, direction=direction,
-                                  n_proposals=split_proposals)
+                                  n_proposals=split_proposals, n_iter=split_iterations)
             if split is not None:
                 j = split["cluster"]
                 thetas = np.vstack([thetas, split["thetas"][1:]])
