@@ -156,7 +156,11 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
                    help="ASCII map file (one character per cell, first line = top row)")
     p.add_argument("--spec", default=None,
                    help="LTL task: cluster on the product MDP (automaton run along the "
-                        "demonstrations)")
+                        "demonstrations), with every feature replicated per automaton "
+                        "state: d features and n_q automaton states give d*n_q, column "
+                        "q*d+i being feature i in the product states of automaton state q "
+                        "(a reward per stage of the task; listed in clusters.json, "
+                        "docs/task_clustering.md)")
     p.add_argument("--semantics", choices=["finite", "infinite"], default="finite",
                    help="reading of --spec (default finite: the task over the episode)")
     p.add_argument("--backend", choices=["spot", "builtin", "auto"], default="auto",

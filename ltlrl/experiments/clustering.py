@@ -4,8 +4,8 @@
 "actions": [...]}`` per line, states of the map's grid world), builds the grid world of an
 ASCII map, optionally composes it with an LTL task (the clustering then runs on the product
 MDP: ``irl.lift`` runs the automaton along the demonstrations, and every feature is
-replicated per automaton state so that behaviours that differ in *how* they satisfy the task
-stay apart), runs :func:`ltlrl.irl.nonparametric_bcirl` (Algorithm 4) and writes
+replicated per automaton state, see "Product features" below), runs
+:func:`ltlrl.irl.nonparametric_bcirl` (Algorithm 4) and writes
 
 - ``clusters.json``: the number of clusters, each demonstration's cluster and
   responsibilities, the cluster weights, reward weights ``theta``, log-likelihoods, history;
@@ -17,6 +17,21 @@ Feature sets (``features``): ``"actions"`` (action indicators, the grid experime
 3.7), ``"states"`` (state indicators), ``"state-actions"``, ``"labels"`` (indicators of the
 atoms holding in the state reached, plus the actions), or the path of a ``.npy`` file with an
 ``(S, A, d)`` or ``(S, d)`` array over the map's states.
+
+Product features (``spec`` given). With ``d`` MDP features ``phi(s, a)`` and an automaton of
+``n_q`` states, the product's features are ``(S_p, A, d * n_q)``: column ``q * d + i`` is
+``phi_i(s, a)`` in the product states ``(s, q)`` and 0 in all others (one block of ``d``
+columns per automaton state ``q``, blocks of automaton states that the product does not reach
+stay zero). So every cluster has a separate reward, ``theta_q``, for every stage of the task:
+two behaviours that do the same things over a whole demonstration, but at different stages
+(up before a region and right after it, or the other way round), get different rewards,
+which no reward over the MDP's features can express. ``clusters.json`` lists the blocks
+(``product_feature_blocks``: automaton state, columns, accepting, rejecting, number of product
+states). The price is ``n_q`` times as many reward weights per cluster (with ``"actions"``
+on a three-state task: 12 instead of 4), which the split-merge moves charge for (an AICc
+price per cluster): features that already need many weights on the MDP
+(``"state-actions"``) leave too few demonstrations per weight once replicated.
+``docs/task_clustering.md`` measures which features separate which behaviours.
 """
 
 from __future__ import annotations
@@ -118,7 +133,9 @@ def load_feature_file(path: str | Path) -> np.ndarray:
 
 
 def _product_features(phi: np.ndarray, product: Any) -> np.ndarray:
-    """MDP features replicated per automaton state: ``(S_p, A, d * n_q)``."""
+    """MDP features replicated per automaton state: ``(S_p, A, d * n_q)``, column
+    ``q * d + i`` is feature ``i`` in the product states with automaton state ``q`` (module
+    docstring, "Product features")."""
     q = np.asarray(product.automaton_state)
     nq = int(q.max()) + 1
     base = phi[np.asarray(product.mdp_state)]                     # (S_p, A, d)
@@ -128,6 +145,16 @@ def _product_features(phi: np.ndarray, product: Any) -> np.ndarray:
         sel = q == k
         out[sel, :, k * d:(k + 1) * d] = base[sel]
     return out
+
+
+def _product_feature_blocks(product: Any, d: int) -> list[dict[str, Any]]:
+    """The column blocks of :func:`_product_features` (for ``clusters.json``)."""
+    q = np.asarray(product.automaton_state)
+    aut = product.automaton
+    rejecting = aut.rejecting_sinks()
+    return [{"automaton_state": k, "columns": [k * d, (k + 1) * d],
+             "accepting": bool(aut.is_accepting(k)), "rejecting": bool(k in rejecting),
+             "product_states": int(np.sum(q == k))} for k in range(int(q.max()) + 1)]
 
 
 def _cluster_chain(config: dict[str, Any]) -> Any:
@@ -152,7 +179,8 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
     Args:
         demos_path: JSON Lines file of trajectories over the map's states.
         map_source: ASCII map file (or a built-in map name, as ``ltlrl plan``).
-        spec: optional LTL task; the clustering then runs on the product MDP.
+        spec: optional LTL task; the clustering then runs on the product MDP, with the
+            features replicated per automaton state (module docstring, "Product features").
         features: a feature-set name or a ``.npy`` file (module docstring).
         alpha: CRP concentration (thesis: 3).
         gamma: discount factor in ``(0, 1)`` (thesis: 0.9; 1 is refused up front: the grid
@@ -189,6 +217,7 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
     grid = GridWorld.from_ascii(load_map(map_source), slip=slip)
     mdp = grid.to_mdp()
     phi = grid_features(mdp, features)
+    d_mdp = int(phi.shape[2])
     model: Any = mdp
     on_product = spec is not None
     if on_product:
@@ -228,6 +257,8 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
             "alpha": alpha, "gamma": gamma, "seed": seed, "restarts": restarts,
             "proposal": proposal,
             "on_product": on_product,
+            "product_feature_blocks": _product_feature_blocks(product, d_mdp)
+            if on_product else None,
             "n_states": int(model.n_states), "n_actions": int(model.n_actions),
             "n_clusters": int(K), "sizes": sizes, "labels": labels.tolist(),
             "responsibilities": np.asarray(res.responsibilities).round(6).tolist(),
