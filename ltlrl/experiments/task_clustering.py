@@ -26,9 +26,10 @@ whose behaviour depends on the stage of the task:
   (brakes when the next car is still far) after overtaking on the left, the other after
   overtaking on the right. Both brake equally often overall, in the same situations and
   lanes, so nothing on the MDP's state tells them apart. Demonstrations start just after an
-  overtake (either side). Base features: indicators of (far / near / overtaking) x action
-  (18). With the thesis's 43 features (7 situations x 6 actions + lane) the product has 86
-  weights per cluster, which 40 demonstrations of 30 steps cannot pay for (see the study).
+  overtake (either side) and last 45 steps. Base features: indicators of
+  (far / near / overtaking) x action (18). The thesis's 43 features (7 situations x 6
+  actions + lane) give the product 86 weights per cluster, which the study's demonstrations
+  pay for, but 15 demonstrations of 30 steps per style did not.
 
 Experts and data. Every expert ``e`` has a true reward ``r_e`` on the product MDP (step costs,
 a bonus for completing the task, its preferences); its demonstrator follows the optimal
@@ -37,8 +38,8 @@ temperature 0.3) and takes a uniformly random action with probability ``noise``;
 moves slip with probability ``slip`` (for ``driving`` a random action is executed instead of
 the chosen one with probability ``slip``). Each data set draws ``noise ~ U[0.05, 0.25]`` and
 ``slip ~ U[0.05, 0.2]`` from its own seed. On the grids only demonstrations that satisfy the
-task are kept (a demonstrator that hits an obstacle is discarded), as a user records
-successful demonstrations. Demonstrations are recorded on the MDP (the product state
+task are kept (one that hits an obstacle, or has not finished after ``max_length`` steps, is
+discarded), as a user records successful demonstrations. Demonstrations are recorded on the MDP (the product state
 projected away) and lifted again by the automaton, as :func:`ltlrl.irl.lift` does.
 
 Methods, each on the plain MDP (base features) and on the product (the base features
@@ -49,19 +50,24 @@ demonstrations end):
   exact likelihood gradient in the M-step);
 - ``em``: parametric BCIRL (EM, Algorithm 3; Babes-Vroman et al. 2011) with the true number
   of behaviours ``K`` (an advantage the non-parametric method does not have);
-- ``maxent``: one MaxEnt IRL over all demonstrations (:func:`ltlrl.irl.maxent_irl`);
+- ``single``: one reward for all demonstrations, fitted as the clusters' rewards are
+  (:func:`ltlrl.irl.bcirl` with ``K = 1``);
+- ``maxent``: one MaxEnt IRL over all demonstrations (:func:`ltlrl.irl.maxent_irl`, feature
+  matching);
 - ``kmeans``: k-means (``K`` true, numpy, :func:`kmeans`) on each demonstration's mean
-  feature vector, then one MaxEnt IRL per k-means cluster (for the EVD and likelihoods).
+  feature vector along its steps, then one reward per k-means cluster fitted as the
+  clusters' rewards are (for the EVD and likelihoods).
 
 Metrics: ARI and NMI against the true experts; the expected value difference
 (:func:`ltlrl.irl.expected_value_difference`, Choi and Kim 2012: the greedy optimal policy of
 each cluster's learned reward is evaluated under its members' true rewards on the product;
-also divided by the value gap between the expert's optimal policy and the uniform policy,
-``evd_relative``); the per-step log-likelihood of as many held-out demonstrations (new
-data from the same experts) under the learned mixture (actions only, the dynamics are
-common). The feature study (``features`` part) runs ``np`` with other feature sets: the
-product MDP with the *unreplicated* base features (is it the product's dynamics or the
-features?), and richer plain and product features.
+``evd_soft`` evaluates the cluster's own MaxEnt policy instead; ``*_relative`` divides by the
+value gap between the expert's optimal policy and the uniform policy); the per-step
+log-likelihood of as many held-out demonstrations (new data from the same experts) under the
+learned mixture (actions only, the dynamics are common). The feature study (on
+``feature_runs`` data sets) runs ``np`` with other feature sets: the product MDP with the
+*unreplicated* base features (is it the product's dynamics or the features?), and richer
+plain and product features.
 
 Seeds. The settings and :data:`NP_OPTIONS` were chosen on data sets ``job_seeds(1000, n)``;
 the report (``docs/task_clustering.md``) uses ``job_seeds(0, 20)``, which the choices never
@@ -85,7 +91,7 @@ from ltlrl import irl
 __all__ = ["GAMMA", "GAMMA_TRUE", "SETTINGS", "METHODS", "NP_OPTIONS", "FEATURE_VARIANTS",
            "Setting", "build_setting", "product_features", "describe_product_features",
            "generate_demonstrations", "kmeans", "data_set_job", "task_clustering_study",
-           "reproduce_task_clustering", "summary_lines"]
+           "reproduce_task_clustering", "summary_lines", "markdown_tables"]
 
 #: Discount of the IRL models (thesis Sec. 3.7).
 GAMMA = 0.9
@@ -98,11 +104,13 @@ METHODS = ("np", "em", "single", "maxent", "kmeans")
 #: Ascent steps of the one-reward fit of each k-means cluster.
 KMEANS_STEPS = 20
 #: Options of non-parametric BCIRL in the study (chosen on the tuning seeds): split-merge
-#: moves (Algorithm 4's prior draws open a second cluster on the product in about 7 of 10
-#: tuning data sets), the exact likelihood gradient in the M-step (the MaxEnt gradient with
-#: the demonstrations' horizons never learns the step cost that makes the task's terminal
-#: states attractive: a one-cluster fit on the ``grid5`` product then stays 470 nats below
-#: the likelihood optimum), one split proposal per move and a cap of 20 sweeps (time).
+#: moves (with Algorithm 4's prior draws the product reached ARI >= 0.9 in 3-8 of 10 tuning
+#: data sets per setting, split-merge in 10 of 10), the exact likelihood gradient in the
+#: M-step (the MaxEnt gradient with the demonstrations' horizons does not learn the step
+#: cost that makes the task's terminal states attractive: a one-cluster fit on the first
+#: ``grid5`` tuning product stops at log-likelihood -836, against -250), one split proposal
+#: of 5 restricted-EM rounds per move and at most 12 sweeps (time: on 10 driving tuning data
+#: sets the defaults gave the same mean ARI, 0.83 against 0.84, at about 3 times the cost).
 NP_OPTIONS: dict[str, Any] = {"alpha": 3.0, "proposal": "split-merge", "m_step": "likelihood",
                               "split_proposals": 1, "split_iterations": 5, "max_iter": 12,
                               "min_iter": 5, "patience": 3, "vi_tol": 1e-3}
@@ -697,6 +705,7 @@ def _summarise(rows: list[dict]) -> dict:
         out[f"{k}_max"] = float(x.max())
     ari = np.array([r["ari"] for r in rows])
     out["ari_at_least_0.9"] = int(np.sum(ari >= 0.9 - 1e-9))
+    out["n_features"] = int(rows[0]["n_features"])
     nc = np.array([r["n_clusters"] for r in rows])
     out["n_clusters_histogram"] = {str(k): int(np.sum(nc == k)) for k in np.unique(nc)}
     return out
@@ -808,6 +817,60 @@ def _plot_features(runs: dict[str, list[dict]], path: Path,
     return path
 
 
+def _plot_demonstrations(settings: tuple[str, ...], path: Path, *, seed: int) -> Path:
+    """What the experts do: each grid expert's visits (one data set at noise and slip 0.1),
+    and the driving styles' braking when the next car is far, overall and per automaton
+    state."""
+    from ltlrl.envs import CHAPTER4_MAP, GridWorld, driving, plot_gridworld
+
+    plt = _plt()
+    panels = [n for n in settings if n in ("grid5", "chapter4")]
+    n_axes = 2 * len(panels) + ("driving" in settings)
+    fig, axes = plt.subplots(1, n_axes, figsize=(3.6 * n_axes, 3.3), squeeze=False)
+    k = 0
+    maps = {"grid5": GRID5_MAP, "chapter4": CHAPTER4_MAP}
+    for name in panels:
+        st = build_setting(name, slip=0.1)
+        demos, experts, _ = generate_demonstrations(st, noise=0.1, seed=seed)
+        grid = GridWorld.from_ascii(maps[name], slip=0.1)
+        ms = np.asarray(st.product.mdp_state)
+        for e, ename in enumerate(st.expert_names):
+            visits = np.zeros(grid.n_states)
+            for d, who in zip(demos, experts):
+                if who == e:
+                    np.add.at(visits, ms[d.states], 1.0)
+            visits /= max(1, int(np.sum(experts == e)))
+            visits[visits == 0] = np.nan
+            plot_gridworld(grid, values=visits, ax=axes[0, k], value_label="visits",
+                           cmap="Blues", title=f"{name}: {ename}")
+            k += 1
+    if "driving" in settings:
+        st = build_setting("driving", slip=0.1)
+        demos, experts, _ = generate_demonstrations(st, noise=0.1, n_per_expert=100, seed=seed)
+        task = driving.driving_task(n_lanes=DRIVING_LANES)
+        prod = st.product
+        far_state = task.situation()[np.asarray(prod.mdp_state)] == 0
+        q = np.asarray(prod.automaton_state)
+        q_left = prod.automaton.step(prod.automaton.initial, frozenset({"pass_left"}))
+        ax = axes[0, k]
+        for e, ename in enumerate(st.expert_names):
+            s_ = np.concatenate([d.states[:-1] for d, w in zip(demos, experts) if w == e])
+            a_ = np.concatenate([d.actions for d, w in zip(demos, experts) if w == e])
+            far = far_state[s_]
+            rates = [np.mean(a_[far] == 5), np.mean(a_[far & (q[s_] == q_left)] == 5),
+                     np.mean(a_[far & (q[s_] != q_left)] == 5)]
+            ax.bar(np.arange(3) + (e - 0.5) * 0.38, rates, 0.38, label=ename)
+        ax.set_xticks(range(3), ["overall\n(the MDP)", "last overtake\non the left",
+                                 "last overtake\non the right"], fontsize=8)
+        ax.set_ylabel("P(brake | next car far)")
+        ax.set_title("driving: the two styles")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def _jsonable(x: Any) -> Any:
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
@@ -908,6 +971,9 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
         with atomic_path(out / "task_clustering_noise.png") as tmp:
             _plot_noise(done, Path(tmp))
         figures.append("task_clustering_noise.png")
+        with atomic_path(out / "task_clustering_demonstrations.png") as tmp:
+            _plot_demonstrations(tuple(done), Path(tmp), seed=seed)
+        figures.append("task_clustering_demonstrations.png")
         rich = {n: _BUILDERS[n](0.1).rich for n in done}
         fname = "task_clustering_features.png"
         with atomic_path(out / fname) as tmp:
@@ -961,3 +1027,44 @@ def summary_lines(result: dict) -> list[str]:
             f"{'met' if g['met'] else 'not met'}")
     lines.append(f"{result.get('seconds', 0.0):.0f} s in all")
     return lines
+
+
+def markdown_tables(result: dict) -> str:
+    """The per-setting tables of ``docs/task_clustering.md`` from a study result: every
+    method on both models (ARI, NMI, EVD, held-out log-likelihood, clusters, time)."""
+    lines = []
+    for name, s in result.get("summary", {}).items():
+        lines += [f"### {name}", "",
+                  "| method | model | ARI mean (min) | ARI >= 0.9 | NMI | EVD (max) | "
+                  "EVD / gap: greedy, soft | held-out LL/step | clusters | s |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for m in METHODS:
+            for where in ("plain", "product"):
+                v = s.get(f"{m}, {where}")
+                if v is None:
+                    continue
+                hist = ", ".join(f"{k}: {c}" for k, c in v["n_clusters_histogram"].items())
+                lines.append(
+                    f"| {_LABELS[m]} | {where} | {v['ari_mean']:.2f} ({v['ari_min']:.2f}) | "
+                    f"{v['ari_at_least_0.9']}/{v['runs']} | {v['nmi_mean']:.2f} | "
+                    f"{v['evd_mean']:.2f} ({v['evd_max']:.2f}) | "
+                    f"{v['evd_relative_mean']:.3f}, {v['evd_soft_relative_mean']:.3f} | "
+                    f"{v['held_out_ll_per_step_mean']:.3f} | {hist} | "
+                    f"{v['seconds_mean']:.1f} |")
+        rows = [(v, s[f"np, {v}"]) for v in FEATURE_VARIANTS if f"np, {v}" in s]
+        if rows:
+            lines += ["", f"Feature study, non-parametric BCIRL ({rows[0][1]['runs']} data "
+                          f"sets):", "",
+                      "| model : features | weights | ARI mean (min) | ARI >= 0.9 | "
+                      "EVD / gap: greedy, soft | held-out LL/step | clusters | s |",
+                      "|---|---|---|---|---|---|---|---|"]
+            for variant, v in rows:
+                hist = ", ".join(f"{k}: {c}" for k, c in v["n_clusters_histogram"].items())
+                lines.append(
+                    f"| {variant} | {v.get('n_features', '')} | {v['ari_mean']:.2f} "
+                    f"({v['ari_min']:.2f}) | {v['ari_at_least_0.9']}/{v['runs']} | "
+                    f"{v['evd_relative_mean']:.3f}, {v['evd_soft_relative_mean']:.3f} | "
+                    f"{v['held_out_ll_per_step_mean']:.3f} | {hist} | "
+                    f"{v['seconds_mean']:.1f} |")
+        lines.append("")
+    return "\n".join(lines)
