@@ -90,8 +90,9 @@ from ltlrl import irl
 
 __all__ = ["GAMMA", "GAMMA_TRUE", "SETTINGS", "METHODS", "NP_OPTIONS", "FEATURE_VARIANTS",
            "Setting", "build_setting", "product_features", "describe_product_features",
-           "generate_demonstrations", "kmeans", "data_set_job", "task_clustering_study",
-           "reproduce_task_clustering", "summary_lines", "markdown_tables"]
+           "expert_policies", "generate_demonstrations", "kmeans", "data_set_job",
+           "task_clustering_study",
+           "reproduce_task_clustering", "summary_lines", "markdown_tables", "plot_study"]
 
 #: Discount of the IRL models (thesis Sec. 3.7).
 GAMMA = 0.9
@@ -390,32 +391,40 @@ def describe_product_features(product: Any, d: int, *, states: np.ndarray | None
 
 
 # ----------------------------------------------------------------------------- data
-def _expert_policies(setting: Setting) -> np.ndarray:
-    """``(E, S_p, A)`` the demonstrators' noise-free policies (optimal or soft-optimal)."""
-    from ltlrl.learners import soft_value_iteration, value_iteration
+def _optimal_values(setting: Setting) -> list[Any]:
+    """Value iteration of every expert's true reward on the product (``gamma`` GAMMA_TRUE)."""
+    from ltlrl.learners import value_iteration
+
+    return [value_iteration(setting.product, r, gamma=GAMMA_TRUE, terminal=setting.model_terminal,
+                            tol=1e-8) for r in setting.rewards]
+
+
+def expert_policies(setting: Setting, optimal: list[Any] | None = None) -> np.ndarray:
+    """``(E, S_p, A)`` the demonstrators' noise-free policies: the optimal policies of the true
+    rewards (one-hot), or the soft-optimal ones at ``setting.expert_temperature``.
+    ``optimal``: value-iteration results of the true rewards, when already computed."""
+    from ltlrl.learners import soft_value_iteration
 
     S, A = setting.product.n_states, setting.product.n_actions
     term = setting.model_terminal
-    pols = []
-    for r in setting.rewards:
-        if setting.expert_temperature > 0:
-            pols.append(soft_value_iteration(setting.product, r, gamma=GAMMA_TRUE,
-                                             terminal=term, tol=1e-8,
-                                             temperature=setting.expert_temperature).policy)
-        else:
-            greedy = value_iteration(setting.product, r, gamma=GAMMA_TRUE, terminal=term,
-                                     tol=1e-8).policy
-            pols.append(np.eye(A)[greedy])
+    if setting.expert_temperature > 0:
+        pols = [soft_value_iteration(setting.product, r, gamma=GAMMA_TRUE, terminal=term,
+                                     tol=1e-8, temperature=setting.expert_temperature).policy
+                for r in setting.rewards]
+    else:
+        pols = [np.eye(A)[res.policy] for res in (optimal or _optimal_values(setting))]
     return np.stack(pols).reshape(-1, S, A)
 
 
 def generate_demonstrations(setting: Setting, *, noise: float, n_per_expert: int | None = None,
-                            seed: Any = None, max_rounds: int = 200
+                            seed: Any = None, max_rounds: int = 200,
+                            policies: np.ndarray | None = None
                             ) -> tuple[list, np.ndarray, int]:
     """Demonstrations of every expert on the product MDP, in expert order.
 
     Each demonstrator takes a uniformly random action with probability ``noise`` and its
-    expert's action otherwise; a demonstration stops on entering a terminal state. With
+    expert's action otherwise (``policies`` ``(E, S_p, A)``, default
+    :func:`expert_policies`); a demonstration stops on entering a terminal state. With
     ``setting.keep_accepting`` only demonstrations that end in an accepting state are kept.
 
     Returns ``(demos, experts, discarded)``: product trajectories, ``(n,)`` true experts, and
@@ -427,7 +436,8 @@ def generate_demonstrations(setting: Setting, *, noise: float, n_per_expert: int
     n = int(setting.n_per_expert if n_per_expert is None else n_per_expert)
     prod = setting.product
     A = prod.n_actions
-    pols = (1.0 - noise) * _expert_policies(setting) + noise / A
+    base = expert_policies(setting) if policies is None else np.asarray(policies)
+    pols = (1.0 - noise) * base + noise / A
     demos, who, discarded = [], [], 0
     for e, pol in enumerate(pols):
         got: list = []
@@ -640,22 +650,24 @@ def data_set_job(config: dict) -> dict:
 
         setting = replace(setting, max_length=int(config["max_length"]))
     n_per = config.get("n_per_expert")
+    optimal = _optimal_values(setting)
+    pols = expert_policies(setting, optimal)
     rng = np.random.default_rng([seed, 0])
     demos_p, experts, discarded = generate_demonstrations(setting, noise=noise, seed=rng,
-                                                          n_per_expert=n_per)
+                                                          n_per_expert=n_per, policies=pols)
     held_out_p, _e, _d = generate_demonstrations(setting, noise=noise, n_per_expert=n_per,
-                                                 seed=np.random.default_rng([seed, 1]))
+                                                 seed=np.random.default_rng([seed, 1]),
+                                                 policies=pols)
     demos_m = _to_mdp(demos_p, setting.product)
     # lifting the recorded MDP trajectories gives the product trajectories back
     lifted = irl.lift(demos_m[:1], setting.product)
     if not np.array_equal(lifted[0].states, demos_p[0].states):
         raise RuntimeError(f"{setting.name}: irl.lift does not reproduce the product run")
-    from ltlrl.learners import policy_evaluation, value_iteration
+    from ltlrl.learners import policy_evaluation
 
     prod, term = setting.product, setting.model_terminal
     uniform = np.full((prod.n_states, prod.n_actions), 1.0 / prod.n_actions)
-    v_star = {e: value_iteration(prod, r, gamma=GAMMA_TRUE, terminal=term, tol=1e-8).v
-              for e, r in enumerate(setting.rewards)}
+    v_star = {e: res.v for e, res in enumerate(optimal)}
     v_uniform = {e: policy_evaluation(prod, uniform, r, gamma=GAMMA_TRUE, terminal=term).v
                  for e, r in enumerate(setting.rewards)}
     options = dict(config.get("options") or {})
@@ -687,9 +699,10 @@ def data_set_job(config: dict) -> dict:
 # ----------------------------------------------------------------------------- the study
 #: The tiny budget of :func:`task_clustering_study` with ``small=True`` (smoke tests).
 SMALL_OPTIONS: dict[str, Any] = {
-    "np": {"max_iter": 2, "min_iter": 1, "patience": 1, "final_m_steps": 2,
-           "proposal": "prior", "m_step": "likelihood"},
-    "em": {"max_iter": 2}, "maxent": {"max_iter": 3}, "kmeans_steps": 2}
+    "np": {"max_iter": 2, "min_iter": 1, "patience": 1, "final_m_steps": 1,
+           "proposal": "prior", "m_step": "likelihood", "vi_tol": 1e-2},
+    "em": {"max_iter": 2, "m_steps": 1, "vi_tol": 1e-2},
+    "maxent": {"max_iter": 3, "vi_tol": 1e-2}, "kmeans_steps": 2}
 
 _SUMMARY_KEYS = ("ari", "nmi", "evd", "evd_relative", "evd_soft", "evd_soft_relative",
                  "held_out_ll_per_step", "seconds")
@@ -730,8 +743,9 @@ _LABELS = {"np": "NP-BCIRL", "em": "EM (K true)", "single": "one reward (ML)",
 
 def _plot_metric(runs: dict[str, list[dict]], key: str, path: Path, *, ylabel: str,
                  title: str, ylim: tuple[float, float] | None = None,
-                 methods: tuple[str, ...] = METHODS) -> Path:
-    """One panel per setting: ``key`` per data set for every method, plain and product."""
+                 methods: tuple[str, ...] = METHODS, clip: float | None = None) -> Path:
+    """One panel per setting: ``key`` per data set for every method, plain and product
+    (values above ``clip`` are drawn at the top edge, with their maximum written there)."""
     plt = _plt()
     names = list(runs)
     fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 3.6), squeeze=False)
@@ -745,9 +759,15 @@ def _plot_metric(runs: dict[str, list[dict]], key: str, path: Path, *, ylabel: s
                 if not vals.size:
                     continue
                 jitter = np.linspace(-0.07, 0.07, vals.size) if vals.size > 1 else np.zeros(1)
+                mean = float(vals.mean())
+                if clip is not None and vals.max() > clip:
+                    ax.annotate(f"max {vals.max():.3g}\nmean {mean:.3g}", (i + off, clip),
+                                xytext=(0, -22), textcoords="offset points", ha="center",
+                                fontsize=6)
+                    vals, mean = np.minimum(vals, clip), min(mean, clip)
                 ax.plot(i + off + jitter, vals, ".", color=colours[where], alpha=0.6, ms=5,
                         label=where if i == 0 else None)
-                ax.plot([i + off - 0.12, i + off + 0.12], [vals.mean()] * 2, "-",
+                ax.plot([i + off - 0.12, i + off + 0.12], [mean] * 2, "-",
                         color="black", lw=1.5)
         ax.set_xticks(range(len(methods)), [_LABELS[m] for m in methods], rotation=25,
                       ha="right", fontsize=8)
@@ -885,6 +905,45 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+def plot_study(runs: dict[str, list[dict]], out: str | Path, *, seed: int = 0) -> list[str]:
+    """Write the study's figures into ``out`` from its per-data-set results (``runs`` as in
+    ``task_clustering.json``; ``seed`` of the data set drawn for the demonstrations figure).
+    Returns the file names."""
+    from ltlrl.experiments.files import atomic_path
+
+    out = Path(out)
+    figures: list[str] = []
+    done = {n: rows for n, rows in runs.items() if rows}
+    if done:
+        specs = [("ari", "task_clustering_ari.png", "adjusted Rand index vs. true experts",
+                  "Clustering: plain MDP (grey) against the task's product (blue)", (-0.1, 1.08)),
+                 ("evd_relative", "task_clustering_evd.png",
+                  "EVD / (V* - V_uniform)",
+                  "Expected value difference (Choi and Kim 2012), greedy policy of each "
+                  "cluster's reward", None),
+                 ("held_out_ll_per_step", "task_clustering_heldout.png",
+                  "held-out log-likelihood per step",
+                  "New demonstrations of the same experts under the learned mixture", None)]
+        for key, fname, ylabel, title, ylim in specs:
+            with atomic_path(out / fname) as tmp:
+                _plot_metric(done, key, Path(tmp), ylabel=ylabel, title=title, ylim=ylim,
+                             clip=2.0 if key == "evd_relative" else None)
+            figures.append(fname)
+        with atomic_path(out / "task_clustering_noise.png") as tmp:
+            _plot_noise(done, Path(tmp))
+        figures.append("task_clustering_noise.png")
+        with atomic_path(out / "task_clustering_demonstrations.png") as tmp:
+            _plot_demonstrations(tuple(done), Path(tmp), seed=seed)
+        figures.append("task_clustering_demonstrations.png")
+        if any(f"np, {v}" in r["results"] for rows in done.values() for r in rows
+               for v in FEATURE_VARIANTS[3:]):
+            rich = {n: _BUILDERS[n](0.1).rich for n in done}
+            with atomic_path(out / "task_clustering_features.png") as tmp:
+                _plot_features(done, Path(tmp), rich)
+            figures.append("task_clustering_features.png")
+    return figures
+
+
 def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
                           settings: tuple[str, ...] = SETTINGS, executor: Any = None,
                           progress: bool = True, feature_runs: int = 5,
@@ -952,36 +1011,7 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
         if "np, plain" in summary[name] and "np, product" in summary[name]:
             goal[name] = _goal(summary[name])
     out.mkdir(parents=True, exist_ok=True)
-    figures = []
-    done = {n: rows for n, rows in by.items() if rows}
-    if done:
-        specs = [("ari", "task_clustering_ari.png", "adjusted Rand index vs. true experts",
-                  "Clustering: plain MDP (grey) against the task's product (blue)", (-0.1, 1.08)),
-                 ("evd_relative", "task_clustering_evd.png",
-                  "EVD / (V* - V_uniform)",
-                  "Expected value difference (Choi and Kim 2012), greedy policy of each "
-                  "cluster's reward", None),
-                 ("held_out_ll_per_step", "task_clustering_heldout.png",
-                  "held-out log-likelihood per step",
-                  "New demonstrations of the same experts under the learned mixture", None)]
-        for key, fname, ylabel, title, ylim in specs:
-            with atomic_path(out / fname) as tmp:
-                _plot_metric(done, key, Path(tmp), ylabel=ylabel, title=title, ylim=ylim)
-            figures.append(fname)
-        with atomic_path(out / "task_clustering_noise.png") as tmp:
-            _plot_noise(done, Path(tmp))
-        figures.append("task_clustering_noise.png")
-        with atomic_path(out / "task_clustering_demonstrations.png") as tmp:
-            _plot_demonstrations(tuple(done), Path(tmp), seed=seed)
-        figures.append("task_clustering_demonstrations.png")
-        rich = {n: _BUILDERS[n](0.1).rich for n in done}
-        fname = "task_clustering_features.png"
-        with atomic_path(out / fname) as tmp:
-            made = _plot_features(done, Path(tmp), rich)
-        if made is not None:
-            figures.append(fname)
-        else:
-            (out / fname).unlink(missing_ok=True)
+    figures = plot_study(by, out, seed=int(seed))
     built = {n: build_setting(n) for n in settings}
     setup = {
         "settings": {n: {"description": b.description, "spec": b.spec,
