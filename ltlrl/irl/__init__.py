@@ -22,6 +22,7 @@ from ltlrl.irl.maxent import IRLResult, maxent_irl
 from ltlrl.irl.metrics import (expected_value_difference, mixture_log_likelihood,
                                normalized_mutual_information, optimal_policies)
 from ltlrl.irl.trajectories import Trajectory, lift, load_demonstrations, save_demonstrations
+from ltlrl.product.contract import MDPLike
 from ltlrl.irl.visitation import (feature_expectation, trajectory_log_likelihood,
                                   visitation_from_demonstrations, visitation_from_policy)
 
@@ -30,4 +31,4 @@ __all__ = ["Trajectory", "load_demonstrations", "save_demonstrations", "lift",
            "trajectory_log_likelihood", "IRLResult", "maxent_irl", "ClusteringResult", "bcirl",
            "nonparametric_bcirl", "adjusted_rand_index", "ApprenticeshipResult",
            "apprenticeship", "normalized_mutual_information", "expected_value_difference",
-           "optimal_policies", "mixture_log_likelihood"]
+           "optimal_policies", "mixture_log_likelihood", "MDPLike"]

@@ -18,11 +18,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from ltlrl.irl.trajectories import Trajectory, as_trajectories, check_in_range
-from ltlrl.learners._common import (Model, SeedLike, as_generator, check_count, check_mdp,
-                                    check_positive)
-from ltlrl.learners._common import check_gamma as _check_gamma
+from ltlrl.product.contract import (MDPLike, Model, SeedLike, as_float_array, as_generator,
+                                    check_count, check_mdp, check_positive, first_invalid_row)
+from ltlrl.product.contract import check_gamma as _check_gamma
 
-__all__ = ["LOG_FLOOR", "FEATURE_SCALE_LIMIT", "FeatureScaleWarning", "Model", "SeedLike",
+__all__ = ["LOG_FLOOR", "FEATURE_SCALE_LIMIT", "FeatureScaleWarning", "MDPLike", "Model", "SeedLike",
            "as_generator", "check_count", "check_gamma", "check_mdp", "check_positive",
            "Features", "Demos", "pack_demos", "discounted_counts", "check_responsibilities",
            "log_policy"]
@@ -42,8 +42,8 @@ class FeatureScaleWarning(UserWarning):
     """Features far larger than order 1: the IRL results will be poor; normalise them."""
 
 # The MDP-shape validation (``check_mdp``: attributes, CSR shape ``(S*A, S)``, rows that are
-# distributions, the initial state), seeds and number checks are those of
-# ``ltlrl.learners._common``: the IRL algorithms hand the checked ``Model`` straight to
+# distributions, the initial state), seeds and number checks are those of the MDP contract,
+# ``ltlrl.product.contract``: the IRL algorithms hand the checked ``Model`` straight to
 # ``ltlrl.learners.soft_value_iteration``, which then does not validate it again.
 
 
@@ -193,7 +193,7 @@ def _real_array(features: Any, S: int, A: int) -> np.ndarray:
     return F
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Demos:
     """Demonstrations packed into flat arrays (one entry per action step).
 
@@ -269,19 +269,17 @@ def check_responsibilities(responsibilities: Any, n: int) -> tuple[np.ndarray, b
     """Responsibilities ``(n,)`` or ``(n, K)`` as ``(n, K)`` plus whether the input was 1-d."""
     if responsibilities is None:
         return np.ones((n, 1)), True
-    try:
-        b = np.asarray(responsibilities, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"Expected responsibilities as a numeric array of shape ({n},) or "
-                         f"({n}, K), got {type(responsibilities).__name__}") from None
+    b = as_float_array(responsibilities,
+                       f"responsibilities as a numeric array of shape ({n},) or ({n}, K)")
     single = b.ndim == 1
     if single:
         b = b[:, None]
     if b.ndim != 2 or b.shape[0] != n:
         raise ValueError(f"Expected responsibilities of shape ({n},) or ({n}, K) (one row per "
                          f"demonstration), got shape {np.shape(responsibilities)}")
-    if not np.all(np.isfinite(b)) or np.any(b < 0):
-        i = int(np.flatnonzero(~np.all(np.isfinite(b) & (b >= 0), axis=1))[0])
+    bad = first_invalid_row(b)
+    if bad is not None:
+        i = bad[0]
         raise ValueError(f"demonstration {i}: expected non-negative finite responsibilities, "
                          f"got {b[i].tolist()}")
     return b, single

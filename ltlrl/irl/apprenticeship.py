@@ -30,17 +30,23 @@ from tqdm.auto import tqdm
 
 from ltlrl.irl._common import SeedLike, as_generator, check_count, check_positive
 from ltlrl.irl.maxent import IRLProblem
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["ApprenticeshipResult", "apprenticeship", "closest_point_in_hull"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ApprenticeshipResult:
     """Result of :func:`apprenticeship`.
 
+    Names: ``weights`` here are *reward* weights (also readable as :attr:`thetas`, the name
+    :class:`~ltlrl.irl.ClusteringResult` and :class:`~ltlrl.irl.IRLResult` use for them); the
+    *mixture* weights of the policies are ``mixture`` (``ClusteringResult.weights`` are the
+    mixture weights of its clusters).
+
     Attributes:
         weights: ``(k, d)`` reward weights ``w^(i)`` whose optimal policies were computed
-            (row 0 the random start).
+            (row 0 the random start); the same array as :attr:`thetas`.
         policies: ``(k, S, A)`` the (deterministic, one-hot) optimal policies ``pi^(i)``.
         mixture: ``(k,)`` mixture probabilities ``lambda`` (non-negative, sum to 1).
         feature_expectation: ``(d,)`` the mixture's feature expectation
@@ -62,6 +68,12 @@ class ApprenticeshipResult:
     distance: float = float("nan")
     converged: bool = False
     history: dict[str, list[float]] = field(repr=False, default_factory=dict)
+
+    @property
+    def thetas(self) -> np.ndarray:
+        """``(k, d)`` reward weights: :attr:`weights` under the name the clustering results
+        use."""
+        return self.weights
 
 
 def closest_point_in_hull(points: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -113,7 +125,7 @@ def _max_margin(points: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, flo
     return np.asarray(w.value, dtype=np.float64).ravel(), float(t.value)
 
 
-def apprenticeship(mdp: Any, features: Any, demos: Any, *, gamma: float,
+def apprenticeship(mdp: MDPLike, features: Any, demos: Any, *, gamma: float,
                    method: str = "projection", epsilon: float | None = None,
                    max_iter: int = 100, horizon: Any = None, terminal: Any = None,
                    seed: SeedLike = None, progress: bool = True,

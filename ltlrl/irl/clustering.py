@@ -35,6 +35,7 @@ from ltlrl.irl._common import (SeedLike, as_generator, check_count, check_positi
 from ltlrl.irl.maxent import IRLProblem
 from ltlrl.irl.proposals import (MERGE_GRACE, check_proposal, dissolve_clusters,
                                  merge_clusters, reassign_demonstrations, split_cluster)
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
@@ -93,7 +94,7 @@ def _check_direction(direction: str) -> str:
     return direction
 
 
-def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
+def bcirl(mdp: MDPLike, features: Any, demos: Any, *, gamma: float, n_clusters: int,
           temperature: float = 1.0, max_iter: int = 100, m_steps: int = 3,
           step_size: float = 0.5, m_step: str = "scaled", tol: float = 1e-5,
           prior_scale: float = 1.0, horizon: Any = "demonstrations", terminal: Any = None,
@@ -191,7 +192,7 @@ def _bootstrap(rng: np.random.Generator, post: np.ndarray, n_particles: int) -> 
     return np.bincount(draws, minlength=post.size) / n_particles
 
 
-def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
+def nonparametric_bcirl(mdp: MDPLike, features: Any, demos: Any, *, gamma: float,
                         alpha: float = 3.0, temperature: float = 1.0, max_iter: int = 100,
                         min_iter: int = 10, patience: int = 5, m_steps: int = 1,
                         final_m_steps: int = 20, step_size: float = 0.5,

@@ -43,11 +43,12 @@ from ltlrl.irl._common import (Features, SeedLike, as_generator, check_count, ch
 from ltlrl.irl.visitation import Propagator, _check_horizon, log_likelihoods
 from ltlrl.learners._common import terminal_mask
 from ltlrl.learners.dp import SoftValueResult, soft_value_iteration
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["IRLResult", "maxent_irl", "IRLProblem"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class IRLResult:
     """Result of :func:`maxent_irl`.
 
@@ -79,7 +80,7 @@ class IRLProblem:
     demonstrations are ``(n,)`` (``beta_ij`` of one cluster ``j``; all ones for MaxEnt IRL).
     """
 
-    def __init__(self, mdp: Any, features: Any, demos: Any, *, gamma: float,
+    def __init__(self, mdp: MDPLike, features: Any, demos: Any, *, gamma: float,
                  temperature: float = 1.0, horizon: Any = "demonstrations",
                  terminal: Any = None, vi_tol: float = 1e-6, vi_max_iter: int = 100_000,
                  warm_start: bool = True) -> None:
@@ -270,7 +271,7 @@ class IRLProblem:
         return theta, policy, objective, step_size, n_accepted
 
 
-def maxent_irl(mdp: Any, features: Any, demos: Any, *, gamma: float,
+def maxent_irl(mdp: MDPLike, features: Any, demos: Any, *, gamma: float,
                temperature: float = 1.0, optimizer: str = "adam",
                learning_rate: float | None = None, max_iter: int = 500, tol: float = 1e-4,
                theta0: Any = None, init_scale: float = 0.01,

@@ -25,6 +25,7 @@ from scipy.special import logsumexp
 
 from ltlrl.irl._common import check_gamma, check_mdp, pack_demos
 from ltlrl.irl.visitation import log_likelihoods
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["normalized_mutual_information", "optimal_policies", "expected_value_difference",
            "mixture_log_likelihood"]
@@ -68,7 +69,7 @@ def normalized_mutual_information(labels_true: Any, labels_pred: Any) -> float:
     return max(0.0, min(1.0, mi / (0.5 * (ha + hb))))
 
 
-def optimal_policies(mdp: Any, rewards: Any, *, gamma: float, terminal: Any = None,
+def optimal_policies(mdp: MDPLike, rewards: Any, *, gamma: float, terminal: Any = None,
                      tol: float = 1e-8) -> np.ndarray:
     """Greedy optimal policies ``(K, S)`` (action indices) of rewards ``(K, S, A)`` by value
     iteration (Eq. 2.20, values within ``tol`` of ``V*``), ``terminal`` states as in
@@ -86,7 +87,7 @@ def optimal_policies(mdp: Any, rewards: Any, *, gamma: float, terminal: Any = No
                      for r in R])
 
 
-def expected_value_difference(mdp: Any, true_rewards: Any, experts: Any, policies: Any,
+def expected_value_difference(mdp: MDPLike, true_rewards: Any, experts: Any, policies: Any,
                               assignment: Any, starts: Any, *, gamma: float,
                               terminal: Any = None, optimal_values: Any = None,
                               tol: float = 1e-8) -> np.ndarray:
@@ -150,7 +151,7 @@ def expected_value_difference(mdp: Any, true_rewards: Any, experts: Any, policie
     return out
 
 
-def mixture_log_likelihood(mdp: Any, policies: Any, weights: Any, demos: Any, *,
+def mixture_log_likelihood(mdp: MDPLike, policies: Any, weights: Any, demos: Any, *,
                            include_dynamics: bool = False) -> np.ndarray:
     """``log sum_j Psi_j prod_t pi_j(a_t | s_t)`` per demonstration, ``(n,)``.
 

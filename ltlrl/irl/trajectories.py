@@ -16,9 +16,12 @@ import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ltlrl.product.compose import ProductMDP
 
 __all__ = ["Trajectory", "load_demonstrations", "save_demonstrations", "lift"]
 
@@ -195,7 +198,7 @@ def check_in_range(i: int, trajectory: Trajectory, n_states: int, n_actions: int
                          f"[0, {n_actions}), got {int(ac[bad[0]])}")
 
 
-def lift(demos: Sequence[Trajectory], product: Any) -> list[Trajectory]:
+def lift(demos: Sequence[Trajectory], product: ProductMDP) -> list[Trajectory]:
     """Run the task automaton along MDP trajectories: trajectories of the product MDP.
 
     Follows the composition convention of :func:`ltlrl.product.compose`: the first product

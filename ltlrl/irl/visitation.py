@@ -35,7 +35,7 @@ import scipy.sparse.linalg as spla
 
 from ltlrl.irl._common import (Demos, Features, Model, check_count, check_gamma, check_mdp,
                                check_responsibilities, discounted_counts, log_policy, pack_demos)
-from ltlrl.learners._common import terminal_mask
+from ltlrl.product.contract import MDPLike, as_float_array, first_invalid_row, terminal_mask
 
 __all__ = ["visitation_from_demonstrations", "visitation_from_policy", "feature_expectation",
            "trajectory_log_likelihood"]
@@ -135,19 +135,16 @@ class Propagator:
 
 def _policies(policy: Any, model: Model) -> tuple[np.ndarray, bool]:
     S, A = model.n_states, model.n_actions
-    try:
-        p = np.asarray(policy, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"Expected a policy array of shape ({S}, {A}) or (K, {S}, {A}), got "
-                         f"{type(policy).__name__}") from None
+    p = as_float_array(policy, f"a policy array of shape ({S}, {A}) or (K, {S}, {A})")
     single = p.ndim == 2
     if single:
         p = p[None]
     if p.ndim != 3 or p.shape[1:] != (S, A):
         raise ValueError(f"Expected a policy of shape ({S}, {A}) or (K, {S}, {A}), got shape "
                          f"{np.shape(policy)}")
-    if not np.all(np.isfinite(p)) or np.any(p < 0):
-        k, s = map(int, np.argwhere(~np.all(np.isfinite(p) & (p >= 0), axis=2))[0])
+    bad = first_invalid_row(p, 2)
+    if bad is not None:
+        k, s = bad
         raise ValueError(f"Expected non-negative finite policy probabilities, got "
                          f"{p[k, s].tolist()} at state {s}")
     sums = p.sum(axis=2)
@@ -157,7 +154,7 @@ def _policies(policy: Any, model: Model) -> tuple[np.ndarray, bool]:
     return p, single
 
 
-def visitation_from_demonstrations(mdp: Any, demos: Any, *, gamma: float,
+def visitation_from_demonstrations(mdp: MDPLike, demos: Any, *, gamma: float,
                                    responsibilities: Any = None) -> np.ndarray:
     """Discounted state-action visitation of the demonstrations (Algorithm 1, Eq. 3.38).
 
@@ -185,7 +182,7 @@ def visitation_from_demonstrations(mdp: Any, demos: Any, *, gamma: float,
     return D[0] if single else D
 
 
-def visitation_from_policy(mdp: Any, policy: Any, demos: Any, *, gamma: float,
+def visitation_from_policy(mdp: MDPLike, policy: Any, demos: Any, *, gamma: float,
                            responsibilities: Any = None, horizon: Horizon = None,
                            terminal: Any = None) -> np.ndarray:
     """Discounted state-action visitation of a policy (Algorithm 2, Eq. 3.39, Eqs. 2.3-2.9).
@@ -227,7 +224,7 @@ def visitation_from_policy(mdp: Any, policy: Any, demos: Any, *, gamma: float,
     return out[0] if single_b and single_p else out
 
 
-def feature_expectation(mdp: Any, features: Any, visitation: Any) -> np.ndarray:
+def feature_expectation(mdp: MDPLike, features: Any, visitation: Any) -> np.ndarray:
     """``sum_{s,a} D(s, a) phi(s, a)`` (Eq. 3.37; Eq. 2.10 for state features).
 
     Args:
@@ -246,7 +243,7 @@ def feature_expectation(mdp: Any, features: Any, visitation: Any) -> np.ndarray:
     return F.expectation(D)
 
 
-def trajectory_log_likelihood(mdp: Any, policy: Any, demos: Any, *,
+def trajectory_log_likelihood(mdp: MDPLike, policy: Any, demos: Any, *,
                               include_dynamics: bool = True) -> np.ndarray:
     """``log P(tau^i | pi) = sum_t [log pi(a_t|s_t) + log P(s_{t+1}|s_t,a_t)]`` (log space).
 

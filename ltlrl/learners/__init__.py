@@ -18,7 +18,8 @@ them.
 
 from ltlrl.learners.actor_critic import ActorCritic, softmax
 from ltlrl.learners.compare import LEARNERS, ComparisonResult, Variant, VariantResult, compare
-from ltlrl.learners.dp import (ConvergenceError, PolicyValue, SoftValueResult, ValueResult,
+from ltlrl.learners.dp import (ConvergenceError, MaxReachability, PolicyValue, SoftValueResult,
+                               ValueResult,
                                max_reachability_probability, policy_evaluation, policy_iteration,
                                q_from_v, reachability_probability, soft_value_iteration,
                                value_iteration)
@@ -29,10 +30,11 @@ from ltlrl.learners.policy_gradient import BASELINES, reinforce
 from ltlrl.learners.q_learning import QLearning, greedy_policy, q_learning
 from ltlrl.learners.reward import TaskReward, TaskRewardArrays
 from ltlrl.learners.sampling import Rollouts, TransitionSampler, rollout
+from ltlrl.product.contract import MDPLike, ProductLike
 
 __all__ = [
     "ActorCritic", "BASELINES", "ComparisonResult", "LEARNERS", "Variant", "VariantResult",
-    "compare", "ConvergenceError", "PolicyValue", "QLearning", "Rollouts",
+    "compare", "ConvergenceError", "MaxReachability", "MDPLike", "PolicyValue", "ProductLike", "QLearning", "Rollouts",
     "SoftValueResult", "TabularModel", "TaskReward", "TaskRewardArrays", "TrainingHistory", "TransitionSampler",
     "ValueResult", "greedy_policy", "gym_q_learning", "max_reachability_probability", "monte_carlo_evaluation",
     "policy_evaluation", "policy_iteration", "q_from_v", "q_learning",

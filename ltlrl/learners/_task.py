@@ -15,6 +15,7 @@ import numpy as np
 from ltlrl.learners._common import Model, check_mdp, reward_array, terminal_mask
 from ltlrl.learners.reward import TaskReward
 from ltlrl.learners.sampling import Rollouts, TransitionSampler
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["EpisodicTask", "make_task", "episode_stats"]
 
@@ -33,7 +34,7 @@ class EpisodicTask:
         return self.r_sa[z, a] + self.enter[z1]
 
 
-def make_task(mdp: Any, reward: Any, *, terminal: Any = None, success: Any = None) -> EpisodicTask:
+def make_task(mdp: MDPLike, reward: Any, *, terminal: Any = None, success: Any = None) -> EpisodicTask:
     """Build an :class:`EpisodicTask`; ``reward`` is a TaskReward (needs a product) or an array.
 
     With a TaskReward, ``terminal`` / ``success`` must be left ``None`` (they come from the

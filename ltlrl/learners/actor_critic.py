@@ -39,6 +39,7 @@ from ltlrl.learners._common import (SeedLike, as_generator, check_count, check_g
 from ltlrl.learners._task import episode_stats, make_task
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.sampling import _run, start_states
+from ltlrl.product.contract import ProductLike
 
 __all__ = ["ActorCritic", "softmax", "CRITIC_UPDATES", "CRITICS"]
 
@@ -90,7 +91,7 @@ class ActorCritic:
     the start. See ``docs/chapter4.md`` (tuning table) and ``benchmarks/RESULTS.md``.
     """
 
-    def __init__(self, product: Any, reward: Any = None, *, gamma: float = 0.95,
+    def __init__(self, product: ProductLike, reward: Any = None, *, gamma: float = 0.95,
                  alpha: float = 3.0, beta: float = 0.05, rollouts: int = 10, horizon: int = 100,
                  critic_init: Any = None, potential: Any = None, terminal: Any = None,
                  success: Any = None, seed: SeedLike = None,

@@ -13,25 +13,27 @@ states are sparse products ``P @ v`` reshaped to ``(S, A)``; nothing builds a de
 - :func:`policy_iteration` -- Eqs. 2.21/2.22 with exact evaluation.
 - :func:`reachability_probability` / :func:`max_reachability_probability` -- the probability
   of reaching a target set before an avoid set (under a policy / maximised over policies); used
-  for the exact success probability of a learned policy on a product MDP.
+  for the exact success probability of a learned policy on a product MDP. Both are thin
+  wrappers of the reachability engine :mod:`ltlrl.product.reachability` (the one checked
+  against Storm), with the avoid set made absorbing.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.sparse.csgraph import breadth_first_order
 
-from ltlrl.learners._common import (Model, check_count, check_gamma, check_mdp, check_positive,
-                                    mask_reward,
-                                    policy_matrix, policy_operator, reward_array, state_array,
-                                    terminal_mask)
+from ltlrl.product.contract import (MDPLike, Model, check_count, check_gamma, check_mdp,
+                                    check_positive, mask_reward, policy_matrix, policy_operator,
+                                    reward_array, state_array, terminal_mask)
+from ltlrl.product.graph import (SparseGraph, attractor, enabled_actions, make_absorbing)
+from ltlrl.product.reachability import evaluate_reachability, max_reachability
 
-__all__ = ["SoftValueResult", "ValueResult", "PolicyValue", "ConvergenceError",
+__all__ = ["SoftValueResult", "ValueResult", "PolicyValue", "MaxReachability", "ConvergenceError",
            "soft_value_iteration", "value_iteration", "policy_evaluation", "policy_iteration",
            "reachability_probability", "max_reachability_probability", "q_from_v"]
 
@@ -40,8 +42,20 @@ class ConvergenceError(RuntimeError):
     """An iterative method did not reach its tolerance within ``max_iter`` iterations."""
 
 
+class _ValuesAlias:
+    """``values``: the values ``v`` under the name the product stage uses
+    (``Satisfaction.values``, ``ReachabilityResult.values``, :class:`MaxReachability`)."""
+
+    v: np.ndarray
+
+    @property
+    def values(self) -> np.ndarray:
+        """The same array as ``v``."""
+        return self.v
+
+
 @dataclass(frozen=True, eq=False)
-class SoftValueResult:
+class SoftValueResult(_ValuesAlias):
     """Result of :func:`soft_value_iteration`.
 
     Attributes:
@@ -59,7 +73,7 @@ class SoftValueResult:
 
 
 @dataclass(frozen=True, eq=False)
-class ValueResult:
+class ValueResult(_ValuesAlias):
     """Result of :func:`value_iteration` / :func:`policy_iteration`.
 
     Attributes:
@@ -76,12 +90,25 @@ class ValueResult:
 
 
 @dataclass(frozen=True, eq=False)
-class PolicyValue:
+class PolicyValue(_ValuesAlias):
     """Result of :func:`policy_evaluation`: ``v`` ``(S,)`` (Eq. 2.17) and ``q`` ``(S, A)``
     (Eq. 4.2) of the evaluated policy."""
 
     v: np.ndarray
     q: np.ndarray
+
+
+class MaxReachability(NamedTuple):
+    """Result of :func:`max_reachability_probability`, a ``(values, policy)`` tuple.
+
+    Attributes:
+        values: ``(S,)`` maximal probability of reaching the target before the avoid set.
+        policy: ``(S,)`` int, a memoryless action per state attaining it (``0`` where every
+            action is as good: target, avoid and ``Pmax = 0`` states).
+    """
+
+    values: np.ndarray
+    policy: np.ndarray
 
 
 def _backup(model: Model, r: np.ndarray, gamma: float, v: np.ndarray,
@@ -92,7 +119,7 @@ def _backup(model: Model, r: np.ndarray, gamma: float, v: np.ndarray,
     return q
 
 
-def q_from_v(mdp: Any, reward: Any, v: np.ndarray, *, gamma: float,
+def q_from_v(mdp: MDPLike, reward: Any, v: np.ndarray, *, gamma: float,
              terminal: Any = None) -> np.ndarray:
     """``Q(s, a) = r(s, a) + gamma * sum_s' P(s'|s, a) v(s')`` (Eq. 4.2), shape ``(S, A)``."""
     model = check_mdp(mdp)
@@ -118,7 +145,7 @@ def _check_some_action(r: np.ndarray, terminal: np.ndarray) -> None:
                          f"non-terminal state, got reward -inf for every action at state {s}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Problem:
     """Checked inputs of :func:`soft_value_iteration` / :func:`value_iteration`."""
 
@@ -131,7 +158,7 @@ class _Problem:
     v0: np.ndarray
 
 
-def _check_problem(mdp: Any, reward: Any, gamma: Any, terminal: Any, tol: Any, max_iter: Any,
+def _check_problem(mdp: MDPLike, reward: Any, gamma: Any, terminal: Any, tol: Any, max_iter: Any,
                    v0: Any) -> _Problem:
     model = check_mdp(mdp)
     r = mask_reward(reward_array(reward, model), model)   # disabled actions: forbidden
@@ -181,7 +208,7 @@ def _fixed_point(sweep: Any, v: np.ndarray, gamma: float, tol: float, max_iter: 
                            f"(gamma={gamma})")
 
 
-def soft_value_iteration(mdp: Any, reward: Any, *, gamma: float, temperature: float = 1.0,
+def soft_value_iteration(mdp: MDPLike, reward: Any, *, gamma: float, temperature: float = 1.0,
                          terminal: Any = None, tol: float = 1e-10,
                          max_iter: int = 100_000, v0: Any = None,
                          method: str = "auto") -> SoftValueResult:
@@ -269,13 +296,7 @@ def _soft_sweeps(pb: _Problem, tau: float, v0: np.ndarray, done: int) -> SoftVal
             r_tau = np.where(live[:, None], r_tau, 0.0)
         v, it = _fixed_point(sweep, v0, g, pb.tol, pb.max_iter,
                              f"soft value iteration (temperature={tau})")
-    q = _backup(model, r, g, v, term)
-    logits = q / tau
-    logits[term] = 0.0
-    lse = _logsumexp_rows(logits)
-    policy = np.exp(logits - lse[:, None])
-    policy /= policy.sum(axis=1, keepdims=True)
-    return SoftValueResult(q=q, v=v, policy=policy, iterations=it + done)
+    return _soft_result(model, r, g, v, term, tau, it + done)
 
 
 #: ``soft_value_iteration(method="auto")`` uses soft policy iteration (Newton) from this
@@ -368,7 +389,7 @@ def _soft_result(model: Model, r: np.ndarray, g: float, v: np.ndarray, term: np.
     return SoftValueResult(q=q, v=v, policy=policy, iterations=it)
 
 
-def value_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = None,
+def value_iteration(mdp: MDPLike, reward: Any, *, gamma: float, terminal: Any = None,
                     tol: float = 1e-10, max_iter: int = 100_000,
                     v0: Any = None) -> ValueResult:
     """Value iteration, Eq. 2.20: ``V <- max_a [r(s, a) + gamma * sum_s' P(s'|s, a) V(s')]``.
@@ -392,19 +413,9 @@ def value_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = None
 
 
 def _can_reach(M: sp.csr_matrix, target: np.ndarray) -> np.ndarray:
-    """Boolean mask of the states with a path (edges ``M[s, s'] > 0``) to a ``target`` state."""
-    S = M.shape[0]
-    if not target.any():
-        return np.zeros(S, dtype=bool)
-    # reversed graph plus a super source S -> every target state
-    Mt = sp.csr_matrix(M.T)
-    tgt = np.flatnonzero(target)
-    extra = sp.csr_matrix((np.ones(tgt.size), (np.full(tgt.size, S), tgt)), shape=(S + 1, S + 1))
-    G = sp.bmat([[Mt, None], [None, sp.csr_matrix((1, 1))]], format="csr") + extra
-    order = breadth_first_order(G, S, directed=True, return_predecessors=False)
-    mask = np.zeros(S + 1, dtype=bool)
-    mask[order] = True
-    return mask[:S]
+    """Boolean mask of the states with a path (edges ``M[s, s'] > 0``) to a ``target`` state
+    (the backward search :func:`ltlrl.product.graph.attractor` on the chain ``M``)."""
+    return attractor(SparseGraph.from_transitions(M, 1), np.asarray(target, dtype=bool))[0]
 
 
 def _chain(model: Model, pi: np.ndarray) -> sp.csr_matrix:
@@ -412,7 +423,7 @@ def _chain(model: Model, pi: np.ndarray) -> sp.csr_matrix:
     return (policy_operator(pi, model) @ model.P).tocsr()
 
 
-def policy_evaluation(mdp: Any, policy: Any, reward: Any, *, gamma: float,
+def policy_evaluation(mdp: MDPLike, policy: Any, reward: Any, *, gamma: float,
                       terminal: Any = None) -> PolicyValue:
     """Exact policy evaluation: solve Eq. 2.17 as one sparse linear system.
 
@@ -462,7 +473,7 @@ def policy_evaluation(mdp: Any, policy: Any, reward: Any, *, gamma: float,
     return PolicyValue(v=v, q=_backup(model, r, g, v, term))
 
 
-def policy_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = None,
+def policy_iteration(mdp: MDPLike, reward: Any, *, gamma: float, terminal: Any = None,
                      initial_policy: Any = None, max_iter: int = 10_000) -> ValueResult:
     """Policy iteration: exact evaluation (Eq. 2.17/2.21) and greedy improvement (Eq. 2.22).
 
@@ -498,15 +509,17 @@ def policy_iteration(mdp: Any, reward: Any, *, gamma: float, terminal: Any = Non
                            f"improvement steps, got a policy still changing")
 
 
-def reachability_probability(mdp: Any, policy: Any, target: Any, *,
+def reachability_probability(mdp: MDPLike, policy: Any, target: Any, *,
                              avoid: Any = None) -> np.ndarray:
     """Probability, per start state, of reaching ``target`` before ``avoid`` under ``policy``.
 
-    Exact: states that cannot reach ``target`` in the graph of ``P_pi`` (without passing through
-    ``avoid``) get 0; the others solve ``x = P_pi x`` with ``x = 1`` on ``target`` and ``x = 0``
-    on ``avoid`` (a non-singular sparse system once those states are removed). ``target`` wins
-    where both masks hold. This is the success probability of a policy on a product MDP with
-    ``target = accepting`` and ``avoid = rejecting | violating``.
+    Exact: the Markov chain ``P_pi`` of the policy, with the ``avoid`` states made absorbing,
+    is solved by :func:`ltlrl.product.reachability.evaluate_reachability` (the engine checked
+    against Storm): states that cannot reach ``target`` in its graph get 0, the others solve
+    ``x = P_pi x`` with ``x = 1`` on ``target`` and ``x = 0`` on ``avoid`` (a non-singular
+    sparse system once those states are removed). ``target`` wins where both masks hold. This
+    is the success probability of a policy on a product MDP with ``target = accepting`` and
+    ``avoid = rejecting | violating``.
 
     Args:
         policy: ``(S,)`` integer actions or ``(S, A)`` probabilities.
@@ -519,83 +532,41 @@ def reachability_probability(mdp: Any, policy: Any, target: Any, *,
     pi = policy_matrix(policy, model)
     tgt = terminal_mask(target, model)
     avd = terminal_mask(avoid, model) & ~tgt
-    P_pi = _chain(model, pi)
-    stop = tgt | avd
-    keep = sp.diags((~stop).astype(np.float64))
-    P_free = (keep @ P_pi).tocsr()
-    P_free.eliminate_zeros()
-    live = _can_reach(P_free, tgt) & ~stop
-    x = np.zeros(model.n_states)
-    x[tgt] = 1.0
-    idx = np.flatnonzero(live)
-    if idx.size:
-        A_ = P_pi[idx][:, idx]
-        b = np.asarray(P_pi[idx][:, np.flatnonzero(tgt)].sum(axis=1)).ravel()
-        M = (sp.identity(idx.size, format="csc") - A_).tocsc()
-        sol = spla.spsolve(M, b) if idx.size > 1 else np.array([b[0] / M[0, 0]])
-        x[idx] = np.clip(np.asarray(sol).reshape(idx.size), 0.0, 1.0)
-    return x
+    chain = make_absorbing(_chain(model, pi), 1, avd)
+    graph = SparseGraph.from_transitions(chain, 1)
+    x = evaluate_reachability(graph, np.zeros(model.n_states, dtype=np.int64), tgt)
+    return np.clip(x, 0.0, 1.0)
 
 
-def max_reachability_probability(mdp: Any, target: Any, *, avoid: Any = None,
+def max_reachability_probability(mdp: MDPLike, target: Any, *, avoid: Any = None,
                                  tol: float = 1e-12,
-                                 max_iter: int = 1_000_000) -> tuple[np.ndarray, np.ndarray]:
+                                 max_iter: int = 1_000_000) -> MaxReachability:
     """Maximal probability of reaching ``target`` before ``avoid`` (over all policies).
 
-    States that cannot reach ``target`` under any action sequence get 0 (graph pre-computation);
-    on the rest value iteration ``x <- max_a sum_s' P(s'|s, a) x(s')`` from below until the
-    change is below ``tol``. Returns ``(probabilities (S,), policy (S,))``: among the
-    actions attaining the maximum, each state picks one that moves closer to ``target`` in
-    the graph of maximising actions, so the policy attains the maximum (no optimal-looking
-    self-loops).
+    Solved by :func:`ltlrl.product.reachability.max_reachability` (Prob0/Prob1 graph
+    precomputation, then exact policy iteration; the engine of
+    :func:`~ltlrl.product.max_satisfaction`, checked against Storm) on the MDP with the
+    ``avoid`` states made absorbing. ``target`` wins where both masks hold.
+
+    Args:
+        target, avoid: boolean masks ``(S,)`` (or index lists).
+        tol: kept for compatibility (the values of an earlier value-iteration solver were
+            within ``tol``); the engine is exact up to the round-off of its linear solves.
+        max_iter: at most this many policy evaluations per batch of the engine.
+
+    Returns:
+        :class:`MaxReachability` ``(values (S,), policy (S,))``, a tuple: the maximal
+        probabilities and a memoryless policy attaining them from every state (it moves
+        towards ``target``: no optimal-looking self-loops). On an MDP with an enabled-action
+        mask the policy picks enabled actions only.
     """
     model = check_mdp(mdp)
     tgt = terminal_mask(target, model)
     avd = terminal_mask(avoid, model) & ~tgt
-    S, A = model.n_states, model.n_actions
-    stop = tgt | avd
-    # graph over states: s -> s' if some action moves there
-    pattern = model.P.copy()
-    pattern.data = np.ones_like(pattern.data)
-    rows_state = np.repeat(np.arange(S), A)
-    G = sp.csr_matrix((pattern.data, pattern.indices, pattern.indptr), shape=(S * A, S))
-    agg = sp.csr_matrix((np.ones(S * A), (rows_state, np.arange(S * A))), shape=(S, S * A)) @ G
-    agg = (sp.diags((~stop).astype(np.float64)) @ agg).tocsr()
-    agg.eliminate_zeros()
-    live = _can_reach(agg, tgt) & ~stop
-    x = tgt.astype(np.float64)
-    delta = np.inf
-    for _ in range(max_iter):
-        qa = (model.P @ x).reshape(S, A)
-        x_new = np.where(live, qa.max(axis=1), x)
-        delta = float(np.max(np.abs(x_new - x)))
-        x = x_new
-        if delta < tol:
-            break
-    else:
-        raise ConvergenceError(f"Expected max-reachability value iteration to converge to "
-                               f"tol={tol:g} within {max_iter} sweeps, got change {delta:.3g}")
-    qa = (model.P @ x).reshape(S, A)
-    near = qa >= qa.max(axis=1, keepdims=True) - 1e-9
-    # hop distance to target using near-optimal actions only (attractor computation); an action
-    # of a live state that moves closer in this subgraph attains the maximum
-    Pb = model.P.copy()
-    Pb.data = np.ones_like(Pb.data)
-    dist = np.full(S, np.inf)
-    dist[tgt] = 0.0
-    pol = qa.argmax(axis=1)
-    frontier = tgt.copy()
-    d = 0
-    while frontier.any():
-        d += 1
-        hits = ((Pb @ frontier.astype(np.float64)).reshape(S, A) > 0) & near
-        new = hits.any(axis=1) & live & ~np.isfinite(dist)
-        dist[new] = d
-        pol[new] = hits[new].argmax(axis=1)
-        frontier = new
-    x[~live & ~tgt] = 0.0
-    if model.enabled is not None:  # a disabled action's row copies the first enabled one
-        from ltlrl.product.graph import enabled_actions
-
-        pol = enabled_actions(pol, model.enabled)
-    return x, pol
+    max_iter = check_count(max_iter, "max_iter")
+    graph = SparseGraph.from_transitions(make_absorbing(model.P, model.n_actions, avd),
+                                         model.n_actions)
+    res = max_reachability(graph, tgt, max_iter=max_iter)
+    # a disabled action's row copies the first enabled one (check_mdp): map it back
+    pol = enabled_actions(res.policy, model.enabled)
+    return MaxReachability(res.values, pol)

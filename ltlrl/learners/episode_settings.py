@@ -21,9 +21,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ltlrl.product.compose import ProductMDP
 
 __all__ = ["EpisodeSettings", "episode_settings", "AUTO"]
 
@@ -46,7 +49,7 @@ class EpisodeSettings:
     advantage_scale: float
 
 
-def episode_settings(product: Any, *, accept: float = 10.0) -> EpisodeSettings:
+def episode_settings(product: ProductMDP, *, accept: float = 10.0) -> EpisodeSettings:
     """The derived :class:`EpisodeSettings` of ``product`` for the accept reward ``accept``.
 
     Raises ``ValueError`` if acceptance is unreachable from the start (no route avoids the

@@ -18,6 +18,7 @@ from ltlrl.learners._common import (SeedLike, as_generator, check_count, check_g
                                     check_positive, policy_matrix)
 from ltlrl.learners._task import make_task
 from ltlrl.learners.sampling import _run, start_states
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["monte_carlo_evaluation", "td0"]
 
@@ -31,7 +32,7 @@ def _rate(alpha: Any, name: str = "alpha") -> float | None:
     return None if alpha is None else check_positive(alpha, name)
 
 
-def _sampled_evaluation_setup(mdp: Any, policy: Any, reward: Any, terminal: Any, gamma: float,
+def _sampled_evaluation_setup(mdp: MDPLike, policy: Any, reward: Any, terminal: Any, gamma: float,
                               episodes: int, horizon: int, n_envs: int, alpha: float | None,
                               seed: SeedLike) -> tuple:
     """Checked inputs shared by the sample-based evaluators: the episodic task, gamma, counts,
@@ -43,7 +44,7 @@ def _sampled_evaluation_setup(mdp: Any, policy: Any, reward: Any, terminal: Any,
             as_generator(seed), cdf)
 
 
-def monte_carlo_evaluation(mdp: Any, policy: Any, reward: Any, *, gamma: float,
+def monte_carlo_evaluation(mdp: MDPLike, policy: Any, reward: Any, *, gamma: float,
                            episodes: int, horizon: int, terminal: Any = None,
                            alpha: float | None = None, start: Any = None, n_envs: int = 256,
                            seed: SeedLike = None, progress: bool = False) -> np.ndarray:
@@ -102,7 +103,7 @@ def monte_carlo_evaluation(mdp: Any, policy: Any, reward: Any, *, gamma: float,
     return v
 
 
-def td0(mdp: Any, policy: Any, reward: Any, *, gamma: float, episodes: int, horizon: int,
+def td0(mdp: MDPLike, policy: Any, reward: Any, *, gamma: float, episodes: int, horizon: int,
         terminal: Any = None, alpha: float | None = None, start: Any = None, n_envs: int = 256,
         v_init: Any = None, average: bool = True, seed: SeedLike = None,
         progress: bool = False) -> np.ndarray:

@@ -23,6 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ltlrl.learners._common import SeedLike, as_generator, check_count, check_gamma
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["TabularModel", "tabular_model", "gym_q_learning"]
 
@@ -37,7 +38,7 @@ class TabularModel:
         terminal: ``(S,)`` bool: states entered by a transition with ``done=True``.
     """
 
-    mdp: Any
+    mdp: MDPLike
     reward: np.ndarray
     terminal: np.ndarray
 

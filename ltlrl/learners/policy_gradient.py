@@ -30,6 +30,7 @@ from ltlrl.learners._task import episode_stats, make_task
 from ltlrl.learners.actor_critic import softmax
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.sampling import _run, start_states
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["reinforce", "BASELINES"]
 
@@ -84,7 +85,7 @@ def _gradient(pi: np.ndarray, ro: Any, r_steps: np.ndarray, gamma: float, baseli
     return (gi * (ret[:, None] - b[None, :])).sum(axis=0).reshape(S, A), G
 
 
-def reinforce(mdp: Any, reward: Any = None, *, gamma: float, iterations: int,
+def reinforce(mdp: MDPLike, reward: Any = None, *, gamma: float, iterations: int,
               rollouts: int = 10, horizon: int = 100, alpha: float = 1.0,
               baseline: str = "state", beta: float = 0.1, terminal: Any = None,
               success: Any = None, seed: SeedLike = None,

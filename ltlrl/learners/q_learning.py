@@ -20,6 +20,7 @@ from ltlrl.learners._common import (SeedLike, as_generator, check_count, check_g
 from ltlrl.learners._task import episode_stats, make_task
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.sampling import Rollouts, sample_actions, start_states
+from ltlrl.product.contract import MDPLike, ProductLike
 
 __all__ = ["QLearning", "q_learning", "greedy_policy"]
 
@@ -44,7 +45,7 @@ class QLearning:
         terminal, success: masks for array rewards; seed: int or Generator.
     """
 
-    def __init__(self, product: Any, reward: Any = None, *, gamma: float = 0.95,
+    def __init__(self, product: ProductLike, reward: Any = None, *, gamma: float = 0.95,
                  alpha: float = 0.5, epsilon: float = 0.1, rollouts: int = 10,
                  horizon: int = 100, q_init: Any = None, potential: Any = None,
                  terminal: Any = None, success: Any = None, seed: SeedLike = None) -> None:
@@ -160,7 +161,7 @@ class QLearning:
             value=self.q.max(axis=1), steps=self.steps, extra={"q": self.q.copy()})
 
 
-def q_learning(mdp: Any, reward: Any = None, *, gamma: float, episodes: int, horizon: int,
+def q_learning(mdp: MDPLike, reward: Any = None, *, gamma: float, episodes: int, horizon: int,
                alpha: float = 0.5, epsilon: float = 0.1, rollouts: int = 1,
                terminal: Any = None, success: Any = None, q_init: Any = None,
                potential: Any = None, seed: SeedLike = None,

@@ -15,11 +15,11 @@ a reward for *entering* a product state plus a constant step reward, and a termi
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from ltlrl.learners._common import check_mdp
+from ltlrl.product.contract import ProductLike
 
 __all__ = ["TaskReward", "TaskRewardArrays"]
 
@@ -50,7 +50,7 @@ class TaskRewardArrays:
     expected: np.ndarray
 
 
-def _mask(product: Any, name: str, S: int) -> np.ndarray:
+def _mask(product: ProductLike, name: str, S: int) -> np.ndarray:
     if not hasattr(product, name):
         raise ValueError(f"Expected a ProductMDP with boolean masks 'accepting', 'rejecting' and "
                          f"'violating', got {type(product).__name__} without {name!r}")
@@ -66,10 +66,14 @@ class TaskReward:
     """Reward specification for a task on a product MDP.
 
     Attributes:
-        accept: reward for entering an accepting product state (default +10, Sec. 4.5).
+        accept: reward for entering an accepting product state (default +10, Sec. 4.5;
+            the gymnasium wrapper ``ProductEnv`` defaults to ``accept_reward=1.0`` instead:
+            pass the value you mean when results of the two are compared).
         violation: ``"terminate"`` (a violation ends the episode) or ``"penalty"`` (the agent
             may cross, paying ``penalty``; the product must be composed with
-            ``violation="stay"``).
+            ``violation="stay"``). The episode's handling of a violation, as in
+            ``ProductEnv(violation=...)``; ``compose(violation="sink" | "stay")`` is the
+            product's structure.
         penalty: reward for entering a violating state (the thesis uses -5 with
             ``violation="penalty"``).
         step: reward of every step (default 0).
@@ -95,7 +99,7 @@ class TaskReward:
                                  f"rewards overflow discounted sums and TD errors), got {v:g}; "
                                  "rescale the rewards")
 
-    def arrays(self, product: Any) -> TaskRewardArrays:
+    def arrays(self, product: ProductLike) -> TaskRewardArrays:
         """The reward arrays and masks of this task on ``product`` (see
         :class:`TaskRewardArrays`)."""
         model = check_mdp(product)
@@ -121,11 +125,11 @@ class TaskReward:
         return TaskRewardArrays(enter=enter, step=float(self.step), terminal=terminal,
                                 success=acc.copy(), failure=failure, expected=expected)
 
-    def reward(self, product: Any) -> np.ndarray:
+    def reward(self, product: ProductLike) -> np.ndarray:
         """Expected reward ``(S, A)`` of each action (for the DP functions)."""
         return self.arrays(product).expected
 
-    def terminal(self, product: Any) -> np.ndarray:
+    def terminal(self, product: ProductLike) -> np.ndarray:
         """Terminal mask ``(S,)``: accepting and rejecting states, and violating states with
         ``violation="terminate"``."""
         return self.arrays(product).terminal

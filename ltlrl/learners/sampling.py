@@ -17,6 +17,7 @@ import numpy as np
 
 from ltlrl.learners._common import (Model, SeedLike, as_generator, check_count, check_mdp,
                                     masked_probabilities, policy_matrix, terminal_mask)
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["TransitionSampler", "Rollouts", "rollout", "sample_actions"]
 
@@ -32,7 +33,7 @@ class TransitionSampler:
         next_from_rows(rows, u) -> same from row indices ``s*A + a`` and uniforms ``u``.
     """
 
-    def __init__(self, mdp: Any) -> None:
+    def __init__(self, mdp: MDPLike) -> None:
         model = check_mdp(mdp)
         self.model: Model = model
         self.n_states = model.n_states
@@ -139,7 +140,7 @@ def _run(sampler: TransitionSampler, policy_cdf: np.ndarray, starts: np.ndarray,
                     terminated=terminated)
 
 
-def rollout(mdp: Any, policy: Any, *, n: int, horizon: int, terminal: Any = None,
+def rollout(mdp: MDPLike, policy: Any, *, n: int, horizon: int, terminal: Any = None,
             start: Any = None, seed: SeedLike = None) -> Rollouts:
     """Run ``n`` episodes of ``policy`` in parallel, each for at most ``horizon`` steps.
 

@@ -251,7 +251,11 @@ def compose(mdp: LabelledMDP, automaton: Any, *, violation: str = "sink") -> Pro
             ``atoms``, ``acceptance``, ``graph``, ``transition_table``, ``accepting_sinks``,
             ``rejecting_sinks``).
         violation: ``"sink"`` (the automaton enters its rejecting sink) or ``"stay"`` (a
-            violating step keeps the automaton state; see the module docstring).
+            violating step keeps the automaton state; see the module docstring). This is
+            what the *product* does with a violating step (its structure); what an episode
+            does with it -- ends or pays a penalty -- is the ``violation="terminate" |
+            "penalty"`` of ``TaskReward`` and ``ProductEnv`` (``"penalty"`` needs
+            ``"stay"`` here).
 
     Returns:
         A :class:`ProductMDP` with the convention ``(s0, step(q0, L(s0)))`` /

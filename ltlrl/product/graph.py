@@ -16,16 +16,26 @@ and no Python loop runs per transition:
 - :func:`prob0_max` / :func:`prob1_max` -- ``Pmax = 0`` and ``Pmax = 1`` for reachability
   (Prob0A and the nested fixpoint Prob1E), the latter with an almost-sure reaching strategy;
 - :func:`maximal_end_components` -- the MEC decomposition by repeated SCC refinement
-  (strongly connected components via :func:`scipy.sparse.csgraph.connected_components`).
+  (strongly connected components via :func:`scipy.sparse.csgraph.connected_components`);
+- :func:`make_absorbing` -- the choices of some states turned into self-loops (a reach-avoid
+  problem as plain reachability);
+- :func:`transition_graph` / :func:`hop_distances` -- the state graph ``(S, S)`` of an MDP and
+  the number of moves from every state to a target set on paths that avoid a blocked set
+  (a multi-source BFS), used by the shaping heuristics.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse import csgraph
 from scipy.sparse.csgraph import connected_components
+
+if TYPE_CHECKING:
+    from ltlrl.product.contract import MDPLike
 
 __all__ = [
     "SparseGraph",
@@ -37,6 +47,9 @@ __all__ = [
     "gather_rows",
     "mask_choices",
     "enabled_actions",
+    "make_absorbing",
+    "transition_graph",
+    "hop_distances",
 ]
 
 
@@ -100,7 +113,7 @@ def _positions(indptr: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return np.arange(total, dtype=np.int64) - np.repeat(offsets - starts, lens)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SparseGraph:
     """The sparsity pattern of an MDP in the forms the algorithms need.
 
@@ -329,3 +342,60 @@ def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
         _, relabel = np.unique(scc[alive], return_inverse=True)
         mec[alive] = relabel
     return mec, rows_ok
+
+
+def make_absorbing(T: sp.spmatrix, n_actions: int, states: np.ndarray) -> sp.csr_matrix:
+    """``T`` (CSR ``(S*A, S)``) with every choice of the ``states`` (bool ``(S,)``) replaced
+    by a self-loop of probability 1, so that a run entering them stays there.
+
+    Reaching ``target`` before ``avoid`` in ``T`` is reaching ``target`` in
+    ``make_absorbing(T, A, avoid)``; the other rows are unchanged (canonical CSR)."""
+    T = sp.csr_matrix(T)
+    states = np.asarray(states, dtype=bool)
+    if not states.any():
+        return T
+    rows = np.repeat(states, n_actions)
+    kept = sp.diags((~rows).astype(np.float64)) @ T
+    idx = np.flatnonzero(rows)
+    loops = sp.csr_matrix((np.ones(idx.size), (idx, idx // n_actions)), shape=T.shape)
+    out = sp.csr_matrix(kept + loops)
+    out.eliminate_zeros()
+    out.sort_indices()
+    return out
+
+
+def transition_graph(mdp: MDPLike) -> sp.csr_matrix:
+    """The support graph ``(N, N)`` (CSR, 0/1) of an MDP-like ``mdp``: an edge ``i -> j``
+    iff some action moves ``i`` to ``j`` with positive probability."""
+    T = sp.csr_matrix(mdp.transitions)
+    n, a = mdp.n_states, mdp.n_actions
+    coo = T.tocoo()
+    keep = coo.data > 0
+    rows = coo.row[keep] // a
+    g = sp.csr_matrix((np.ones(int(keep.sum()), dtype=np.float64), (rows, coo.col[keep])),
+                      shape=(n, n))
+    g.sum_duplicates()
+    g.data[:] = 1.0
+    return g
+
+
+def hop_distances(graph: sp.csr_matrix, targets: np.ndarray,
+                  blocked: np.ndarray | None = None) -> np.ndarray:
+    """Hop distance ``(N,)`` from every node to the nearest ``targets`` node (bool ``(N,)``)
+    in the directed ``graph`` (``(N, N)``, e.g. :func:`transition_graph`), on paths whose
+    every node after the first (the targets excepted) is not ``blocked``; ``inf`` where no
+    target is reachable, ``0`` on the targets."""
+    n = graph.shape[0]
+    targets = np.asarray(targets, dtype=bool)
+    idx = np.flatnonzero(targets)
+    if idx.size == 0:
+        return np.full(n, np.inf)
+    g = graph
+    if blocked is not None and np.any(blocked):
+        stop = np.asarray(blocked, dtype=bool) & ~targets
+        keep = sp.diags((~stop).astype(np.float64))
+        g = sp.csr_matrix(g @ keep)  # drop the edges into stopped nodes
+        g.eliminate_zeros()
+    # distances *to* the targets: search from the targets on the reversed graph
+    return csgraph.dijkstra(g.T.tocsr(), directed=True, indices=idx, unweighted=True,
+                            min_only=True)

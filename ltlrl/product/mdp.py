@@ -62,19 +62,26 @@ def check_transition_probabilities(P: sp.csr_matrix, n_actions: int, *,
                          f"sum {sums[bad[0]]:.12g}{more}")
 
 
+def _collect(value: Any, convert: Callable[[Any], Any], expected: str, *,
+             string_hint: str = "") -> Any:
+    """``convert(value)`` for an iterable ``value``; a ``ValueError`` "Expected {expected},
+    got ..." for a bare string (which would otherwise be split into characters) or for what
+    ``convert`` refuses with a ``TypeError``."""
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"Expected {expected}, got the string {value!r}{string_hint}")
+    try:
+        return convert(value)
+    except TypeError:
+        raise ValueError(f"Expected {expected}, got {type(value).__name__}") from None
+
+
 def as_atom_set(value: Any, where: str) -> frozenset[str]:
     """``value`` (an iterable of atom names) as a frozenset, or a ``ValueError`` naming ``where``.
 
     A bare string is refused (``"ab"`` would otherwise become the atoms ``a`` and ``b``).
     """
-    if isinstance(value, (str, bytes)):
-        raise ValueError(f"Expected an iterable of atom names for {where}, got the string "
-                         f"{value!r} (write {{{value!r}}} for a single atom)")
-    try:
-        atoms = frozenset(value)
-    except TypeError:
-        raise ValueError(f"Expected an iterable of atom names for {where}, "
-                         f"got {type(value).__name__}") from None
+    atoms = _collect(value, frozenset, f"an iterable of atom names for {where}",
+                     string_hint=f" (write {{{value!r}}} for a single atom)")
     for a in atoms:
         if not isinstance(a, str) or not a:
             raise ValueError(f"Expected non-empty strings as atom names in {where}, got {a!r}")
@@ -100,14 +107,8 @@ def check_enabled(enabled: Any, n_states: int, n_actions: int) -> np.ndarray | N
 
 
 def _labels_tuple(labels: Sequence[Iterable[str]], n_states: int) -> tuple[frozenset[str], ...]:
-    if isinstance(labels, (str, bytes)):
-        raise ValueError(f"Expected a sequence of {n_states} iterables of atom names for labels, "
-                         f"got the string {labels!r}")
-    try:
-        labels = list(labels)
-    except TypeError:
-        raise ValueError(f"Expected a sequence of {n_states} iterables of atom names for labels, "
-                         f"got {type(labels).__name__}") from None
+    labels = _collect(labels, list,
+                      f"a sequence of {n_states} iterables of atom names for labels")
     if len(labels) != n_states:
         raise ValueError(f"Expected labels for {n_states} states, got {len(labels)} labels")
     out = []
@@ -125,9 +126,7 @@ def _labels_tuple(labels: Sequence[Iterable[str]], n_states: int) -> tuple[froze
 def _names_tuple(names: Sequence[Any] | None, n: int, what: str) -> tuple[str, ...] | None:
     if names is None:
         return None
-    if isinstance(names, (str, bytes)):
-        raise ValueError(f"Expected a sequence of {n} {what}, got the string {names!r}")
-    names = tuple(str(x) for x in names)
+    names = _collect(names, lambda v: tuple(str(x) for x in v), f"a sequence of {n} {what}")
     if len(names) != n:
         raise ValueError(f"Expected {n} {what}, got {len(names)}")
     return names

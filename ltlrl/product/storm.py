@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from ltlrl.product.contract import MDPLike, ProductLike
+
 __all__ = ["to_stormpy", "to_stormpy_dtmc", "product_to_stormpy", "storm_formula", "storm_pmax",
            "storm_probability", "storm_environment"]
 
@@ -38,7 +40,7 @@ def _stormpy():
     return stormpy
 
 
-def to_stormpy(mdp: Any, labels: Any = None) -> Any:
+def to_stormpy(mdp: MDPLike, labels: Any = None) -> Any:
     """A ``stormpy`` sparse MDP with the transitions, labels and initial state of ``mdp``.
 
     ``mdp``: a :class:`~ltlrl.product.LabelledMDP` (or anything with ``n_states``,
@@ -81,7 +83,7 @@ def to_stormpy(mdp: Any, labels: Any = None) -> Any:
     return md.SparseMdp[float](components)
 
 
-def product_to_stormpy(product: Any, mask: np.ndarray, *, label: str = "accept") -> Any:
+def product_to_stormpy(product: ProductLike, mask: np.ndarray, *, label: str = "accept") -> Any:
     """A ``stormpy`` sparse MDP of ``product`` itself, labelled ``label`` on ``mask``.
 
     ``product``: a :class:`~ltlrl.product.ProductMDP` (anything with ``n_states``,

@@ -41,13 +41,20 @@ scale of the returns.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from ltlrl.product.contract import MDPLike, check_gamma
+from ltlrl.product.graph import hop_distances, transition_graph
 from ltlrl.shaping.decompose import decompose, recurrent_targets
+
+if TYPE_CHECKING:
+    from ltlrl.ltl.formula import Formula
+    from ltlrl.product.compose import ProductMDP
+    from ltlrl.product.mdp import LabelledMDP
 
 __all__ = ["critic_init", "goal_cells", "cell_distances", "transition_graph",
            "product_distances"]
@@ -56,16 +63,11 @@ _CHUNK = 1 << 22  # max entries of the (states x goals) block of Manhattan dista
 
 
 def _check_gamma(gamma: float) -> float:
-    try:
-        g = float(gamma)
-    except (TypeError, ValueError):
-        raise ValueError(f"Expected gamma a number in (0, 1], got {gamma!r}") from None
-    if not (0.0 < g <= 1.0):
-        raise ValueError(f"Expected gamma in (0, 1], got {gamma!r}")
-    return g
+    """A discount factor in ``(0, 1]`` (the contract's :func:`~ltlrl.product.contract.check_gamma`)."""
+    return check_gamma(gamma, allow_zero=False)
 
 
-def goal_cells(mdp, formula) -> np.ndarray:
+def goal_cells(mdp: LabelledMDP, formula: Formula) -> np.ndarray:
     """Boolean mask ``(S,)`` of the MDP states whose label satisfies the propositional
     ``formula`` (evaluated once per distinct label)."""
     if hasattr(mdp, "label_table"):
@@ -83,40 +85,12 @@ def goal_cells(mdp, formula) -> np.ndarray:
     return out
 
 
-def transition_graph(model) -> sp.csr_matrix:
-    """The support graph ``(N, N)`` (CSR, 0/1) of an MDP-like ``model``: an edge ``i -> j``
-    iff some action moves ``i`` to ``j`` with positive probability."""
-    T = sp.csr_matrix(model.transitions)
-    n, a = model.n_states, model.n_actions
-    coo = T.tocoo()
-    keep = coo.data > 0
-    rows = coo.row[keep] // a
-    g = sp.csr_matrix((np.ones(int(keep.sum()), dtype=np.float64), (rows, coo.col[keep])),
-                      shape=(n, n))
-    g.sum_duplicates()
-    g.data[:] = 1.0
-    return g
+# The state graph and the BFS are the shared graph helpers of ltlrl.product.graph (kept
+# importable from here under their old names).
+_bfs_to = hop_distances
 
 
-def _bfs_to(graph: sp.csr_matrix, targets: np.ndarray, blocked: np.ndarray | None) -> np.ndarray:
-    """Hop distance from every node to the nearest ``targets`` node in the directed ``graph``,
-    on paths whose every node after the first (the targets excepted) is not ``blocked``."""
-    n = graph.shape[0]
-    idx = np.flatnonzero(targets)
-    if idx.size == 0:
-        return np.full(n, np.inf)
-    g = graph
-    if blocked is not None and blocked.any():
-        stop = blocked & ~targets
-        keep = sp.diags((~stop).astype(np.float64))
-        g = sp.csr_matrix(g @ keep)  # drop the edges into stopped nodes
-        g.eliminate_zeros()
-    # distances *to* the targets: search from the targets on the reversed graph
-    return csgraph.dijkstra(g.T.tocsr(), directed=True, indices=idx, unweighted=True,
-                            min_only=True)
-
-
-def cell_distances(mdp, targets: np.ndarray, *, distance: str = "manhattan",
+def cell_distances(mdp: MDPLike, targets: np.ndarray, *, distance: str = "manhattan",
                    positions: np.ndarray | None = None,
                    blocked: np.ndarray | None = None,
                    graph: sp.csr_matrix | None = None) -> np.ndarray:
@@ -144,11 +118,11 @@ def cell_distances(mdp, targets: np.ndarray, *, distance: str = "manhattan",
         return out
     if distance == "shortest_path":
         g = transition_graph(mdp) if graph is None else graph
-        return _bfs_to(g, targets, None if blocked is None else np.asarray(blocked, bool))
+        return hop_distances(g, targets, None if blocked is None else np.asarray(blocked, bool))
     raise ValueError(f"Expected distance 'manhattan' or 'shortest_path', got {distance!r}")
 
 
-def _positions(product, positions) -> np.ndarray | None:
+def _positions(product: ProductMDP, positions: np.ndarray | None) -> np.ndarray | None:
     pos = positions if positions is not None else getattr(product.mdp, "positions", None)
     if pos is None:
         return None
@@ -159,7 +133,7 @@ def _positions(product, positions) -> np.ndarray | None:
     return pos
 
 
-def product_distances(product) -> np.ndarray:
+def product_distances(product: ProductMDP) -> np.ndarray:
     """Hop distance ``(product.n_states,)`` from every product state to the targets of
     ``critic_init(method="product")`` (accepting product states; for Büchi/parity automata also
     the recurrent targets), on paths of the product graph that never enter a violating
@@ -171,10 +145,10 @@ def product_distances(product) -> np.ndarray:
     target = accepting | np.isin(q_of, sorted(recurrent_targets(product.automaton)))
     target &= ~rejecting
     violating = np.asarray(getattr(product, "violating", rejecting), dtype=bool)
-    return _bfs_to(transition_graph(product), target, violating)
+    return hop_distances(transition_graph(product), target, violating)
 
 
-def determinised_log_values(product, gamma: float) -> np.ndarray:
+def determinised_log_values(product: ProductMDP, gamma: float) -> np.ndarray:
     """``log V`` ``(product.n_states,)`` of the most-likely-outcome determinisation of the
     product with one-step risks (beyond the thesis; the heuristic of ``method="risk"``).
 
@@ -221,7 +195,7 @@ def determinised_log_values(product, gamma: float) -> np.ndarray:
     return -d
 
 
-def critic_init(product, *, gamma: float,
+def critic_init(product: ProductMDP, *, gamma: float,
                 method: Literal["thesis", "product", "risk"] = "thesis",
                 distance: Literal["manhattan", "shortest_path"] = "manhattan",
                 positions: np.ndarray | None = None) -> np.ndarray:
