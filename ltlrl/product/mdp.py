@@ -75,6 +75,14 @@ def _collect(value: Any, convert: Callable[[Any], Any], expected: str, *,
         raise ValueError(f"Expected {expected}, got {type(value).__name__}") from None
 
 
+def _entry(container: Any, key: Any, missing: str) -> Any:
+    """``container[key]``, or ``ValueError(missing)`` when it has no such entry."""
+    try:
+        return container[key]
+    except (KeyError, IndexError, TypeError):
+        raise ValueError(missing) from None
+
+
 def as_atom_set(value: Any, where: str) -> frozenset[str]:
     """``value`` (an iterable of atom names) as a frozenset, or a ``ValueError`` naming ``where``.
 
@@ -337,17 +345,11 @@ class LabelledMDP:
         notdone_src: list[int] = []
         notdone_dst: list[int] = []
         for s in range(S):
-            try:
-                per_action = model[s]
-            except (KeyError, IndexError, TypeError):
-                raise ValueError(f"Expected env.unwrapped.P[{s}] for every state s < {S}, "
-                                 f"state {s} is missing") from None
+            per_action = _entry(model, s, f"Expected env.unwrapped.P[{s}] for every state "
+                                          f"s < {S}, state {s} is missing")
             for a in range(A):
-                try:
-                    outcomes = per_action[a]
-                except (KeyError, IndexError, TypeError):
-                    raise ValueError(f"Expected env.unwrapped.P[{s}][{a}] for every action "
-                                     f"a < {A}, it is missing") from None
+                outcomes = _entry(per_action, a, f"Expected env.unwrapped.P[{s}][{a}] for "
+                                                 f"every action a < {A}, it is missing")
                 where = f"env.unwrapped.P[{s}][{a}]"
                 if isinstance(outcomes, (str, bytes)) or not isinstance(outcomes, Sequence):
                     raise ValueError(f"Expected a list of (prob, next_state, reward, done) "
