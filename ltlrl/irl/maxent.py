@@ -41,9 +41,8 @@ from tqdm.auto import tqdm
 from ltlrl.irl._common import (Features, SeedLike, as_generator, check_count, check_gamma,
                                check_mdp, check_positive, discounted_counts, pack_demos)
 from ltlrl.irl.visitation import Propagator, _check_horizon, log_likelihoods
-from ltlrl.learners._common import terminal_mask
 from ltlrl.learners.dp import SoftValueResult, soft_value_iteration
-from ltlrl.product.contract import MDPLike
+from ltlrl.product.contract import MDPLike, terminal_mask
 
 __all__ = ["IRLResult", "maxent_irl", "IRLProblem"]
 

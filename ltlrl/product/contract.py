@@ -228,7 +228,7 @@ def first_invalid_row(x: np.ndarray, n_lead: int = 1) -> tuple[int, ...] | None:
     return tuple(int(i) for i in np.argwhere(bad)[0])
 
 
-def reward_array(reward: Any, model: Model, name: str = "reward") -> np.ndarray:
+def reward_array(reward: Any, model: MDPLike, name: str = "reward") -> np.ndarray:
     """A reward ``(S,)`` or ``(S, A)`` as a float ``(S, A)`` array (a new array)."""
     S, A = model.n_states, model.n_actions
     r = as_float_array(reward, f"{name} as a numeric array of shape ({S}, {A}) or ({S},)",
@@ -244,7 +244,7 @@ def reward_array(reward: Any, model: Model, name: str = "reward") -> np.ndarray:
     return r
 
 
-def terminal_mask(terminal: Any, model: Model) -> np.ndarray:
+def terminal_mask(terminal: Any, model: MDPLike) -> np.ndarray:
     """``None`` or a boolean mask / index list as a boolean ``(S,)`` array."""
     S = model.n_states
     if terminal is None:
@@ -264,7 +264,7 @@ def terminal_mask(terminal: Any, model: Model) -> np.ndarray:
                      f"indices, got {terminal!r}")
 
 
-def state_array(x: Any, model: Model, name: str) -> np.ndarray:
+def state_array(x: Any, model: MDPLike, name: str) -> np.ndarray:
     """One finite float per state: ``x`` as a new ``(S,)`` array (e.g. initial values)."""
     S = model.n_states
     arr = as_float_array(x, f"{name} as a float array of shape ({S},)", copy=True)

@@ -25,6 +25,9 @@ import gymnasium as gym
 import numpy as np
 import scipy.sparse as sp
 
+from ltlrl.product.contract import (MDPLike, check_gamma, reward_array, state_array,
+                                    terminal_mask)
+
 __all__ = ["potential_shaping", "shaped_reward", "PotentialShapingWrapper"]
 
 
@@ -60,27 +63,23 @@ def potential_shaping(reward: np.ndarray, potential: np.ndarray, states: np.ndar
         if term.shape != phi.shape:
             raise ValueError(f"Expected terminal of shape {phi.shape}, got {term.shape}")
         nxt = np.where(term[s2], 0.0, nxt)
-    return np.asarray(reward, dtype=np.float64) + float(gamma) * nxt - phi[s]
+    return np.asarray(reward, dtype=np.float64) + check_gamma(gamma) * nxt - phi[s]
 
 
-def shaped_reward(model, reward: np.ndarray, potential: np.ndarray, *, gamma: float,
+def shaped_reward(model: MDPLike, reward: np.ndarray, potential: np.ndarray, *, gamma: float,
                   terminal: np.ndarray | None = None) -> np.ndarray:
     """Expected shaped reward ``(S, A)`` of an MDP-like ``model`` (``n_states``,
     ``n_actions``, CSR ``transitions`` ``(S*A, S)``):
     ``R(s, a) + gamma * sum_s' P(s'|s, a) xi(s') - xi(s)`` (Eq. 4.1 in expectation), with the
-    potential of terminal states 0. ``reward`` is ``(S, A)`` or ``(S,)`` (broadcast)."""
+    potential of terminal states 0. ``reward`` is ``(S, A)`` or ``(S,)`` (broadcast),
+    ``potential`` ``(S,)`` finite, ``terminal`` a bool mask ``(S,)`` or a list of states (the
+    checks of :mod:`ltlrl.product.contract`)."""
     n, a = model.n_states, model.n_actions
-    phi = np.asarray(potential, dtype=np.float64)
-    if phi.shape != (n,):
-        raise ValueError(f"Expected a potential of shape ({n},), got {phi.shape}")
-    nxt = phi if terminal is None else np.where(np.asarray(terminal, bool), 0.0, phi)
-    r = np.asarray(reward, dtype=np.float64)
-    if r.shape == (n,):
-        r = np.repeat(r[:, None], a, axis=1)
-    if r.shape != (n, a):
-        raise ValueError(f"Expected reward of shape ({n}, {a}) or ({n},), got {r.shape}")
+    phi = state_array(potential, model, "potential")
+    nxt = phi if terminal is None else np.where(terminal_mask(terminal, model), 0.0, phi)
+    r = reward_array(reward, model)
     expected_next = (sp.csr_matrix(model.transitions) @ nxt).reshape(n, a)
-    return r + float(gamma) * expected_next - phi[:, None]
+    return r + check_gamma(gamma) * expected_next - phi[:, None]
 
 
 class PotentialShapingWrapper(gym.Wrapper):

@@ -152,3 +152,27 @@ def test_wrapper_over_product_env_on_the_chapter4_world(violation):
                 break
         tail = 0.0 if term else 0.9 ** (t + 1) * env._last
         assert total == pytest.approx(raw - phi[product.initial] + tail)
+
+
+def test_shaped_reward_checks_its_inputs_like_the_learners():
+    """shaped_reward validates with the MDP contract: terminal as a list of states means
+    those states (it used to be read as a bool array), bad values are named."""
+    from types import SimpleNamespace
+
+    import scipy.sparse as sp
+
+    # 0 -> 1 -> 2 (absorbing), one action
+    T = sp.csr_matrix(np.array([[0, 1, 0], [0, 0, 1], [0, 0, 1]], dtype=float))
+    model = SimpleNamespace(n_states=3, n_actions=1, transitions=T, initial=0)
+    phi = np.array([1.0, 2.0, 4.0])
+    by_list = shaped_reward(model, np.zeros(3), phi, gamma=0.5, terminal=[2])
+    by_mask = shaped_reward(model, np.zeros(3), phi, gamma=0.5,
+                            terminal=np.array([False, False, True]))
+    np.testing.assert_allclose(by_list, [[0.5 * 2 - 1], [0.5 * 0 - 2], [0.5 * 0 - 4]])
+    np.testing.assert_array_equal(by_list, by_mask)
+    with pytest.raises(ValueError, match="Expected finite potential, got nan at state 1"):
+        shaped_reward(model, np.zeros(3), np.array([0.0, np.nan, 0.0]), gamma=0.5)
+    with pytest.raises(ValueError, match=r"Expected reward of shape \(3, 1\) or \(3,\)"):
+        shaped_reward(model, np.zeros(4), phi, gamma=0.5)
+    with pytest.raises(ValueError, match=r"Expected gamma in \[0, 1\]"):
+        shaped_reward(model, np.zeros(3), phi, gamma=1.5)
