@@ -41,12 +41,15 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ltlrl import irl
 from ltlrl.envs import driving, experts, highway
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import MDPLike
 
 __all__ = ["PARTS", "GRID_ALGORITHMS", "styles_job", "styles_study", "gridworld_job",
            "gridworld_study", "gridworld_maxent_baseline", "driving_study",
@@ -65,7 +68,7 @@ def _plt():
     return plt
 
 
-def demonstration_likelihood(mdp: Any, policies: np.ndarray, weights: np.ndarray,
+def demonstration_likelihood(mdp: MDPLike, policies: np.ndarray, weights: np.ndarray,
                              demos: list) -> float:
     """Per-step geometric-mean likelihood of the demonstrated actions under a mixture of
     policies ``(K, S, A)`` with weights ``(K,)`` (one policy: ``K = 1``)."""

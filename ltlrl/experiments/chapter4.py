@@ -33,13 +33,16 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
 from ltlrl.experiments.comparison import (AC_HYPERPARAMETERS, DEFAULT_ITERATIONS, product_critic,
                                           run_comparison, thesis_critic)
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import ProductMDP
 
 __all__ = ["SETTINGS", "CHAPTER4_VARIANTS", "Chapter4Result", "reproduce_chapter4",
            "progress_td_errors"]
@@ -83,7 +86,7 @@ def _count(n: int, word: str) -> str:
     return f"{n} {word}{'' if n == 1 else 's'}"
 
 
-def progress_td_errors(product: Any, values: np.ndarray, *, gamma: float,
+def progress_td_errors(product: ProductMDP, values: np.ndarray, *, gamma: float,
                        accept: float = 10.0) -> dict[str, float]:
     """Initial TD errors ``r + gamma V(z') - V(z)`` of a critic on the product transitions
     where the automaton makes progress (its state changes and no violation happens), with the

@@ -39,9 +39,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import LabelledMDP
 
 __all__ = ["FEATURE_SETS", "ClusterReport", "grid_features", "load_feature_file",
            "cluster_demonstrations"]
@@ -66,7 +69,7 @@ class ClusterReport:
                 f"log-likelihood {self.log_likelihood:.6g}")
 
 
-def grid_features(mdp: Any, kind: str) -> np.ndarray:
+def grid_features(mdp: LabelledMDP, kind: str) -> np.ndarray:
     """Features ``(S, A, d)`` of a named feature set (see the module docstring)."""
     S, A = mdp.n_states, mdp.n_actions
     if kind == "actions":

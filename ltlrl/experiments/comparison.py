@@ -68,9 +68,12 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import LabelledMDP, ProductMDP
 
 __all__ = ["VARIANTS", "DEFAULT_VARIANTS", "DEFAULT_ITERATIONS", "AC_HYPERPARAMETERS", "PRESETS",
            "LTLRL_AC_HYPERPARAMETERS", "risk_critic",
@@ -107,7 +110,7 @@ LTLRL_QL_HYPERPARAMETERS = {"gamma": "auto", "alpha": 0.5, "epsilon": 0.1, "roll
                             "horizon": "auto"}
 
 
-def thesis_critic(product: Any, gamma: float) -> np.ndarray:
+def thesis_critic(product: ProductMDP, gamma: float) -> np.ndarray:
     """Eq. 4.33 on ``product``: Manhattan distances when the MDP has grid positions,
     shortest-path distances otherwise."""
     from ltlrl.shaping import critic_init
@@ -117,14 +120,14 @@ def thesis_critic(product: Any, gamma: float) -> np.ndarray:
                        distance="manhattan" if has_pos else "shortest_path")
 
 
-def risk_critic(product: Any, gamma: float) -> np.ndarray:
+def risk_critic(product: ProductMDP, gamma: float) -> np.ndarray:
     """The risk-aware heuristic (``critic_init(method="risk")``)."""
     from ltlrl.shaping import critic_init
 
     return critic_init(product, gamma=gamma, method="risk")
 
 
-def product_critic(product: Any, gamma: float) -> np.ndarray:
+def product_critic(product: ProductMDP, gamma: float) -> np.ndarray:
     """The product-graph critic (``critic_init(method="product")``)."""
     from ltlrl.shaping import critic_init
 
@@ -181,9 +184,9 @@ class TaskSetup:
     """What :func:`build_task` returns: the grid, labelled MDP, automaton, product, Pmax."""
 
     grid: Any
-    mdp: Any
+    mdp: LabelledMDP
     automaton: Any
-    product: Any
+    product: ProductMDP
     pmax: float
     spec: str
     map_text: str

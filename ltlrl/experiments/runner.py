@@ -32,9 +32,12 @@ import platform
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ltlrl.experiments.config import ExperimentConfig, ExperimentConfigError, load_experiment
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import ProductMDP
 
 __all__ = ["RunOutput", "build_task", "make_variants", "run_experiment",
            "write_resolved_config", "default_output_folder", "OUTPUT_FILES"]
@@ -120,7 +123,7 @@ def build_task(config: ExperimentConfig):
                            violation=config.reward["violation"], semantics=config.semantics)
 
 
-def make_variants(config: ExperimentConfig, product: Any) -> list:
+def make_variants(config: ExperimentConfig, product: ProductMDP) -> list:
     """The :class:`ltlrl.learners.Variant` objects of an experiment, each checked by building
     its learner once on ``product`` (so that a bad hyperparameter value is reported with the
     file and the variant before any run starts)."""

@@ -81,12 +81,15 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.sparse as sp
 
 from ltlrl import irl
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import LabelledMDP, ProductMDP
 
 __all__ = ["GAMMA", "GAMMA_TRUE", "SETTINGS", "METHODS", "NP_OPTIONS", "FEATURE_VARIANTS",
            "Setting", "build_setting", "product_features", "describe_product_features",
@@ -165,8 +168,8 @@ class Setting:
     name: str
     description: str
     spec: str
-    mdp: Any
-    product: Any
+    mdp: LabelledMDP
+    product: ProductMDP
     terminal: np.ndarray
     keep_accepting: bool
     rewards: np.ndarray
@@ -274,7 +277,7 @@ def _chapter4(slip: float) -> Setting:
                    max_length=80, starts=np.array([prod.initial]))
 
 
-def slippery(mdp: Any, slip: float) -> Any:
+def slippery(mdp: LabelledMDP, slip: float) -> LabelledMDP:
     """The MDP where, with probability ``slip``, a uniformly random action is executed instead
     of the chosen one: ``P'(.|s,a) = (1 - slip) P(.|s,a) + slip * mean_b P(.|s,b)``."""
     from ltlrl.product import LabelledMDP
@@ -353,7 +356,7 @@ def _feature_blocks(product: Any, states: np.ndarray | None) -> np.ndarray:
     return np.unique(q if states is None else q[np.asarray(states, dtype=bool)])
 
 
-def product_features(phi: np.ndarray, product: Any, *, states: np.ndarray | None = None
+def product_features(phi: np.ndarray, product: ProductMDP, *, states: np.ndarray | None = None
                      ) -> np.ndarray:
     """MDP features replicated per automaton state: ``(S_p, A, d * m)``.
 
@@ -377,7 +380,7 @@ def product_features(phi: np.ndarray, product: Any, *, states: np.ndarray | None
     return out
 
 
-def describe_product_features(product: Any, d: int, *, states: np.ndarray | None = None
+def describe_product_features(product: ProductMDP, d: int, *, states: np.ndarray | None = None
                               ) -> list[dict[str, Any]]:
     """The column blocks of :func:`product_features`: ``[{"automaton_state": q, "columns":
     [k*d, (k+1)*d), "accepting": ..., "rejecting": ...}, ...]``."""
