@@ -22,7 +22,8 @@ from ltlrl.product.contract import (MDPLike, Model, SeedLike, as_float_array, as
                                     check_count, check_mdp, check_positive, first_invalid_row)
 from ltlrl.product.contract import check_gamma as _check_gamma
 
-__all__ = ["LOG_FLOOR", "FEATURE_SCALE_LIMIT", "FeatureScaleWarning", "MDPLike", "Model", "SeedLike",
+__all__ = ["LOG_FLOOR", "FEATURE_SCALE_LIMIT", "FeatureScaleWarning", "MDPLike", "Model",
+           "SeedLike",
            "as_generator", "check_count", "check_gamma", "check_mdp", "check_positive",
            "Features", "Demos", "pack_demos", "discounted_counts", "check_responsibilities",
            "log_policy"]

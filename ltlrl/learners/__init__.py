@@ -34,7 +34,8 @@ from ltlrl.product.contract import MDPLike, ProductLike
 
 __all__ = [
     "ActorCritic", "BASELINES", "ComparisonResult", "LEARNERS", "Variant", "VariantResult",
-    "compare", "ConvergenceError", "MaxReachability", "MDPLike", "PolicyValue", "ProductLike", "QLearning", "Rollouts",
+    "compare", "ConvergenceError", "MaxReachability", "MDPLike", "PolicyValue", "ProductLike",
+    "QLearning", "Rollouts",
     "SoftValueResult", "TabularModel", "TaskReward", "TaskRewardArrays", "TrainingHistory", "TransitionSampler",
     "ValueResult", "greedy_policy", "gym_q_learning", "max_reachability_probability", "monte_carlo_evaluation",
     "policy_evaluation", "policy_iteration", "q_from_v", "q_learning",

@@ -34,7 +34,8 @@ class EpisodicTask:
         return self.r_sa[z, a] + self.enter[z1]
 
 
-def make_task(mdp: MDPLike, reward: Any, *, terminal: Any = None, success: Any = None) -> EpisodicTask:
+def make_task(mdp: MDPLike, reward: Any, *, terminal: Any = None,
+              success: Any = None) -> EpisodicTask:
     """Build an :class:`EpisodicTask`; ``reward`` is a TaskReward (needs a product) or an array.
 
     With a TaskReward, ``terminal`` / ``success`` must be left ``None`` (they come from the

@@ -26,6 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike
 
 from ltlrl.product.contract import (MDPLike, Model, check_count, check_gamma, check_mdp,
                                     check_positive, mask_reward, policy_matrix, policy_operator,
@@ -119,8 +120,8 @@ def _backup(model: Model, r: np.ndarray, gamma: float, v: np.ndarray,
     return q
 
 
-def q_from_v(mdp: MDPLike, reward: Any, v: np.ndarray, *, gamma: float,
-             terminal: Any = None) -> np.ndarray:
+def q_from_v(mdp: MDPLike, reward: ArrayLike, v: np.ndarray, *, gamma: float,
+             terminal: ArrayLike | None = None) -> np.ndarray:
     """``Q(s, a) = r(s, a) + gamma * sum_s' P(s'|s, a) v(s')`` (Eq. 4.2), shape ``(S, A)``."""
     model = check_mdp(mdp)
     v = np.asarray(v, dtype=np.float64)
@@ -208,9 +209,10 @@ def _fixed_point(sweep: Any, v: np.ndarray, gamma: float, tol: float, max_iter: 
                            f"(gamma={gamma})")
 
 
-def soft_value_iteration(mdp: MDPLike, reward: Any, *, gamma: float, temperature: float = 1.0,
-                         terminal: Any = None, tol: float = 1e-10,
-                         max_iter: int = 100_000, v0: Any = None,
+def soft_value_iteration(mdp: MDPLike, reward: ArrayLike, *, gamma: float,
+                         temperature: float = 1.0, terminal: ArrayLike | None = None,
+                         tol: float = 1e-10,
+                         max_iter: int = 100_000, v0: ArrayLike | None = None,
                          method: str = "auto") -> SoftValueResult:
     """Soft (maximum-entropy) value iteration, thesis Eqs. 3.1-3.3, with a temperature.
 
@@ -389,9 +391,10 @@ def _soft_result(model: Model, r: np.ndarray, g: float, v: np.ndarray, term: np.
     return SoftValueResult(q=q, v=v, policy=policy, iterations=it)
 
 
-def value_iteration(mdp: MDPLike, reward: Any, *, gamma: float, terminal: Any = None,
+def value_iteration(mdp: MDPLike, reward: ArrayLike, *, gamma: float,
+                    terminal: ArrayLike | None = None,
                     tol: float = 1e-10, max_iter: int = 100_000,
-                    v0: Any = None) -> ValueResult:
+                    v0: ArrayLike | None = None) -> ValueResult:
     """Value iteration, Eq. 2.20: ``V <- max_a [r(s, a) + gamma * sum_s' P(s'|s, a) V(s')]``.
 
     Starts from ``v0`` (default ``V = 0``; any finite start converges, the Bellman operator
@@ -423,8 +426,8 @@ def _chain(model: Model, pi: np.ndarray) -> sp.csr_matrix:
     return (policy_operator(pi, model) @ model.P).tocsr()
 
 
-def policy_evaluation(mdp: MDPLike, policy: Any, reward: Any, *, gamma: float,
-                      terminal: Any = None) -> PolicyValue:
+def policy_evaluation(mdp: MDPLike, policy: ArrayLike, reward: ArrayLike, *, gamma: float,
+                      terminal: ArrayLike | None = None) -> PolicyValue:
     """Exact policy evaluation: solve Eq. 2.17 as one sparse linear system.
 
     ``(I - gamma * P_pi) V = r_pi`` with ``P_pi[s, s'] = sum_a pi(a|s) P(s'|s, a)`` and
@@ -473,8 +476,9 @@ def policy_evaluation(mdp: MDPLike, policy: Any, reward: Any, *, gamma: float,
     return PolicyValue(v=v, q=_backup(model, r, g, v, term))
 
 
-def policy_iteration(mdp: MDPLike, reward: Any, *, gamma: float, terminal: Any = None,
-                     initial_policy: Any = None, max_iter: int = 10_000) -> ValueResult:
+def policy_iteration(mdp: MDPLike, reward: ArrayLike, *, gamma: float,
+                     terminal: ArrayLike | None = None, initial_policy: ArrayLike | None = None,
+                     max_iter: int = 10_000) -> ValueResult:
     """Policy iteration: exact evaluation (Eq. 2.17/2.21) and greedy improvement (Eq. 2.22).
 
     The policy only switches action where the improvement exceeds ``1e-12 * (1 + |Q|)``, so it
@@ -509,8 +513,8 @@ def policy_iteration(mdp: MDPLike, reward: Any, *, gamma: float, terminal: Any =
                            f"improvement steps, got a policy still changing")
 
 
-def reachability_probability(mdp: MDPLike, policy: Any, target: Any, *,
-                             avoid: Any = None) -> np.ndarray:
+def reachability_probability(mdp: MDPLike, policy: ArrayLike, target: ArrayLike, *,
+                             avoid: ArrayLike | None = None) -> np.ndarray:
     """Probability, per start state, of reaching ``target`` before ``avoid`` under ``policy``.
 
     Exact: the Markov chain ``P_pi`` of the policy, with the ``avoid`` states made absorbing,
@@ -538,7 +542,8 @@ def reachability_probability(mdp: MDPLike, policy: Any, target: Any, *,
     return np.clip(x, 0.0, 1.0)
 
 
-def max_reachability_probability(mdp: MDPLike, target: Any, *, avoid: Any = None,
+def max_reachability_probability(mdp: MDPLike, target: ArrayLike, *,
+                                 avoid: ArrayLike | None = None,
                                  tol: float = 1e-12,
                                  max_iter: int = 1_000_000) -> MaxReachability:
     """Maximal probability of reaching ``target`` before ``avoid`` (over all policies).

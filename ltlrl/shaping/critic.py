@@ -63,7 +63,7 @@ _CHUNK = 1 << 22  # max entries of the (states x goals) block of Manhattan dista
 
 
 def _check_gamma(gamma: float) -> float:
-    """A discount factor in ``(0, 1]`` (the contract's :func:`~ltlrl.product.contract.check_gamma`)."""
+    """A discount factor in ``(0, 1]`` (:func:`ltlrl.product.contract.check_gamma`)."""
     return check_gamma(gamma, allow_zero=False)
 
 
@@ -133,18 +133,27 @@ def _positions(product: ProductMDP, positions: np.ndarray | None) -> np.ndarray 
     return pos
 
 
-def product_distances(product: ProductMDP) -> np.ndarray:
-    """Hop distance ``(product.n_states,)`` from every product state to the targets of
-    ``critic_init(method="product")`` (accepting product states; for Büchi/parity automata also
-    the recurrent targets), on paths of the product graph that never enter a violating
-    product state; ``inf`` where no target is reachable, ``0`` on the targets. It is the number
-    of steps of the shortest route to acceptance if no move ever slipped."""
+def _product_targets(product: ProductMDP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bool ``(S_p,)`` masks ``(target, violating, rejecting)``: the targets of
+    ``method="product"`` (accepting product states and, for Büchi/parity automata, those of a
+    recurrent target automaton state; never rejecting ones), the violating states (the
+    rejecting ones for a product without a ``violating`` mask) and the rejecting ones."""
     accepting = np.asarray(product.accepting, dtype=bool)
     rejecting = np.asarray(product.rejecting, dtype=bool)
     q_of = np.asarray(product.automaton_state, dtype=np.int64)
     target = accepting | np.isin(q_of, sorted(recurrent_targets(product.automaton)))
     target &= ~rejecting
     violating = np.asarray(getattr(product, "violating", rejecting), dtype=bool)
+    return target, violating, rejecting
+
+
+def product_distances(product: ProductMDP) -> np.ndarray:
+    """Hop distance ``(product.n_states,)`` from every product state to the targets of
+    ``critic_init(method="product")`` (accepting product states; for Büchi/parity automata also
+    the recurrent targets), on paths of the product graph that never enter a violating
+    product state; ``inf`` where no target is reachable, ``0`` on the targets. It is the number
+    of steps of the shortest route to acceptance if no move ever slipped."""
+    target, violating, _ = _product_targets(product)
     return hop_distances(transition_graph(product), target, violating)
 
 
@@ -162,12 +171,7 @@ def determinised_log_values(product: ProductMDP, gamma: float) -> np.ndarray:
     """
     n, A = int(product.n_states), int(product.n_actions)
     T = sp.csr_matrix(product.transitions)
-    accepting = np.asarray(product.accepting, dtype=bool)
-    rejecting = np.asarray(product.rejecting, dtype=bool)
-    violating = np.asarray(getattr(product, "violating", rejecting), dtype=bool)
-    q_of = np.asarray(product.automaton_state, dtype=np.int64)
-    target = accepting | np.isin(q_of, sorted(recurrent_targets(product.automaton)))
-    target &= ~rejecting
+    target, violating, rejecting = _product_targets(product)
     bad = (violating | rejecting) & ~target
     risk = np.asarray(T @ bad.astype(np.float64)).ravel()          # (n*A,)
     # most likely successor of every row (ties: the first)
