@@ -162,15 +162,12 @@ class SweepError(RuntimeError):
 
 # ----------------------------------------------------------------------------- helpers
 def available_cpus() -> int:
-    """Number of CPUs this process may run on (affinity-aware; at least 1)."""
-    count = getattr(os, "process_cpu_count", None)  # Python >= 3.13
-    if count is not None:
-        n = count()
-    elif hasattr(os, "sched_getaffinity"):
-        n = len(os.sched_getaffinity(0))
-    else:  # pragma: no cover - macOS / Windows
-        n = os.cpu_count()
-    return max(1, int(n or 1))
+    """Number of CPUs this process may run on (affinity-aware; at least 1): the one count of
+    :func:`ltlrl.learners.executors.available_cpus`, which also sizes ``compare``'s pool
+    (imported here, not with this module: importing ``ltlrl.learners`` takes about a second)."""
+    from ltlrl.learners.executors import available_cpus as count
+
+    return count()
 
 
 def job_seeds(seed: int | np.random.SeedSequence | None, n: int) -> list[int]:
@@ -404,25 +401,12 @@ def resolve_executor(spec: Any = None, *, n_jobs: int | None = None) -> Executor
 
 
 def _process_pool(n: int, **kwargs: Any) -> ProcessPoolExecutor:
-    """A process pool whose workers ignore SIGINT (:func:`_worker_ignores_sigint`).
+    """The local process pool shared with ``compare``
+    (:func:`ltlrl.learners.executors.local_process_pool`: workers ignore SIGINT; imported
+    when a pool is made, as in :func:`available_cpus`)."""
+    from ltlrl.learners.executors import local_process_pool
 
-    Its call queue also ignores a broken pipe: after Ctrl-C the workers are terminated
-    (:func:`_stop_pool_now`) and the pool's feeder thread may still be sending the "stop"
-    sentinels to them; without this it would print a ``BrokenPipeError`` traceback while the
-    interpreter exits (the pool is marked broken either way)."""
-    pool = ProcessPoolExecutor(n, initializer=_worker_ignores_sigint, **kwargs)
-    queue = getattr(pool, "_call_queue", None)
-    if queue is not None and hasattr(queue, "_ignore_epipe"):
-        queue._ignore_epipe = True  # read when its feeder thread starts (first submit)
-    return pool
-
-
-def _worker_ignores_sigint() -> None:
-    """Process-pool initializer: Ctrl-C reaches the whole process group; only the parent
-    handles it (it stops the pool), so the workers print no tracebacks of their own."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return local_process_pool(n, **kwargs)
 
 
 def _stop_pool_now(ex: Executor) -> None:

@@ -2,9 +2,12 @@
 
 A :class:`Variant` names a learner (``"actor_critic"``, ``"q_learning"`` or ``"reinforce"``), its
 critic initialisation / shaping potential and hyperparameters. :func:`compare` trains every
-variant ``runs`` times through any :mod:`concurrent.futures` executor (default: a local process
-pool sized to the machine) and returns a :class:`ComparisonResult` that saves JSON and plots
-learning curves (mean and spread over runs, as thesis Fig. 4.3).
+variant ``runs`` times through any :mod:`concurrent.futures` executor (default: the local
+process pool of :mod:`ltlrl.learners.executors`, one worker per usable CPU, the pool
+``ltlrl.experiments.sweep`` starts too) and returns a :class:`ComparisonResult` that saves JSON
+and plots learning curves (mean and spread over runs, as thesis Fig. 4.3). A run that raises
+does not stop the others; afterwards a :class:`ComparisonError` lists every failed run
+(:class:`RunFailure`: variant, run index, seed).
 
 Seeds: ``np.random.SeedSequence(seed).spawn(runs)`` gives one independent seed per run; run ``j``
 of every variant uses the ``j``-th seed (a paired design: variants are compared on common
@@ -23,8 +26,9 @@ from __future__ import annotations
 import json
 import os
 import time
+import traceback
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,10 +40,13 @@ from tqdm.auto import tqdm
 from ltlrl.learners._common import check_count, check_mdp
 from ltlrl.learners.dp import max_reachability_probability, reachability_probability
 from ltlrl.learners.episode_settings import AUTO, episode_settings
+from ltlrl.learners.executors import default_executor
 from ltlrl.learners.registry import learner_names, learner_spec
 from ltlrl.learners.reward import TaskReward
+from ltlrl.product.contract import ProductLike
 
-__all__ = ["Variant", "VariantResult", "ComparisonResult", "compare", "LEARNERS"]
+__all__ = ["Variant", "VariantResult", "ComparisonResult", "ComparisonError", "RunFailure",
+           "compare", "LEARNERS"]
 
 #: The built-in learners (:data:`ltlrl.learners.registry.LEARNER_REGISTRY` holds every
 #: registered one, with its hyperparameters).
@@ -48,7 +55,7 @@ LEARNERS = learner_names()
 #: A critic initialisation / potential: an ``(S,)`` array, a method name of
 #: :func:`ltlrl.shaping.critic_init` (``"thesis"``, ``"product"``), ``"zero"``, or a callable
 #: ``f(product, gamma) -> (S,) array``.
-StateValues = np.ndarray | str | Callable[[Any, float], np.ndarray] | None
+StateValues = np.ndarray | str | Callable[[ProductLike, float], np.ndarray] | None
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,7 +114,7 @@ class Variant:
         g = self.hyperparameters.get("gamma", 0.95)
         return g if g == AUTO else float(g)
 
-    def resolved(self, product: Any, reward: TaskReward) -> dict[str, Any]:
+    def resolved(self, product: ProductLike, reward: TaskReward) -> dict[str, Any]:
         """The hyperparameters with every ``"auto"`` value derived from ``product``
         (:func:`~ltlrl.learners.episode_settings.episode_settings`)."""
         hyper = dict(self.hyperparameters)
@@ -152,7 +159,7 @@ class _ProductArrays:
     violation: str | None
 
 
-def _product_arrays(product: Any) -> _ProductArrays:
+def _product_arrays(product: ProductLike) -> _ProductArrays:
     model = check_mdp(product)
     S = model.n_states
     masks = []
@@ -168,7 +175,7 @@ def _product_arrays(product: Any) -> _ProductArrays:
                           getattr(product, "violation", None))
 
 
-def _resolve(values: StateValues, product: Any, gamma: float, what: str,
+def _resolve(values: StateValues, product: ProductLike, gamma: float, what: str,
              variant: str) -> np.ndarray | None:
     S = int(product.n_states)
     if values is None:
@@ -536,12 +543,59 @@ def _trailing_mean(data: np.ndarray, k: int) -> np.ndarray:
     return (c[:, idx] - c[:, lo]) / (idx - lo)
 
 
-def _default_executor(n_tasks: int) -> ProcessPoolExecutor:
-    workers = max(1, min(n_tasks, os.cpu_count() or 1))
-    return ProcessPoolExecutor(max_workers=workers)
+@dataclass(frozen=True)
+class RunFailure:
+    """A run of :func:`compare` that raised, as :class:`ltlrl.experiments.sweep.JobFailure`
+    reports a job: which run (its variant, run index and seed) failed how.
+
+    Attributes:
+        variant: the variant's name.
+        run: the run's index ``j`` (its seed is ``SeedSequence(seed).spawn(runs)[j]``).
+        seed: the root seed given to :func:`compare`.
+        spawn_key: the run's ``SeedSequence.spawn_key``.
+        error_type: the exception's class name, e.g. ``"ValueError"``.
+        message: ``str(exception)``.
+        traceback: the formatted traceback, as text (for a process pool it includes the
+            worker's traceback).
+    """
+
+    variant: str
+    run: int
+    seed: int | None
+    spawn_key: tuple[int, ...]
+    error_type: str
+    message: str
+    traceback: str
+
+    def summary(self) -> str:
+        """One line: which run, with which seed, failed how."""
+        return (f"variant {self.variant!r} run {self.run} (seed {self.seed}, spawn key "
+                f"{self.spawn_key}): {self.error_type}: {self.message}")
 
 
-def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations: int,
+class ComparisonError(RuntimeError):
+    """Raised by :func:`compare` after every run has finished when some runs failed (as
+    ``sweep(..., raise_on_error=True)`` raises ``SweepError``); ``failures`` holds a
+    :class:`RunFailure` per failed run, ordered by variant and run."""
+
+    def __init__(self, failures: Sequence[RunFailure], n_runs: int):
+        self.failures = list(failures)
+        super().__init__(f"{len(self.failures)} of {n_runs} runs failed (the other runs "
+                         f"finished):\n  " + "\n  ".join(f.summary() for f in self.failures))
+
+
+@dataclass(frozen=True, eq=False)
+class _VariantJob:
+    """A variant with everything its runs need, resolved on the product."""
+
+    variant: Variant
+    reward: TaskReward
+    critic: np.ndarray | None
+    potential: np.ndarray | None
+    hyper: dict[str, Any]
+
+
+def compare(product: ProductLike, variants: Sequence[Variant], *, runs: int, iterations: int,
             seed: int | None, executor: Executor | None = None, reward: TaskReward | None = None,
             pmax: float | None = None, spec: str | None = None, map: str | None = None,
             semantics: str | None = None, progress: bool = True,
@@ -550,15 +604,16 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
     """Train every variant ``runs`` times for ``iterations`` iterations and score the runs.
 
     Args:
-        product: a ``ProductMDP`` (any MDP-like object with ``accepting``, ``rejecting`` and
-            ``violating`` masks).
+        product: a ``ProductMDP`` (any :class:`~ltlrl.product.contract.ProductLike` object
+            with ``accepting``, ``rejecting`` and ``violating`` masks).
         variants: :class:`Variant` objects with distinct names.
         runs: runs per variant; iterations: learner iterations per run (each iteration runs the
             variant's ``rollouts`` episodes, 10 by default).
         seed: root seed (``np.random.SeedSequence(seed).spawn(runs)``; run ``j`` of every
             variant uses seed ``j``).
         executor: any ``concurrent.futures.Executor`` (e.g. a dask ``client.get_executor()``);
-            default: a local ``ProcessPoolExecutor`` with one worker per core.
+            default: a local process pool with one worker per usable CPU
+            (:func:`ltlrl.learners.executors.default_executor`, shut down at the end).
         reward: default :class:`TaskReward` of variants without their own (default
             ``TaskReward()``: +10 on acceptance, violations terminate).
         pmax: the maximal success probability if known (e.g. from
@@ -577,23 +632,53 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
 
     Returns:
         :class:`ComparisonResult`.
+
+    Raises:
+        ValueError: bad input (before any run starts).
+        ComparisonError: some runs raised; every other run finished first, and the error
+            lists each failed run with its variant, run index and seed.
     """
     runs = check_count(runs, "runs")
     iterations = check_count(iterations, "iterations")
-    variants = list(variants)
-    if not variants:
-        raise ValueError("Expected at least one Variant, got none")
-    names = [v.name for v in variants]
-    for v in variants:
-        if not isinstance(v, Variant):
-            raise ValueError(f"Expected Variant objects, got {type(v).__name__}")
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ValueError(f"Expected distinct variant names, got duplicates {dup}")
+    variants = _check_variants(variants)
     reward = TaskReward() if reward is None else reward
     if not isinstance(reward, TaskReward):
         raise ValueError(f"Expected a TaskReward, got {type(reward).__name__}")
     model = _product_arrays(product)
+    pmax = _check_pmax(model, pmax)
+    eval_every = check_count(eval_every, "eval_every", minimum=0)
+    jobs = [_variant_job(product, v, reward) for v in variants]
+    seeds = np.random.SeedSequence(seed).spawn(runs)
+    out = _run_all(model, jobs, seeds, seed, iterations=iterations, eval_every=eval_every,
+                   executor=executor, progress=progress)
+    results = {job.variant.name: _variant_result(job, [out[(i, j)] for j in range(runs)],
+                                                 eval_every)
+               for i, job in enumerate(jobs)}
+    return ComparisonResult(spec=spec, map=map, pmax=float(pmax), runs=runs,
+                            iterations=iterations, seed=seed, variants=results,
+                            semantics=semantics, reward=reward.to_dict(),
+                            pmax_bounded=None if pmax_bounded is None else float(pmax_bounded),
+                            horizon=None if horizon is None else int(horizon), backend=backend)
+
+
+def _check_variants(variants: Sequence[Variant]) -> list[Variant]:
+    """``variants`` as a list: at least one, all :class:`Variant`, with distinct names."""
+    variants = list(variants)
+    if not variants:
+        raise ValueError("Expected at least one Variant, got none")
+    for v in variants:
+        if not isinstance(v, Variant):
+            raise ValueError(f"Expected Variant objects, got {type(v).__name__}")
+    names = [v.name for v in variants]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"Expected distinct variant names, got duplicates {dup}")
+    return variants
+
+
+def _check_pmax(model: _ProductArrays, pmax: float | None) -> float:
+    """The maximal success probability (``pmax`` if given, else by value iteration on
+    ``model``), after checking that the task is undecided at the start and satisfiable."""
     fail = model.rejecting | model.violating
     start = int(model.initial)
     if model.accepting[start] or fail[start]:
@@ -607,75 +692,100 @@ def compare(product: Any, variants: Sequence[Variant], *, runs: int, iterations:
     if pmax <= 0.0:
         raise ValueError("Expected a task that can be satisfied, got Pmax = 0 (no policy ever "
                          "reaches acceptance without a violation): nothing to learn")
-    eval_every = check_count(eval_every, "eval_every", minimum=0)
-    jobs = []
-    for v in variants:
-        r = v.reward or reward
-        r.arrays(product)  # validates the reward/product combination before any work
-        hyper = v.resolved(product, r)
-        gamma = float(hyper.get("gamma", 0.95))
-        critic = _resolve(v.critic_init, product, gamma, "critic_init", v.name)
-        if critic is not None and v.scale_critic:
-            critic = critic * float(r.accept)
-        pot = _resolve(v.potential, product, gamma, "potential", v.name)
-        jobs.append((v, r, critic, pot, hyper))
-    seeds = np.random.SeedSequence(seed).spawn(runs)
+    return pmax
+
+
+def _variant_job(product: ProductLike, v: Variant, reward: TaskReward) -> _VariantJob:
+    """Resolve a variant on ``product``: its reward (``reward`` unless its own, checked against
+    the product before any work), hyperparameters (``"auto"`` derived), critic and potential
+    (``(S,)`` arrays or ``None``; the critic times ``accept`` with ``scale_critic``)."""
+    r = v.reward or reward
+    r.arrays(product)  # validates the reward/product combination before any work
+    hyper = v.resolved(product, r)
+    gamma = float(hyper.get("gamma", 0.95))
+    critic = _resolve(v.critic_init, product, gamma, "critic_init", v.name)
+    if critic is not None and v.scale_critic:
+        critic = critic * float(r.accept)
+    pot = _resolve(v.potential, product, gamma, "potential", v.name)
+    return _VariantJob(v, r, critic, pot, hyper)
+
+
+def _run_all(model: _ProductArrays, jobs: Sequence[_VariantJob],
+             seeds: Sequence[np.random.SeedSequence], seed: int | None, *, iterations: int,
+             eval_every: int, executor: Executor | None,
+             progress: bool) -> dict[tuple[int, int], dict[str, Any]]:
+    """Run every variant with every seed on ``executor`` (default: a local pool, shut down at
+    the end); the results of :func:`_run_one` by ``(variant index, run index)``. A failed run
+    does not stop the others: once all finished, :class:`ComparisonError` lists the failures."""
     own = executor is None
-    pool = _default_executor(len(jobs) * runs) if own else executor
-    out: dict[tuple[int, int], dict[str, Any]] = {}
+    pool = default_executor(len(jobs) * len(seeds)) if own else executor
     try:
-        futures = {}
-        for i, (v, r, critic, pot, hyper) in enumerate(jobs):
-            for j in range(runs):
-                fut = pool.submit(_run_one, model, v.learner, r, critic, pot,
-                                  dict(hyper), iterations, seeds[j], eval_every)
-                futures[fut] = (i, j)
-        bar = tqdm(total=len(futures), desc="compare", disable=not progress)
-        failures = []
-        for fut in as_completed(futures):
-            try:
-                out[futures[fut]] = fut.result()
-            except Exception as exc:  # reported below with the run's variant and seed
-                failures.append((futures[fut], exc))
-            bar.update(1)
-        bar.close()
+        futures = {pool.submit(_run_one, model, job.variant.learner, job.reward, job.critic,
+                               job.potential, dict(job.hyper), iterations, seeds[j],
+                               eval_every): (i, j)
+                   for i, job in enumerate(jobs) for j in range(len(seeds))}
+        out, failed = _collect(futures, progress)
     finally:
         if own:
             pool.shutdown()
-    if failures:
-        lines = [f"variant {jobs[i][0].name!r} run {j} (seed {seed}, spawn key "
-                 f"{seeds[j].spawn_key}): {type(exc).__name__}: {exc}"
-                 for (i, j), exc in sorted(failures, key=lambda f: f[0])]
-        raise RuntimeError(f"{len(failures)} of {len(futures)} runs failed (the other runs "
-                           f"finished):\n  " + "\n  ".join(lines)) from failures[0][1]
-    results = {}
-    for i, (v, r, _, _, hyper) in enumerate(jobs):
-        rs = [out[(i, j)] for j in range(runs)]
-        has_curve = bool(eval_every) and rs[0]["success_probability_curve"].size > 0
-        desc = v.describe()
-        desc["hyperparameters"] = {k: (x if isinstance(x, (int, float, str)) else str(x))
-                                   for k, x in hyper.items()}
-        vals = [x["final_value"] for x in rs]
-        results[v.name] = VariantResult(
-            mean_return=np.stack([x["mean_return"] for x in rs]),
-            success_rate=np.stack([x["success_rate"] for x in rs]),
-            violation_rate=np.stack([x["violation_rate"] for x in rs]),
-            first_success=[x["first_success"] for x in rs],
-            final_success_probability=np.array([x["final_success_probability"] for x in rs]),
-            final_greedy_success_probability=np.array(
-                [x["final_greedy_success_probability"] for x in rs]),
-            final_value=None if any(x is None for x in vals) else np.stack(vals),
-            steps=np.array([x["steps"] for x in rs]),
-            seconds=np.array([x["seconds"] for x in rs]),
-            description={**desc, "reward": r.to_dict()},
-            final_bounded_success_probability=np.array(
-                [x["final_bounded_success_probability"] for x in rs]),
-            success_probability_curve=(np.stack([x["success_probability_curve"] for x in rs])
-                                       if has_curve else None),
-            curve_iterations=rs[0]["curve_iterations"] if has_curve else None,
-            horizon=int(hyper.get("horizon", 100)))
-    return ComparisonResult(spec=spec, map=map, pmax=float(pmax), runs=runs,
-                            iterations=iterations, seed=seed, variants=results,
-                            semantics=semantics, reward=reward.to_dict(),
-                            pmax_bounded=None if pmax_bounded is None else float(pmax_bounded),
-                            horizon=None if horizon is None else int(horizon), backend=backend)
+    if failed:
+        failures = [_run_failure(jobs[i].variant.name, j, seed, seeds[j], exc)
+                    for (i, j), exc in sorted(failed, key=lambda f: f[0])]
+        raise ComparisonError(failures, len(futures)) from failed[0][1]
+    return out
+
+
+def _collect(futures: Mapping[Future, tuple[int, int]], progress: bool
+             ) -> tuple[dict[tuple[int, int], dict[str, Any]],
+                        list[tuple[tuple[int, int], BaseException]]]:
+    """The results of the finished futures by key, and the failures ``(key, exception)`` in
+    the order they finished (a progress bar over finished runs)."""
+    out: dict[tuple[int, int], dict[str, Any]] = {}
+    failed: list[tuple[tuple[int, int], BaseException]] = []
+    bar = tqdm(total=len(futures), desc="compare", disable=not progress)
+    for fut in as_completed(futures):
+        try:
+            out[futures[fut]] = fut.result()
+        except Exception as exc:  # reported with the run's variant and seed by _run_all
+            failed.append((futures[fut], exc))
+        bar.update(1)
+    bar.close()
+    return out, failed
+
+
+def _run_failure(variant: str, run: int, seed: int | None, seq: np.random.SeedSequence,
+                 exc: BaseException) -> RunFailure:
+    """The :class:`RunFailure` of run ``run`` (seed ``seq``) of ``variant``."""
+    return RunFailure(variant, run, seed, tuple(seq.spawn_key), type(exc).__name__, str(exc),
+                      "".join(traceback.format_exception(exc)))
+
+
+def _variant_result(job: _VariantJob, rs: Sequence[dict[str, Any]],
+                    eval_every: int) -> VariantResult:
+    """Stack the results of a variant's runs (``rs``, in run order) into a
+    :class:`VariantResult`."""
+    has_curve = bool(eval_every) and rs[0]["success_probability_curve"].size > 0
+    desc = job.variant.describe()
+    desc["hyperparameters"] = {k: (x if isinstance(x, (int, float, str)) else str(x))
+                               for k, x in job.hyper.items()}
+    vals = [x["final_value"] for x in rs]
+
+    def each(key: str) -> np.ndarray:
+        return np.array([x[key] for x in rs])
+
+    def stacked(key: str) -> np.ndarray:
+        return np.stack([x[key] for x in rs])
+
+    return VariantResult(
+        mean_return=stacked("mean_return"), success_rate=stacked("success_rate"),
+        violation_rate=stacked("violation_rate"),
+        first_success=[x["first_success"] for x in rs],
+        final_success_probability=each("final_success_probability"),
+        final_greedy_success_probability=each("final_greedy_success_probability"),
+        final_value=None if any(x is None for x in vals) else np.stack(vals),
+        steps=each("steps"), seconds=each("seconds"),
+        description={**desc, "reward": job.reward.to_dict()},
+        final_bounded_success_probability=each("final_bounded_success_probability"),
+        success_probability_curve=stacked("success_probability_curve") if has_curve else None,
+        curve_iterations=rs[0]["curve_iterations"] if has_curve else None,
+        horizon=int(job.hyper.get("horizon", 100)))

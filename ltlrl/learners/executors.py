@@ -1,0 +1,63 @@
+"""The local process pool that :func:`ltlrl.learners.compare` and
+:func:`ltlrl.experiments.sweep.sweep` start by default, and the CPU count that sizes it.
+
+Dependency-free (standard library only), so that both stages share one pool: ``compare``
+cannot import ``ltlrl.experiments`` (a higher stage), and ``ltlrl.experiments.sweep``
+re-exports :func:`available_cpus` from here.
+
+- :func:`available_cpus`: the CPUs this process may run on (``os.process_cpu_count`` on
+  Python >= 3.13, else the scheduler affinity), not the machine's ``os.cpu_count()``: in a
+  container or under ``taskset`` the two differ;
+- :func:`local_process_pool`: a ``ProcessPoolExecutor`` whose workers ignore ``SIGINT`` (after
+  Ctrl-C only the parent stops the pool, so no worker prints a traceback of its own);
+- :func:`default_executor`: that pool with one worker per usable CPU, at most one per job.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+__all__ = ["available_cpus", "default_executor", "local_process_pool"]
+
+
+def available_cpus() -> int:
+    """Number of CPUs this process may run on (affinity-aware; at least 1)."""
+    count = getattr(os, "process_cpu_count", None)  # Python >= 3.13
+    if count is not None:
+        n = count()
+    elif hasattr(os, "sched_getaffinity"):
+        n = len(os.sched_getaffinity(0))
+    else:  # pragma: no cover - macOS / Windows
+        n = os.cpu_count()
+    return max(1, int(n or 1))
+
+
+def local_process_pool(n: int, **kwargs: Any) -> ProcessPoolExecutor:
+    """A process pool of ``n`` workers that ignore SIGINT (:func:`_worker_ignores_sigint`);
+    ``kwargs`` go to ``ProcessPoolExecutor`` (e.g. ``mp_context``).
+
+    Its call queue also ignores a broken pipe: after Ctrl-C the workers are terminated (see
+    ``ltlrl.experiments.sweep.executor_scope``) and the pool's feeder thread may still be
+    sending the "stop" sentinels to them; without this it would print a ``BrokenPipeError``
+    traceback while the interpreter exits (the pool is marked broken either way)."""
+    pool = ProcessPoolExecutor(n, initializer=_worker_ignores_sigint, **kwargs)
+    queue = getattr(pool, "_call_queue", None)
+    if queue is not None and hasattr(queue, "_ignore_epipe"):
+        queue._ignore_epipe = True  # read when its feeder thread starts (first submit)
+    return pool
+
+
+def default_executor(n_jobs: int) -> ProcessPoolExecutor:
+    """The default executor for ``n_jobs`` independent jobs: :func:`local_process_pool` with
+    one worker per usable CPU (:func:`available_cpus`), at most one per job, at least one."""
+    return local_process_pool(max(1, min(int(n_jobs), available_cpus())))
+
+
+def _worker_ignores_sigint() -> None:
+    """Process-pool initializer: Ctrl-C reaches the whole process group; only the parent
+    handles it (it stops the pool), so the workers print no tracebacks of their own."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
