@@ -454,7 +454,7 @@ def _complete_variant(name: str, own: Mapping[str, Any], learner_defaults: Mappi
     if learner in LEARNERS and not learner_spec(learner).takes_critic \
             and out["critic_init"] != "zero":
         where = section if "critic_init" in own else "learner"
-        v.fail(where, "critic_init", '"zero" for learner "reinforce" (it has no critic)',
+        v.fail(where, "critic_init", f'"zero" for learner "{learner}" (it has no critic)',
                out["critic_init"])
     structural = {"learner", "critic_init", "potential"}
     unknown = sorted(set(own) - structural - allowed)

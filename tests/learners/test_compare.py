@@ -166,3 +166,29 @@ def test_episodes_to_reach_summary_warning_plot_and_json_round_trip(tmp_path):
     np.testing.assert_array_equal(bv.success_probability_curve, v.success_probability_curve)
     np.testing.assert_array_equal(bv.curve_iterations, v.curve_iterations)
     assert bv.horizon == 120 and bv.episodes_to_reach(0.45) == [200, None]
+
+
+def test_failed_runs_are_run_failures_with_variant_run_and_seed(product):
+    """As sweep's JobFailure: each failed run says which variant, run and seed; the error is
+    the RuntimeError above (same message), with the structured failures attached."""
+    from ltlrl.learners.compare import ComparisonError, RunFailure
+
+    good = Variant("good", critic_init=thesis_critic)
+    bad = Variant("bad", learner="q_learning", hyperparameters={"epsilon": 2.0})
+    with ThreadPoolExecutor(2) as pool, pytest.raises(ComparisonError) as info:
+        compare(product, [bad, good], runs=3, iterations=1, seed=4, executor=pool,
+                progress=False)
+    failures = info.value.failures
+    assert [(f.variant, f.run, f.seed, f.spawn_key) for f in failures] == [
+        ("bad", 0, 4, (0,)), ("bad", 1, 4, (1,)), ("bad", 2, 4, (2,))]
+    assert all(isinstance(f, RunFailure) and f.error_type == "ValueError"
+               and "epsilon" in f.message and "Traceback" in f.traceback for f in failures)
+    assert str(info.value).startswith("3 of 6 runs failed")
+    assert failures[1].summary() in str(info.value)
+    assert isinstance(info.value, RuntimeError)
+
+
+def test_compare_rejects_what_is_not_a_variant_by_name(product):
+    # (a string used to fail with AttributeError: 'str' object has no attribute 'name')
+    with pytest.raises(ValueError, match="Expected Variant objects, got str"):
+        compare(product, ["shaped"], runs=1, iterations=1, seed=0)
