@@ -41,7 +41,7 @@ from ltlrl.learners._common import check_count, check_mdp
 from ltlrl.learners.dp import max_reachability_probability, reachability_probability
 from ltlrl.learners.episode_settings import AUTO, episode_settings
 from ltlrl.learners.executors import default_executor
-from ltlrl.learners.registry import learner_names, learner_spec
+from ltlrl.learners.registry import DEFAULT_GAMMA, DEFAULT_HORIZON, learner_names, learner_spec
 from ltlrl.learners.reward import TaskReward
 from ltlrl.product.contract import ProductLike
 
@@ -110,8 +110,9 @@ class Variant:
 
     @property
     def gamma(self) -> float:
-        """The discount (0.95 when not given); ``"auto"`` is resolved by :func:`compare`."""
-        g = self.hyperparameters.get("gamma", 0.95)
+        """The discount (:data:`~ltlrl.learners.registry.DEFAULT_GAMMA` when not given);
+        ``"auto"`` is resolved by :func:`compare`."""
+        g = self.hyperparameters.get("gamma", DEFAULT_GAMMA)
         return g if g == AUTO else float(g)
 
     def resolved(self, product: ProductLike, reward: TaskReward) -> dict[str, Any]:
@@ -229,7 +230,7 @@ def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
     policy is also recorded every ``eval_every`` iterations (and at the end)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    horizon = int(hyper.get("horizon", 100))
+    horizon = int(hyper.get("horizon", DEFAULT_HORIZON))
     curve: list[float] = []
     at: list[int] = []
     spec = learner_spec(learner)
@@ -702,7 +703,7 @@ def _variant_job(product: ProductLike, v: Variant, reward: TaskReward) -> _Varia
     r = v.reward or reward
     r.arrays(product)  # validates the reward/product combination before any work
     hyper = v.resolved(product, r)
-    gamma = float(hyper.get("gamma", 0.95))
+    gamma = float(hyper.get("gamma", DEFAULT_GAMMA))
     critic = _resolve(v.critic_init, product, gamma, "critic_init", v.name)
     if critic is not None and v.scale_critic:
         critic = critic * float(r.accept)
@@ -788,4 +789,4 @@ def _variant_result(job: _VariantJob, rs: Sequence[dict[str, Any]],
         final_bounded_success_probability=each("final_bounded_success_probability"),
         success_probability_curve=stacked("success_probability_curve") if has_curve else None,
         curve_iterations=rs[0]["curve_iterations"] if has_curve else None,
-        horizon=int(job.hyper.get("horizon", 100)))
+        horizon=int(job.hyper.get("horizon", DEFAULT_HORIZON)))

@@ -32,9 +32,18 @@ from ltlrl.learners.actor_critic import ActorCritic
 from ltlrl.learners.history import TrainingHistory
 from ltlrl.learners.policy_gradient import reinforce
 from ltlrl.learners.q_learning import QLearning
+from ltlrl.learners.reward import TaskReward
+from ltlrl.product.contract import ProductLike
 
-__all__ = ["Agent", "LearnerSpec", "LEARNER_REGISTRY", "register_learner", "learner_spec",
-           "learner_names"]
+__all__ = ["Agent", "LearnerSpec", "LEARNER_REGISTRY", "DEFAULT_GAMMA", "DEFAULT_HORIZON",
+           "register_learner", "learner_spec", "learner_names"]
+
+#: The discount of a variant that sets none (and of REINFORCE, whose function requires one).
+DEFAULT_GAMMA = 0.95
+
+#: The episode length :func:`~ltlrl.learners.compare` scores a variant's policy with when it
+#: sets no ``horizon`` (the built-in learners' own default).
+DEFAULT_HORIZON = 100
 
 
 class Agent(Protocol):
@@ -48,10 +57,12 @@ class Agent(Protocol):
     def policy(self) -> np.ndarray: ...
 
 
-#: ``build(model, reward, critic, potential, rng, hyperparameters) -> Agent``: ``critic`` and
-#: ``potential`` are ``(S,)`` arrays or ``None``, ``rng`` a numpy Generator.
-Builder = Callable[[Any, Any, "np.ndarray | None", "np.ndarray | None", np.random.Generator,
-                    Mapping[str, Any]], Agent]
+#: ``build(model, reward, critic, potential, rng, hyperparameters) -> Agent``: ``model`` is the
+#: product (:func:`~ltlrl.learners.compare` passes its arrays with the masks ``accepting``,
+#: ``rejecting``, ``violating``), ``reward`` a :class:`~ltlrl.learners.TaskReward`, ``critic``
+#: and ``potential`` are ``(S,)`` arrays or ``None``, ``rng`` a numpy Generator.
+Builder = Callable[[ProductLike, TaskReward, "np.ndarray | None", "np.ndarray | None",
+                    np.random.Generator, Mapping[str, Any]], Agent]
 
 
 @dataclass(frozen=True)
@@ -80,8 +91,9 @@ class LearnerSpec:
     signature: Callable[..., Any] | None = None
 
     def defaults(self) -> dict[str, Any]:
-        """Default values of the hyperparameters, from :attr:`signature` (``gamma`` 0.95 if
-        not given there, as :func:`~ltlrl.learners.compare` assumes; a ``None`` default,
+        """Default values of the hyperparameters, from :attr:`signature` (``gamma``
+        :data:`DEFAULT_GAMMA` if not given there, as :func:`~ltlrl.learners.compare` assumes;
+        a ``None`` default,
         "the learner decides", is left out)."""
         import inspect
 
@@ -91,7 +103,7 @@ class LearnerSpec:
                    if k in self.hyperparameters and p.default is not inspect.Parameter.empty
                    and p.default is not None}
         if "gamma" in self.hyperparameters:
-            out.setdefault("gamma", 0.95)
+            out.setdefault("gamma", DEFAULT_GAMMA)
         return out
 
 
@@ -137,7 +149,7 @@ class _Reinforce:
     """REINFORCE as an agent: it trains in one call (not incremental)."""
 
     def __init__(self, model, reward, rng, hyper):
-        self._args = (model, reward, rng, {"gamma": 0.95, **hyper})
+        self._args = (model, reward, rng, {"gamma": DEFAULT_GAMMA, **hyper})
         self._history: TrainingHistory | None = None
 
     def train(self, iterations: int, *, progress: bool = True) -> TrainingHistory:
