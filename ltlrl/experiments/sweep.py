@@ -410,16 +410,11 @@ def _process_pool(n: int, **kwargs: Any) -> ProcessPoolExecutor:
 
 
 def _stop_pool_now(ex: Executor) -> None:
-    """Shut a pool down without waiting for its running jobs (after Ctrl-C): pending jobs
-    are cancelled and a process pool's workers are terminated."""
-    processes = list((getattr(ex, "_processes", None) or {}).values())
-    for proc in processes:  # first stop the workers (reaped, so no longer "alive"), ...
-        try:
-            proc.terminate()
-            proc.join(timeout=5)
-        except Exception:  # noqa: BLE001 - already gone  # pragma: no cover
-            pass
-    ex.shutdown(wait=False, cancel_futures=True)  # ... then the pool: nothing is sent to them
+    """Shut a pool down without waiting for its running jobs (after Ctrl-C):
+    :func:`ltlrl.learners.executors.stop_pool_now`, shared with ``compare``."""
+    from ltlrl.learners.executors import stop_pool_now
+
+    stop_pool_now(ex)
 
 
 @contextmanager

@@ -40,7 +40,7 @@ from tqdm.auto import tqdm
 from ltlrl.learners._common import check_count, check_mdp
 from ltlrl.learners.dp import max_reachability_probability, reachability_probability
 from ltlrl.learners.episode_settings import AUTO, episode_settings
-from ltlrl.learners.executors import default_executor
+from ltlrl.learners.executors import default_executor, stop_pool_now
 from ltlrl.learners.registry import DEFAULT_GAMMA, DEFAULT_HORIZON, learner_names, learner_spec
 from ltlrl.learners.reward import TaskReward
 from ltlrl.product.contract import ProductLike
@@ -717,18 +717,28 @@ def _run_all(model: _ProductArrays, jobs: Sequence[_VariantJob],
              progress: bool) -> dict[tuple[int, int], dict[str, Any]]:
     """Run every variant with every seed on ``executor`` (default: a local pool, shut down at
     the end); the results of :func:`_run_one` by ``(variant index, run index)``. A failed run
-    does not stop the others: once all finished, :class:`ComparisonError` lists the failures."""
+    does not stop the others: once all finished, :class:`ComparisonError` lists the failures.
+    On Ctrl-C the runs not started are cancelled (and the workers of a default pool
+    terminated) before the ``KeyboardInterrupt`` goes on."""
     own = executor is None
     pool = default_executor(len(jobs) * len(seeds)) if own else executor
+    futures: dict[Future, tuple[int, int]] = {}
     try:
-        futures = {pool.submit(_run_one, model, job.variant.learner, job.reward, job.critic,
-                               job.potential, dict(job.hyper), iterations, seeds[j],
-                               eval_every): (i, j)
-                   for i, job in enumerate(jobs) for j in range(len(seeds))}
+        for i, job in enumerate(jobs):
+            for j in range(len(seeds)):
+                futures[pool.submit(_run_one, model, job.variant.learner, job.reward,
+                                    job.critic, job.potential, dict(job.hyper), iterations,
+                                    seeds[j], eval_every)] = (i, j)
         out, failed = _collect(futures, progress)
-    finally:
-        if own:
-            pool.shutdown()
+    except BaseException:  # Ctrl-C or an error here: no more runs (they are pure)
+        if own:  # its workers ignore SIGINT: stop them rather than wait for them
+            stop_pool_now(pool)
+        else:
+            for fut in futures:
+                fut.cancel()
+        raise
+    if own:
+        pool.shutdown()
     if failed:
         failures = [_run_failure(jobs[i].variant.name, j, seed, seeds[j], exc)
                     for (i, j), exc in sorted(failed, key=lambda f: f[0])]

@@ -10,16 +10,18 @@ re-exports :func:`available_cpus` from here.
   container or under ``taskset`` the two differ;
 - :func:`local_process_pool`: a ``ProcessPoolExecutor`` whose workers ignore ``SIGINT`` (after
   Ctrl-C only the parent stops the pool, so no worker prints a traceback of its own);
-- :func:`default_executor`: that pool with one worker per usable CPU, at most one per job.
+- :func:`default_executor`: that pool with one worker per usable CPU, at most one per job;
+- :func:`stop_pool_now`: shut such a pool down without waiting (after Ctrl-C or an error):
+  since its workers ignore ``SIGINT``, the parent has to stop them.
 """
 
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
-__all__ = ["available_cpus", "default_executor", "local_process_pool"]
+__all__ = ["available_cpus", "default_executor", "local_process_pool", "stop_pool_now"]
 
 
 def available_cpus() -> int:
@@ -38,10 +40,11 @@ def local_process_pool(n: int, **kwargs: Any) -> ProcessPoolExecutor:
     """A process pool of ``n`` workers that ignore SIGINT (:func:`_worker_ignores_sigint`);
     ``kwargs`` go to ``ProcessPoolExecutor`` (e.g. ``mp_context``).
 
-    Its call queue also ignores a broken pipe: after Ctrl-C the workers are terminated (see
-    ``ltlrl.experiments.sweep.executor_scope``) and the pool's feeder thread may still be
-    sending the "stop" sentinels to them; without this it would print a ``BrokenPipeError``
-    traceback while the interpreter exits (the pool is marked broken either way)."""
+    Its call queue also ignores a broken pipe: after Ctrl-C the workers are terminated and
+    the pool's feeder thread may still be
+    sending the "stop" sentinels to them (:func:`stop_pool_now`); without this it would print
+    a ``BrokenPipeError`` traceback while the interpreter exits (the pool is marked broken
+    either way)."""
     pool = ProcessPoolExecutor(n, initializer=_worker_ignores_sigint, **kwargs)
     queue = getattr(pool, "_call_queue", None)
     if queue is not None and hasattr(queue, "_ignore_epipe"):
@@ -53,6 +56,24 @@ def default_executor(n_jobs: int) -> ProcessPoolExecutor:
     """The default executor for ``n_jobs`` independent jobs: :func:`local_process_pool` with
     one worker per usable CPU (:func:`available_cpus`), at most one per job, at least one."""
     return local_process_pool(max(1, min(int(n_jobs), available_cpus())))
+
+
+def stop_pool_now(ex: Executor) -> None:
+    """Shut a pool down without waiting for its running jobs (after Ctrl-C): pending jobs
+    are cancelled and a process pool's workers are terminated.
+
+    Do not ``cancel()`` a process pool's futures before: on Python 3.11 the pool's manager
+    thread then fails on them (``InvalidStateError``) before it closes its call queue, and
+    the interpreter hangs at exit on a job still being sent to a dead worker (the pool's own
+    cancellation, ``shutdown(cancel_futures=True)`` below, is safe)."""
+    processes = list((getattr(ex, "_processes", None) or {}).values())
+    for proc in processes:  # first stop the workers (reaped, so no longer "alive"), ...
+        try:
+            proc.terminate()
+            proc.join(timeout=5)
+        except Exception:  # noqa: BLE001 - already gone  # pragma: no cover
+            pass
+    ex.shutdown(wait=False, cancel_futures=True)  # ... then the pool: nothing is sent to them
 
 
 def _worker_ignores_sigint() -> None:

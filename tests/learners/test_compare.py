@@ -192,3 +192,26 @@ def test_compare_rejects_what_is_not_a_variant_by_name(product):
     # (a string used to fail with AttributeError: 'str' object has no attribute 'name')
     with pytest.raises(ValueError, match="Expected Variant objects, got str"):
         compare(product, ["shaped"], runs=1, iterations=1, seed=0)
+
+
+def test_ctrl_c_stops_the_default_pool_at_once(product):
+    """Ctrl-C (a real SIGINT to this process) during a comparison on the default pool: the
+    workers (which ignore SIGINT) are terminated and compare() raises KeyboardInterrupt at
+    once, instead of waiting for every submitted run (here about a minute each)."""
+    import multiprocessing
+    import os
+    import signal
+    import threading
+    import time
+
+    timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            compare(product, [Variant("long")], runs=2, iterations=20_000, seed=0,
+                    progress=False)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - start < 12.0
+    assert not multiprocessing.active_children()  # no worker left running
