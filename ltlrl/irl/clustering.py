@@ -191,6 +191,96 @@ def _bootstrap(rng: np.random.Generator, post: np.ndarray, n_particles: int) -> 
     return np.bincount(draws, minlength=post.size) / n_particles
 
 
+def _mixture_posterior(psi: np.ndarray, L: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`_posterior` with mixture weights ``psi`` ``(K,)`` (a zero weight is ``-inf``)."""
+    with np.errstate(divide="ignore"):
+        return _posterior(np.log(psi), L)
+
+
+@dataclass(eq=False)
+class _Clusters:
+    """The clusters of a :func:`nonparametric_bcirl` run: entry ``j`` of every array (column
+    ``j`` of the ``(n, K)`` ones) belongs to cluster ``j``, and every change of the set of
+    clusters goes through :meth:`add` or :meth:`keep`, so the arrays stay aligned.
+
+    Attributes:
+        thetas: ``(K, d)`` reward weights.
+        policies: ``(K, S, A)`` their soft-VI policies.
+        steps: ``(K,)`` each cluster's current step size (adapted by the line search).
+        L: ``(n, K)`` ``log P(tau^i | theta_j)``.
+        beta: ``(n, K)`` the current (re-sampled or hard) assignments.
+        frozen: ``(K,)`` the last M-step could not improve the cluster.
+        age: ``(K,)`` sweeps the cluster has survived (0 in the sweep that opened it).
+        seen: ``(n, K)`` the weights of the cluster's last M-step (a frozen cluster whose
+            weights are unchanged skips its M-step).
+    """
+
+    thetas: np.ndarray
+    policies: np.ndarray
+    steps: np.ndarray
+    L: np.ndarray
+    beta: np.ndarray
+    frozen: np.ndarray
+    age: np.ndarray
+    seen: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int, d: int, n_states: int, n_actions: int) -> _Clusters:
+        return cls(thetas=np.zeros((0, d)), policies=np.zeros((0, n_states, n_actions)),
+                   steps=np.zeros(0), L=np.zeros((n, 0)), beta=np.zeros((n, 0)),
+                   frozen=np.zeros(0, dtype=bool), age=np.zeros(0, dtype=np.int64),
+                   seen=np.zeros((n, 0)))
+
+    @property
+    def K(self) -> int:
+        return int(self.thetas.shape[0])
+
+    def add(self, theta: np.ndarray, policy: np.ndarray, L: np.ndarray, step: float) -> None:
+        """A new cluster (last column) with reward ``theta`` ``(d,)``, its policy ``(S, A)``,
+        ``L`` ``(n,)`` and step size ``step``; no members, not frozen, age 0."""
+        n = self.L.shape[0]
+        self.thetas = np.vstack([self.thetas, theta[None]])
+        self.policies = np.concatenate([self.policies, policy[None]])
+        self.L = np.hstack([self.L, L[:, None]])
+        self.steps = np.append(self.steps, step)
+        self.beta = np.hstack([self.beta, np.zeros((n, 1))])
+        self.frozen = np.append(self.frozen, False)
+        self.age = np.append(self.age, 0)
+        self.seen = np.hstack([self.seen, np.zeros((n, 1))])
+
+    def keep(self, which: np.ndarray) -> None:
+        """Keep only the clusters ``which`` (a ``(K,)`` bool mask or sorted indices)."""
+        self.thetas, self.policies, self.steps = (self.thetas[which], self.policies[which],
+                                                  self.steps[which])
+        self.L, self.beta, self.seen = self.L[:, which], self.beta[:, which], self.seen[:, which]
+        self.frozen, self.age = self.frozen[which], self.age[which]
+
+    def set_cluster(self, j: int, theta: np.ndarray, policy: np.ndarray,
+                    L: np.ndarray) -> None:
+        """Replace cluster ``j``'s reward, policy and ``L`` column; it is no longer frozen."""
+        self.thetas[j], self.policies[j], self.L[:, j] = theta, policy, L
+        self.frozen[j] = False
+
+    def hard(self, labels: np.ndarray) -> None:
+        """One-hot assignments ``beta`` from ``labels`` ``(n,)`` over the current clusters."""
+        self.beta = np.eye(self.K)[labels]
+
+    def apply_merge(self, move: MergeMove) -> None:
+        """Cluster ``move.removed`` merged into ``move.into`` (refitted)."""
+        self.set_cluster(move.into, move.theta, move.policy, move.L)
+        keep = np.arange(self.K) != move.removed
+        self.hard(move.labels)
+        self.keep(keep)
+
+    def apply_split(self, move: SplitMove, step: float) -> None:
+        """Cluster ``move.cluster`` replaced by the first child; the second is a new cluster
+        (step size ``step``)."""
+        j = move.cluster
+        self.add(move.thetas[1], move.policies[1], move.L[:, 1], step)
+        self.set_cluster(j, move.thetas[0], move.policies[0], move.L[:, 0])
+        self.hard(move.labels)
+
+
 def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                         alpha: float = 3.0, temperature: float = 1.0, max_iter: int = 100,
                         min_iter: int = 10, patience: int = 5, m_steps: int = 1,
@@ -291,117 +381,54 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
     proposal_steps = check_count(proposal_steps, "proposal_steps", minimum=0)
     split_proposals = check_count(split_proposals, "split_proposals")
     split_iterations = check_count(split_iterations, "split_iterations")
-    n, d = prob.n, prob.dim
+    moves = proposal == "split-merge"
+    fit = {"alpha": alpha, "step_size": step0, "direction": direction}
 
-    thetas = np.zeros((0, d))
-    policies = np.zeros((0, prob.model.n_states, prob.model.n_actions))
-    steps = np.zeros(0)
-    L = np.zeros((n, 0))                      # log P(tau^i | theta_j)
-    beta = np.zeros((n, 0))                   # current (re-sampled) assignments
+    cl = _Clusters.empty(prob.n, prob.dim, prob.model.n_states, prob.model.n_actions)
     hist: dict[str, list[float]] = {"n_clusters": [], "log_likelihood": []}
     labels_prev = None
     stable = 0
     settled = False                           # the partition stopped changing (convergence)
-    frozen = np.zeros(0, dtype=bool)
-    age = np.zeros(0, dtype=np.int64)
-    beta_seen = np.zeros((n, 0))
     bar = tqdm(range(max_iter), desc="non-parametric BCIRL", disable=not progress, leave=False)
     for sweep in bar:
+        cl.age = cl.age + 1                   # sweeps each cluster has survived
         # line 8: a new cluster from the prior
-        th_new = rng.normal(0.0, scale, d)
+        th_new = rng.normal(0.0, scale, prob.dim)
         pol_new = prob.policy(th_new)
-        thetas = np.vstack([thetas, th_new[None]])
-        policies = np.concatenate([policies, pol_new[None]])
-        steps = np.append(steps, step0)
-        L = np.hstack([L, prob.log_likelihoods(pol_new[None])])
-        beta = np.hstack([beta, np.zeros((n, 1))])
-        K = thetas.shape[0]
-        nc = beta.sum(axis=0)
-        # lines 10-17: re-seat every demonstration
-        for i in rng.permutation(n):
-            nc = nc - beta[i]
-            nc[np.abs(nc) < 1e-12] = 0.0
-            prior = nc.copy()
-            if prior[-1] <= 0:            # the new cluster is still empty: CRP mass alpha
-                prior[-1] = alpha
-            with np.errstate(divide="ignore"):
-                logp = np.log(np.maximum(prior, 0.0)) + L[i]
-            post = np.exp(logp - logsumexp(logp))
-            beta[i] = _bootstrap(rng, post / post.sum(), n_particles)
-            nc = nc + beta[i]
-        # line 18: remove empty clusters
-        keep = nc > 1e-12
-        thetas, policies, steps = thetas[keep], policies[keep], steps[keep]
-        L, beta, nc = L[:, keep], beta[:, keep], nc[keep]
-        frozen = np.append(frozen, False)[keep]
-        age = np.append(age + 1, 0)[keep]     # sweeps each cluster has survived
-        beta_seen = np.hstack([beta_seen, np.zeros((n, 1))])[:, keep]
-        K = thetas.shape[0]
-        # lines 19-25: M-step per cluster (skipped for a cluster whose members did not change
-        # and whose last M-step could not improve it any more)
-        for j in range(K):
-            w = beta[:, j]
-            if frozen[j] and np.array_equal(w, beta_seen[:, j]):
-                continue
-            thetas[j], policies[j], _o, steps[j], acc = prob.m_step(
-                thetas[j], policies[j], w, n_steps=m_steps, step_size=steps[j],
-                direction=direction)
-            frozen[j] = acc == 0
-            beta_seen[:, j] = w
-        L = prob.log_likelihoods(policies)
-        if proposal == "split-merge" and K > 1:  # merge moves (ltlrl.irl.proposals)
-            keep, beta = dissolve_clusters(L, beta, d, alpha=alpha, protect=age < MERGE_GRACE,
-                                           lengths=prob.demos.lengths)
-            thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
-            beta, frozen, beta_seen = beta[:, keep], frozen[keep], beta_seen[:, keep]
-            age = age[keep]
-            nc = beta.sum(axis=0)
-            K = thetas.shape[0]
-        if proposal == "split-merge" and K > 1:  # merge move with refitting
-            merge = merge_clusters(prob, thetas, policies, L, beta.argmax(axis=1), alpha=alpha,
-                                   n_steps=proposal_steps, step_size=step0,
-                                   direction=direction, protect=age < MERGE_GRACE)
+        cl.add(th_new, pol_new, prob.log_likelihoods(pol_new[None])[:, 0], step0)
+        nc = _reseat(rng, cl.beta, cl.L, alpha=alpha, n_particles=n_particles)  # lines 10-17
+        keep = nc > 1e-12                     # line 18: remove empty clusters
+        cl.keep(keep)
+        nc = nc[keep]
+        _sweep_m_steps(prob, cl, n_steps=m_steps, direction=direction)  # lines 19-24
+        if moves and cl.K > 1:                # merge moves (ltlrl.irl.proposals)
+            keep, cl.beta = dissolve_clusters(cl.L, cl.beta, prob.dim, alpha=alpha,
+                                              protect=cl.age < MERGE_GRACE,
+                                              lengths=prob.demos.lengths)
+            cl.keep(keep)
+            nc = cl.beta.sum(axis=0)
+        if moves and cl.K > 1:                # merge move with refitting
+            merge = merge_clusters(prob, cl.thetas, cl.policies, cl.L, cl.beta.argmax(axis=1),
+                                   n_steps=proposal_steps, protect=cl.age < MERGE_GRACE,
+                                   **fit)
             if merge is not None:
-                k = merge["into"]
-                thetas[k], policies[k], L[:, k] = merge["theta"], merge["policy"], merge["L"]
-                frozen[k] = False
-                keep = np.arange(K) != merge["removed"]
-                beta = np.eye(K)[merge["labels"]]
-                thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
-                beta, frozen, beta_seen = beta[:, keep], frozen[keep], beta_seen[:, keep]
-                age = age[keep]
-                nc = beta.sum(axis=0)
-                K = thetas.shape[0]
-        if proposal == "split-merge":  # split move (ltlrl.irl.proposals)
-            split = split_cluster(prob, rng, thetas, policies, L, beta.argmax(axis=1),
-                                  alpha=alpha, step_size=step0, direction=direction,
-                                  n_proposals=split_proposals, n_iter=split_iterations)
+                cl.apply_merge(merge)
+                nc = cl.beta.sum(axis=0)
+        if moves:                             # split move (ltlrl.irl.proposals)
+            split = split_cluster(prob, rng, cl.thetas, cl.policies, cl.L,
+                                  cl.beta.argmax(axis=1), n_proposals=split_proposals,
+                                  n_iter=split_iterations, **fit)
             if split is not None:
-                j = split["cluster"]
-                thetas = np.vstack([thetas, split["thetas"][1:]])
-                thetas[j] = split["thetas"][0]
-                policies = np.concatenate([policies, split["policies"][1:]])
-                policies[j] = split["policies"][0]
-                L = np.hstack([L, split["L"][:, 1:]])
-                L[:, j] = split["L"][:, 0]
-                steps = np.append(steps, step0)
-                frozen = np.append(frozen, False)
-                frozen[j] = False
-                age = np.append(age, 0)
-                beta_seen = np.hstack([beta_seen, np.zeros((n, 1))])
-                K = thetas.shape[0]
-                beta = np.eye(K)[split["labels"]]
-                nc = beta.sum(axis=0)
-        psi = nc / n
-        with np.errstate(divide="ignore"):
-            _, ll = _posterior(np.log(psi), L)
-        hist["n_clusters"].append(K)
+                cl.apply_split(split, step0)
+                nc = cl.beta.sum(axis=0)
+        _, ll = _mixture_posterior(nc / prob.n, cl.L)  # line 25: Psi_j = nc_j / n
+        hist["n_clusters"].append(cl.K)
         hist["log_likelihood"].append(ll)
         if progress:
-            bar.set_postfix(clusters=K, loglik=f"{ll:.6g}")
-        labels = beta.argmax(axis=1)
+            bar.set_postfix(clusters=cl.K, loglik=f"{ll:.6g}")
+        labels = cl.beta.argmax(axis=1)
         if labels_prev is not None and labels_prev.shape == labels.shape and \
-                K == len(np.unique(labels)) and _same_partition(labels, labels_prev):
+                cl.K == len(np.unique(labels)) and _same_partition(labels, labels_prev):
             stable += 1
         else:
             stable = 0
@@ -410,61 +437,106 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
             settled = True
             break
     bar.close()
-    if proposal == "split-merge" and thetas.shape[0] > 1:  # single-demonstration moves
-        labels = beta.argmax(axis=1)
-        occ = np.unique(labels)
-        thetas, policies, steps, L = thetas[occ], policies[occ], steps[occ], L[:, occ]
-        labels = np.searchsorted(occ, labels)
-        thetas, policies, L, labels, _moves = reassign_demonstrations(
-            prob, thetas, policies, L, labels, alpha=alpha, step_size=step0,
+    if moves:
+        _final_moves(prob, cl, n_steps=proposal_steps, **fit)
+    post, psi, ll = _refine(prob, cl, n_iter=final_m_steps, tol=tol, direction=direction)
+    if not hist["log_likelihood"] or hist["log_likelihood"][-1] != ll:
+        hist["n_clusters"].append(cl.K)
+        hist["log_likelihood"].append(ll)
+    return ClusteringResult(responsibilities=post, labels=post.argmax(axis=1),
+                            thetas=cl.thetas, policies=cl.policies, weights=psi,
+                            log_likelihood=ll, history=hist, converged=settled)
+
+
+def _reseat(rng: np.random.Generator, beta: np.ndarray, L: np.ndarray, *, alpha: float,
+            n_particles: int) -> np.ndarray:
+    """Re-seat every demonstration in a random order (Algorithm 4, lines 10-17), updating the
+    rows of ``beta`` ``(n, K)`` in place; the last column is the new cluster, which has CRP
+    mass ``alpha`` while it is empty. Returns the soft counts ``nc`` ``(K,)``."""
+    nc = beta.sum(axis=0)
+    for i in rng.permutation(beta.shape[0]):
+        nc = nc - beta[i]
+        nc[np.abs(nc) < 1e-12] = 0.0
+        prior = nc.copy()
+        if prior[-1] <= 0:            # the new cluster is still empty: CRP mass alpha
+            prior[-1] = alpha
+        with np.errstate(divide="ignore"):
+            logp = np.log(np.maximum(prior, 0.0)) + L[i]
+        post = np.exp(logp - logsumexp(logp))
+        beta[i] = _bootstrap(rng, post / post.sum(), n_particles)
+        nc = nc + beta[i]
+    return nc
+
+
+def _sweep_m_steps(prob: IRLProblem, cl: _Clusters, *, n_steps: int, direction: str) -> None:
+    """Algorithm 4, lines 19-24: ``n_steps`` ascent steps per cluster with weights
+    ``beta_j``, skipped for a cluster whose members did not change and whose last M-step could
+    not improve it any more; then ``L`` is recomputed."""
+    for j in range(cl.K):
+        w = cl.beta[:, j]
+        if cl.frozen[j] and np.array_equal(w, cl.seen[:, j]):
+            continue
+        cl.thetas[j], cl.policies[j], _o, cl.steps[j], acc = prob.m_step(
+            cl.thetas[j], cl.policies[j], w, n_steps=n_steps, step_size=cl.steps[j],
             direction=direction)
-        beta = np.eye(thetas.shape[0])[labels]
-    if proposal == "split-merge" and thetas.shape[0] > 1:  # last merges, none protected
-        keep, beta = dissolve_clusters(L, beta, d, alpha=alpha, lengths=prob.demos.lengths)
-        thetas, policies, steps = thetas[keep], policies[keep], steps[keep]
-        L, beta = L[:, keep], beta[:, keep]
-        while thetas.shape[0] > 1:
-            merge = merge_clusters(prob, thetas, policies, L, beta.argmax(axis=1), alpha=alpha,
-                                   n_steps=proposal_steps, step_size=step0,
+        cl.frozen[j] = acc == 0
+        cl.seen[:, j] = w
+    cl.L = prob.log_likelihoods(cl.policies)
+
+
+def _final_moves(prob: IRLProblem, cl: _Clusters, *, n_steps: int, alpha: float,
+                 step_size: float, direction: str) -> None:
+    """After the sweeps of ``proposal="split-merge"``: single-demonstration moves over the
+    occupied clusters, then dissolutions and merges (none protected) until none is
+    accepted."""
+    if cl.K > 1:                              # single-demonstration moves
+        labels = cl.beta.argmax(axis=1)
+        occ = np.unique(labels)
+        cl.keep(occ)
+        cl.thetas, cl.policies, cl.L, labels, _moves = reassign_demonstrations(
+            prob, cl.thetas, cl.policies, cl.L, np.searchsorted(occ, labels), alpha=alpha,
+            step_size=step_size, direction=direction)
+        cl.hard(labels)
+    if cl.K > 1:                              # last merges, none protected
+        keep, cl.beta = dissolve_clusters(cl.L, cl.beta, prob.dim, alpha=alpha,
+                                          lengths=prob.demos.lengths)
+        cl.keep(keep)
+        while cl.K > 1:
+            merge = merge_clusters(prob, cl.thetas, cl.policies, cl.L, cl.beta.argmax(axis=1),
+                                   alpha=alpha, n_steps=n_steps, step_size=step_size,
                                    direction=direction)
             if merge is None:
                 break
-            k = merge["into"]
-            thetas[k], policies[k], L[:, k] = merge["theta"], merge["policy"], merge["L"]
-            keep = np.arange(thetas.shape[0]) != merge["removed"]
-            beta = np.eye(thetas.shape[0])[merge["labels"]][:, keep]
-            thetas, policies, steps, L = thetas[keep], policies[keep], steps[keep], L[:, keep]
-    # final refinement: EM steps on the surviving clusters (monotone, as in bcirl)
-    psi = beta.sum(axis=0) / n
-    with np.errstate(divide="ignore"):
-        post, ll = _posterior(np.log(psi), L)
-    for _ in range(final_m_steps):
+            cl.apply_merge(merge)
+
+
+def _refine(prob: IRLProblem, cl: _Clusters, *, n_iter: int, tol: float,
+            direction: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """The final refinement of :func:`nonparametric_bcirl`: up to ``n_iter`` EM iterations
+    (one M-step per cluster each, monotone as in :func:`bcirl`) from ``Psi = mean beta``,
+    stopping when the log-likelihood improves by less than ``tol * |LL|``; clusters that lost
+    all responsibility are dropped. Returns ``(responsibilities (n, K), Psi (K,), LL)``."""
+    psi = cl.beta.sum(axis=0) / prob.n
+    post, ll = _mixture_posterior(psi, cl.L)
+    for _ in range(n_iter):
         psi = post.mean(axis=0)
-        for j in range(thetas.shape[0]):
+        for j in range(cl.K):
             w = post[:, j]
-            thetas[j], policies[j], _o, steps[j], _acc = prob.m_step(
-                thetas[j], policies[j], w, n_steps=1, step_size=steps[j],
-                direction=direction, objective=float(w @ L[:, j]))
-        L = prob.log_likelihoods(policies)
-        with np.errstate(divide="ignore"):
-            post, ll_new = _posterior(np.log(psi), L)
+            cl.thetas[j], cl.policies[j], _o, cl.steps[j], _acc = prob.m_step(
+                cl.thetas[j], cl.policies[j], w, n_steps=1, step_size=cl.steps[j],
+                direction=direction, objective=float(w @ cl.L[:, j]))
+        cl.L = prob.log_likelihoods(cl.policies)
+        post, ll_new = _mixture_posterior(psi, cl.L)
         done = ll_new - ll <= tol * abs(ll)
         ll = ll_new
         if done:
             break
-    # drop clusters that lost all responsibility in the refinement
-    keep = post.sum(axis=0) > 1e-9
+    keep = post.sum(axis=0) > 1e-9           # drop clusters that lost all responsibility
     if not np.all(keep):
-        thetas, policies, L, psi = thetas[keep], policies[keep], L[:, keep], psi[keep]
-        psi = psi / psi.sum()
-        with np.errstate(divide="ignore"):
-            post, ll = _posterior(np.log(psi), L)
-    if not hist["log_likelihood"] or hist["log_likelihood"][-1] != ll:
-        hist["n_clusters"].append(int(thetas.shape[0]))
-        hist["log_likelihood"].append(ll)
-    return ClusteringResult(responsibilities=post, labels=post.argmax(axis=1), thetas=thetas,
-                            policies=policies, weights=psi, log_likelihood=ll, history=hist,
-                            converged=settled)
+        cl.keep(keep)
+        psi = psi[keep] / psi[keep].sum()
+        post, ll = _mixture_posterior(psi, cl.L)
+    return post, psi, ll
 
 
 def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:

@@ -48,13 +48,15 @@ Functions here take the arrays of a run (``thetas (K, d)``, ``L (n, K)`` log-lik
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
 __all__ = ["PROPOSALS", "MERGE_GRACE", "check_proposal", "cluster_penalty",
            "fit_to_demonstration", "crp_log_prior", "partition_score", "dissolve_clusters",
-           "split_cluster", "merge_clusters", "reassign_demonstrations"]
+           "SplitMove", "MergeMove", "split_cluster", "merge_clusters",
+           "reassign_demonstrations"]
 
 #: Sweeps a new cluster survives before the merge test of :func:`dissolve_clusters` applies.
 MERGE_GRACE = 3
@@ -65,6 +67,60 @@ POLISH = 10
 
 #: Accepted values of ``proposal``: ``"prior"`` (Algorithm 4 as printed), ``"split-merge"``.
 PROPOSALS = ("prior", "split-merge")
+
+
+class _Move:
+    """Dict-style read access (``move["gain"]``) to the fields of a move, as the moves were
+    first returned as dicts."""
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in {f.name for f in fields(self)}:
+            raise KeyError(key)
+        return getattr(self, key)
+
+
+@dataclass(frozen=True, eq=False)
+class SplitMove(_Move):
+    """An accepted split move of :func:`split_cluster`.
+
+    Attributes:
+        cluster: ``j``, the cluster split; the first child replaces it, the second is new.
+        thetas: ``(2, d)`` reward weights of the two children.
+        policies: ``(2, S, A)`` their soft-VI policies.
+        labels: ``(n,)`` the new hard assignment (the new child has label ``K``).
+        L: ``(n, 2)`` ``log P(tau^i | theta_child)``.
+        gain: rise of :func:`partition_score` (positive).
+    """
+
+    cluster: int
+    thetas: np.ndarray
+    policies: np.ndarray
+    labels: np.ndarray
+    L: np.ndarray
+    gain: float
+
+
+@dataclass(frozen=True, eq=False)
+class MergeMove(_Move):
+    """An accepted merge move of :func:`merge_clusters`.
+
+    Attributes:
+        removed: ``j``, the cluster merged away.
+        into: ``k``, the cluster that receives ``j``'s members and is refitted.
+        theta: ``(d,)`` and policy: ``(S, A)`` of the merged cluster ``k``.
+        L: ``(n,)`` ``log P(tau^i | theta_k)`` after the refit.
+        labels: ``(n,)`` the new hard assignment (``j``'s members relabelled ``k``; label
+            ``j`` stays unused).
+        gain: rise of :func:`partition_score` (non-negative).
+    """
+
+    removed: int
+    into: int
+    theta: np.ndarray
+    policy: np.ndarray
+    L: np.ndarray
+    labels: np.ndarray
+    gain: float
 
 
 def check_proposal(method: Any) -> str:
@@ -214,7 +270,7 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
                   policies: np.ndarray, L: np.ndarray, labels: np.ndarray, *, alpha: float,
                   n_iter: int = 10, m_steps: int = 3,
                   step_size: float = 0.5, direction: str = "maxent",
-                  n_proposals: int = 1) -> dict | None:
+                  n_proposals: int = 1) -> SplitMove | None:
     """A split move (Jain and Neal 2004, with a restricted EM in place of restricted Gibbs).
 
     Two demonstrations ``k1 != k2`` are chosen uniformly at random; if they sit in the same
@@ -242,10 +298,11 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
         alpha: CRP concentration.
 
     Returns:
-        ``None`` when no split is proposed or it is rejected, otherwise a dict with
-        ``cluster`` (``j``), ``thetas`` ``(2, d)`` and ``policies`` ``(2, S, A)`` of the two
-        children (the first replaces ``j``, the second is new), ``labels`` ``(n,)`` (the new
-        child has label ``K``), ``L`` ``(n, 2)`` and ``gain`` (score difference).
+        ``None`` when no split is proposed or it is rejected, otherwise a
+        :class:`SplitMove`: ``cluster`` (``j``), ``thetas`` ``(2, d)`` and ``policies``
+        ``(2, S, A)`` of the two children (the first replaces ``j``, the second is new),
+        ``labels`` ``(n,)`` (the new child has label ``K``), ``L`` ``(n, 2)`` and ``gain``
+        (score difference). Its fields can also be read as ``move["gain"]``.
     """
     n = prob.n
     if n < 2:
@@ -275,9 +332,9 @@ def split_cluster(prob: Any, rng: np.random.Generator, thetas: np.ndarray,
         L_new = np.hstack([L, Lc[:, 1:2]])
         L_new[:, j] = Lc[:, 0]
         gain = partition_score(L_new, new_labels, d, alpha=alpha, lengths=lengths) - current
-        if gain > 0 and (best is None or gain > best["gain"]):
-            best = {"cluster": j, "thetas": th, "policies": pol, "labels": new_labels,
-                    "L": Lc, "gain": float(gain)}
+        if gain > 0 and (best is None or gain > best.gain):
+            best = SplitMove(cluster=j, thetas=th, policies=pol, labels=new_labels, L=Lc,
+                             gain=float(gain))
     return best
 
 
@@ -326,7 +383,7 @@ def _restricted_split(prob: Any, rng: np.random.Generator, theta: np.ndarray,
 def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.ndarray,
                    labels: np.ndarray, *, alpha: float, n_steps: int = 10,
                    step_size: float = 0.5, direction: str = "maxent",
-                   protect: np.ndarray | None = None) -> dict | None:
+                   protect: np.ndarray | None = None) -> MergeMove | None:
     """A merge move with refitting (the counterpart of :func:`split_cluster`).
 
     Every unprotected occupied cluster ``j``, smallest first, is tried against the cluster
@@ -337,9 +394,9 @@ def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.nd
     needs to lose its advantage.
 
     Returns:
-        ``None`` (no merge accepted) or a dict with ``removed`` (``j``), ``into`` (``k``),
-        ``theta`` ``(d,)``, ``policy`` ``(S, A)`` and ``L`` ``(n,)`` of the merged cluster,
-        ``labels`` ``(n,)`` (``j``'s members relabelled ``k``) and ``gain``.
+        ``None`` (no merge accepted) or a :class:`MergeMove`: ``removed`` (``j``), ``into``
+        (``k``), ``theta`` ``(d,)``, ``policy`` ``(S, A)`` and ``L`` ``(n,)`` of the merged
+        cluster, ``labels`` ``(n,)`` (``j``'s members relabelled ``k``) and ``gain``.
     """
     labels = np.asarray(labels)
     K = L.shape[1]
@@ -367,8 +424,8 @@ def merge_clusters(prob: Any, thetas: np.ndarray, policies: np.ndarray, L: np.nd
         L_new[:, k] = Lk
         gain = partition_score(L_new, new_labels, d, alpha=alpha, lengths=lengths) - current
         if gain >= 0:
-            return {"removed": int(j), "into": k, "theta": th, "policy": pol, "L": Lk,
-                    "labels": new_labels, "gain": float(gain)}
+            return MergeMove(removed=int(j), into=k, theta=th, policy=pol, L=Lk,
+                             labels=new_labels, gain=float(gain))
     return None
 
 
