@@ -9,31 +9,17 @@ start -- to reach ``r1`` or ``r2``, and through one of two gaps in a second wall
 an optimal policy satisfies the task with high probability when it is read over the episode
 (finite semantics); over infinite words it has probability 0 (a slip into ``o`` eventually
 happens with probability 1).
+
+The map and the task are defined in :mod:`ltlrl.envs.maps` (so that the grid world can use
+the map as its default without importing this module) and re-exported here.
 """
 
 from __future__ import annotations
 
 from ltlrl.envs.gridworld import GridWorld
+from ltlrl.envs.maps import CHAPTER4_MAP, CHAPTER4_TASK
 
 __all__ = ["CHAPTER4_MAP", "CHAPTER4_TASK", "chapter4_world"]
-
-#: ASCII map of the chapter-4 world (first line = top row, see GridWorld.from_ascii):
-#: ``S`` start, ``#`` obstacle ``o``, digit ``d`` region ``r<d>``.
-CHAPTER4_MAP = """\
-S..............
-...............
-######....#####
-...............
-.11...#....22..
-.11...#....22..
-......#........
-..#########..##
-.............33
-.............33
-"""
-
-#: The task of thesis Eq. 4.30 in Spot syntax.
-CHAPTER4_TASK = "(F(r1 & F r3) | F(r2 & F r3)) & G !o"
 
 
 def chapter4_world(*, slip: float = 0.1) -> GridWorld:

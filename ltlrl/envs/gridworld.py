@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from gymnasium import spaces
 
+from ltlrl.envs.maps import CHAPTER4_MAP
 from ltlrl.product.mdp import LabelledMDP, as_atom_set
 
 __all__ = ["GridWorld", "GridWorldEnv", "ACTIONS", "ACTION_NAMES", "DEFAULT_LEGEND",
@@ -438,7 +439,6 @@ class GridWorldEnv(gym.Env):
                  render_mode: str | None = None) -> None:
         if grid is None:
             if map is None:
-                from ltlrl.envs.chapter4 import CHAPTER4_MAP
                 map = CHAPTER4_MAP
             grid = GridWorld.from_ascii(map, legend=legend, slip=slip)
         elif not isinstance(grid, GridWorld):

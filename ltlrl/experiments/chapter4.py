@@ -13,7 +13,7 @@ Each setting trains the variants ``shaped`` (Eq. 4.33 critic initialisation), ``
 (zero critic) and ``product`` (the product-graph critic) ``runs`` times. Written under
 ``out_dir``:
 
-- ``penalty/`` and ``terminate/``: ``results.json`` (issue-4 schema), ``details.json``,
+- ``penalty/`` and ``terminate/``: ``results.json`` (the schema of ``ltlrl compare``), ``details.json``,
   ``learning_curves.png`` of each setting;
 - ``fig4_3_mean_reward.png``: mean reward per iteration, mean and 10-90% band over the runs,
   both settings (thesis Fig. 4.3);

@@ -276,10 +276,10 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         with atomic_path(out / "policies.npz") as tmp:
             np.savez_compressed(tmp, policies=np.asarray(res.policies))
         files += [out / "rewards.npz", out / "policies.npz"]
-        from ltlrl.experiments.chapter3 import _plot_responsibilities
+        from ltlrl.experiments.plots import plot_responsibilities
 
         with atomic_path(out / "responsibilities.png") as tmp:
-            _plot_responsibilities(np.asarray(res.responsibilities), tmp,
+            plot_responsibilities(np.asarray(res.responsibilities), tmp,
                                    title=f"non-parametric BCIRL: {K} clusters, sizes {sizes}")
         files.append(out / "responsibilities.png")
     return ClusterReport(n_clusters=int(K), sizes=sizes, labels=labels.tolist(),

@@ -13,7 +13,7 @@
 3. computes ``Pmax`` with :func:`ltlrl.product.max_satisfaction` (same semantics);
 4. trains the variants with :func:`ltlrl.learners.compare` (``runs`` independent seeds each,
    ``iterations`` iterations of 10 episodes, so 2,000 episodes per run by default);
-5. writes ``OUT/results.json`` (exactly the issue-4 schema, below), ``OUT/details.json`` (the
+5. writes ``OUT/results.json`` (exactly the schema of :func:`results_schema`), ``OUT/details.json`` (the
    full :class:`~ltlrl.learners.compare.ComparisonResult`: rewards, hyperparameters, greedy
    success probabilities, timings) and ``OUT/learning_curves.png`` (mean and 10-90% band over
    runs, as thesis Fig. 4.3).
@@ -253,7 +253,7 @@ def build_task(map_source: Any = None, spec: str | None = None, *,
 
 
 def results_schema(result: Any) -> dict[str, Any]:
-    """The issue-4 ``results.json`` dict of a :class:`ComparisonResult` (exactly its keys)."""
+    """The ``results.json`` dict of a :class:`ComparisonResult` (exactly its keys)."""
     def rows(a: np.ndarray) -> list:
         return [[None if not np.isfinite(x) else float(x) for x in r] for r in np.asarray(a)]
 

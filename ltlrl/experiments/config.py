@@ -47,13 +47,17 @@ Every problem is reported as an :class:`ExperimentConfigError` (a ``ValueError``
 file, the key and what was expected, e.g.
 ``chapter4.toml: [task] semantics: Expected "finite" or "infinite", got "finte"``.
 Loading never executes code and never unpickles anything (TOML via :mod:`tomllib`).
+
+This module holds the schema (:class:`WorldConfig`, :class:`ExperimentConfig`) and the
+loading; the typed checks are in :mod:`ltlrl.experiments.config_validation`, the learner
+variants (presets, hyperparameters from the learner registry) in
+:mod:`ltlrl.experiments.config_variants`, the TOML writer in
+:mod:`ltlrl.experiments.toml_writer` (all public names are re-exported here).
 """
 
 from __future__ import annotations
 
 import copy
-import json
-import math
 import re
 import tomllib
 import warnings
@@ -61,6 +65,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from ltlrl.experiments.config_validation import (_NAME_RE, ExperimentConfigError, _type_name,
+                                                 _Validator)
+from ltlrl.experiments.config_variants import VARIANT_PRESETS, parse_variants
+from ltlrl.experiments.toml_writer import dump_toml
 
 __all__ = [
     "BUILTIN_WORLDS",
@@ -78,17 +87,6 @@ BUILTIN_WORLDS: dict[str, tuple[str, str, str]] = {
     "chapter4": ("ltlrl.envs.chapter4", "CHAPTER4_MAP", "CHAPTER4_TASK"),
 }
 
-#: Variant names that need no table (``variants = ["shaped", "unshaped"]``), and the defaults
-#: a ``[variants.<name>]`` table of that name starts from.
-VARIANT_PRESETS: dict[str, dict[str, Any]] = {
-    "shaped": {"learner": "actor_critic", "critic_init": "thesis"},
-    "unshaped": {"learner": "actor_critic", "critic_init": "zero"},
-    "product": {"learner": "actor_critic", "critic_init": "product"},
-    "potential": {"learner": "actor_critic", "critic_init": "zero", "potential": "thesis"},
-    "q-learning": {"learner": "q_learning", "critic_init": "zero"},
-}
-_STATE_VALUES = ("zero", "thesis", "product")  # critic_init / potential (shaping.critic_init)
-
 _TOP_KEYS = {"name", "description", "runs", "iterations", "seed", "world", "task", "reward",
              "learner", "variants"}
 _WORLD_KEYS = {"builtin", "map", "ascii", "slip", "legend"}
@@ -96,15 +94,10 @@ _TASK_KEYS = {"spec", "semantics"}
 _REWARD_KEYS = {"accept", "violation", "penalty", "step"}
 _SEMANTICS = ("finite", "infinite")
 _VIOLATIONS = ("terminate", "penalty")
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 
 DEFAULT_RUNS = 20
 DEFAULT_ITERATIONS = 200
 DEFAULT_SEED = 0
-
-
-class ExperimentConfigError(ValueError):
-    """A problem in an experiment file; the message names the file and the key."""
 
 
 # ----------------------------------------------------------------------------- data
@@ -264,7 +257,7 @@ def parse_experiment(data: Mapping[str, Any], *, path: str | Path | None = None,
     }
 
     learner = v.params(v.table(data, "learner", ""), "learner")
-    variants = _parse_variants(data, v, learner)
+    variants = parse_variants(data, v, learner)
 
     config = ExperimentConfig(name=name, world=world, spec=spec, semantics=semantics,
                               reward=reward, learner=learner, variants=variants, runs=runs,
@@ -363,112 +356,6 @@ def _parse_legend(raw: Any, v: _Validator) -> dict[str, Any] | None:
     return legend
 
 
-def _parse_variants(data: Mapping[str, Any], v: _Validator,
-                    learner: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    if "variants" not in data:
-        raise ExperimentConfigError(
-            f"{v.where}: variants: Expected at least one learner variant, e.g. "
-            f"[variants.shaped] with critic_init = \"thesis\", got none")
-    raw = data["variants"]
-    if isinstance(raw, list):
-        if not raw or not all(isinstance(n, str) for n in raw):
-            raise ExperimentConfigError(f"{v.where}: variants: Expected a non-empty list of "
-                                        f"variant names or [variants.NAME] tables, got {raw!r}")
-        raw = {n: {} for n in raw}
-    elif not isinstance(raw, Mapping) or not raw:
-        raise ExperimentConfigError(f"{v.where}: variants: Expected [variants.NAME] tables or "
-                                    f"a list of names, got {_type_name(raw)} {raw!r}")
-    _check_shared_learner_keys(learner, v)
-    variants: dict[str, dict[str, Any]] = {}
-    for name, params in raw.items():
-        if not _NAME_RE.match(name):
-            raise ExperimentConfigError(
-                f"{v.where}: [variants.{name}]: Expected a variant name of letters, digits "
-                f"and _ . + - (it names files and plot legends), got {name!r}")
-        if not isinstance(params, Mapping):
-            raise ExperimentConfigError(f"{v.where}: [variants] {name}: Expected a table of "
-                                        f"hyperparameters, got {_type_name(params)}")
-        own = v.params(params, f"variants.{name}")
-        if not own and name not in VARIANT_PRESETS:
-            raise ExperimentConfigError(
-                f"{v.where}: variants: Expected a [variants.{name}] table or one of the preset "
-                f"names {', '.join(VARIANT_PRESETS)}, got {name!r} without settings")
-        variants[name] = _complete_variant(name, own, learner, v)
-    return variants
-
-
-def _hyperparameters() -> dict[str, set[str]]:
-    """The hyperparameter names each registered learner accepts
-    (:data:`ltlrl.learners.registry.LEARNER_REGISTRY`)."""
-    from ltlrl.learners.registry import LEARNER_REGISTRY
-
-    return {name: set(spec.hyperparameters) for name, spec in LEARNER_REGISTRY.items()}
-
-
-def _check_shared_learner_keys(learner: Mapping[str, Any], v: _Validator) -> None:
-    hyper = _hyperparameters()
-    known = {"learner", "critic_init", "potential"}.union(*hyper.values())
-    unknown = sorted(set(learner) - known)
-    if unknown:
-        close = _closest(unknown[0], known)
-        raise ExperimentConfigError(
-            f"{v.where}: [learner] {unknown[0]}: Expected a hyperparameter of some learner "
-            f"({', '.join(sorted(known))}), got {', '.join(map(repr, unknown))}"
-            + (f" (did you mean {close!r}?)" if close else ""))
-
-
-def _learner_defaults(learner: str) -> tuple[set[str], dict[str, Any]]:
-    """The hyperparameters ``learner`` takes and their default values (from the registry's
-    signature of the learner, so that the resolved configuration spells out every value)."""
-    from ltlrl.learners.registry import learner_spec
-
-    spec = learner_spec(learner)
-    return set(spec.hyperparameters), spec.defaults()
-
-
-def _complete_variant(name: str, own: Mapping[str, Any], learner_defaults: Mapping[str, Any],
-                      v: _Validator) -> dict[str, Any]:
-    """One variant: preset < ``[learner]`` < its own table; every default made explicit.
-
-    Keys of ``[learner]`` that this variant's learner does not take (e.g. ``epsilon`` for an
-    actor-critic) are left out for it; unknown keys in its own table are an error.
-    """
-    from ltlrl.learners.registry import learner_names, learner_spec
-
-    LEARNERS = learner_names()
-    section = f"variants.{name}"
-    preset = VARIANT_PRESETS.get(name, {})
-    learner = own.get("learner", learner_defaults.get("learner", preset.get("learner",
-                                                                             "actor_critic")))
-    if learner not in LEARNERS:
-        where = section if "learner" in own else "learner"
-        v.fail(where, "learner", " or ".join(f'"{x}"' for x in LEARNERS), learner)
-    allowed, defaults = _learner_defaults(learner)
-    out: dict[str, Any] = {"learner": learner}
-    for key in ("critic_init", "potential"):
-        value = own.get(key, learner_defaults.get(key, preset.get(key, "zero")))
-        if value not in _STATE_VALUES:
-            where = section if key in own else "learner"
-            v.fail(where, key, " or ".join(f'"{x}"' for x in _STATE_VALUES), value)
-        out[key] = value
-    if learner in LEARNERS and not learner_spec(learner).takes_critic \
-            and out["critic_init"] != "zero":
-        where = section if "critic_init" in own else "learner"
-        v.fail(where, "critic_init", '"zero" for learner "reinforce" (it has no critic)',
-               out["critic_init"])
-    structural = {"learner", "critic_init", "potential"}
-    unknown = sorted(set(own) - structural - allowed)
-    if unknown:
-        raise ExperimentConfigError(
-            f"{v.where}: [{section}] {unknown[0]}: Expected a hyperparameter of {learner} "
-            f"({', '.join(sorted(allowed))}), got {', '.join(map(repr, unknown))}")
-    hyper = dict(defaults)
-    hyper.update({k: x for k, x in learner_defaults.items() if k in allowed})
-    hyper.update({k: x for k, x in own.items() if k in allowed})
-    out.update(sorted(hyper.items()))
-    return out
-
-
 def _builtin_module(name: str):
     import importlib
 
@@ -510,151 +397,3 @@ def _warn_unknown_atoms(config: ExperimentConfig, v: _Validator) -> None:
     if missing:
         warnings.warn(f"{v.where}: [task] spec: atom(s) {', '.join(missing)} label no cell of "
                       f"the world ({config.world.source})", UserWarning, stacklevel=3)
-
-
-# ----------------------------------------------------------------------------- validation
-def _type_name(value: Any) -> str:
-    if isinstance(value, Mapping):
-        return "a table"
-    if isinstance(value, list):
-        return "an array"
-    return {bool: "a boolean", int: "an integer", float: "a float", str: "a string"}.get(
-        type(value), type(value).__name__)
-
-
-class _Validator:
-    """Typed getters that raise :class:`ExperimentConfigError` naming file and key."""
-
-    def __init__(self, where: str):
-        self.where = where
-
-    def _key(self, section: str, key: str) -> str:
-        return f"[{section}] {key}" if section else key
-
-    def fail(self, section: str, key: str, expected: str, got: Any) -> None:
-        raise ExperimentConfigError(f"{self.where}: {self._key(section, key)}: Expected "
-                                    f"{expected}, got {_type_name(got)} {got!r}")
-
-    def unknown_keys(self, data: Mapping[str, Any], allowed: set[str], section: str) -> None:
-        extra = sorted(set(data) - allowed)
-        if extra:
-            close = {k: _closest(k, allowed) for k in extra}
-            hint = "; ".join(f"did you mean {close[k]!r} for {k!r}?" for k in extra if close[k])
-            where = f"[{section}]" if section else "the top level"
-            raise ExperimentConfigError(
-                f"{self.where}: Unknown key(s) {', '.join(map(repr, extra))} in {where}; "
-                f"expected some of {', '.join(sorted(allowed))}" + (f" ({hint})" if hint else ""))
-
-    def table(self, data: Mapping[str, Any], key: str, section: str) -> Mapping[str, Any]:
-        value = data.get(key, {})
-        if not isinstance(value, Mapping):
-            self.fail(section, key, f"a table [{key}]", value)
-        return value
-
-    def string(self, data, key, section, *, default: Any = ...) -> Any:
-        if key not in data:
-            if default is ...:
-                self.fail(section, key, "a string", None)
-            return default
-        value = data[key]
-        if not isinstance(value, str) or not value.strip():
-            self.fail(section, key, "a non-empty string", value)
-        return value
-
-    def integer(self, data, key, section, *, default: int, minimum: int) -> int:
-        value = data.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            self.fail(section, key, f"an integer >= {minimum}", value)
-        return value
-
-    def number(self, data, key, section, *, default: float) -> float:
-        value = data.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-                value):
-            self.fail(section, key, "a finite number", value)
-        return float(value)
-
-    def choice(self, data, key, section, options: tuple[str, ...], *, default: str) -> str:
-        value = data.get(key, default)
-        if value not in options:
-            self.fail(section, key, " or ".join(f'"{o}"' for o in options), value)
-        return value
-
-    def params(self, data: Mapping[str, Any], section: str) -> dict[str, Any]:
-        """Hyperparameters: identifiers mapped to strings, numbers, booleans or flat arrays."""
-        out: dict[str, Any] = {}
-        for key, value in data.items():
-            if not key.isidentifier():
-                raise ExperimentConfigError(f"{self.where}: [{section}] {key!r}: Expected a "
-                                            f"hyperparameter name (an identifier), got {key!r}")
-            ok = isinstance(value, (str, int, float, bool)) or (
-                isinstance(value, list)
-                and all(isinstance(x, (str, int, float, bool)) for x in value))
-            if not ok:
-                self.fail(section, key, "a string, number, boolean or flat array", value)
-            if isinstance(value, float) and not math.isfinite(value):
-                self.fail(section, key, "a finite number", value)
-            out[key] = value
-        return out
-
-
-def _closest(word: str, options: set[str]) -> str | None:
-    import difflib
-
-    match = difflib.get_close_matches(word, sorted(options), n=1, cutoff=0.75)
-    return match[0] if match else None
-
-
-# ----------------------------------------------------------------------------- TOML output
-def dump_toml(data: Mapping[str, Any]) -> str:
-    """Serialise nested dicts of strings, numbers, booleans and arrays as TOML.
-
-    Enough for experiment configurations (``None`` values are left out; TOML has no null).
-    Multi-line strings are written as literal ``'''`` blocks when possible, so maps stay
-    readable.  ``tomllib.loads(dump_toml(d))`` gives ``d`` back (without the ``None``s).
-    """
-    lines: list[str] = []
-    _dump_table(data, [], lines)
-    return "\n".join(lines).strip("\n") + "\n"
-
-
-def _dump_table(data: Mapping[str, Any], prefix: list[str], lines: list[str]) -> None:
-    scalars = [(k, v) for k, v in data.items() if v is not None and not isinstance(v, Mapping)]
-    tables = [(k, v) for k, v in data.items() if isinstance(v, Mapping)]
-    if prefix and (scalars or not tables):
-        lines.append("")
-        lines.append("[" + ".".join(_key(p) for p in prefix) + "]")
-    for k, v in scalars:
-        lines.append(f"{_key(k)} = {_value(v)}")
-    for k, v in tables:
-        _dump_table(v, prefix + [str(k)], lines)
-
-
-def _key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _basic_string(k)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        if "\n" in v and "'''" not in v and not re.search(r"[\x00-\x08\x0b-\x1f\x7f]", v):
-            # A newline right after ''' is trimmed by TOML, so the text comes back unchanged.
-            return "'''\n" + v + "'''"
-        return _basic_string(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    raise TypeError(f"Expected a TOML-representable value, got {type(v).__name__} {v!r}")
-
-
-def _basic_string(s: str) -> str:
-    """A TOML basic string (JSON escapes are TOML escapes; DEL must be escaped too)."""
-    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")

@@ -10,7 +10,7 @@ run exactly:
 - ``config.toml`` -- the same configuration as an experiment file:
   ``ltlrl run OUT/config.toml`` repeats the run;
 - ``VERSION`` -- the ltlrl version, on one line;
-- ``results.json`` (exactly the issue-4 schema, as ``ltlrl compare`` writes it),
+- ``results.json`` (exactly the schema ``ltlrl compare`` writes),
   ``details.json`` (the full comparison result: rewards, hyperparameters, timings),
   ``learning_curves.png`` (mean and 10-90% band over runs, as thesis Fig. 4.3) and
   ``summary.txt``.  The world, the product, Pmax and the variants' critic functions are
@@ -192,7 +192,7 @@ def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path
     ``dry_run`` nothing is written: the world, the task, the product and every variant's
     learner are built (so that every error shows up before any learning) and the returned
     :class:`RunOutput` has no files.  A run writes ``config.json`` / ``config.toml`` /
-    ``VERSION``, ``results.json`` (the issue-4 schema of
+    ``VERSION``, ``results.json`` (the schema of
     :meth:`ltlrl.learners.ComparisonResult.to_dict`), ``details.json``,
     ``learning_curves.png`` (thesis Fig. 4.3) and ``summary.txt``, each atomically.
     """
@@ -229,7 +229,7 @@ def run_experiment(experiment: ExperimentConfig | str | Path, *, out: str | Path
 
 
 def _save_result(result: Any, out: Path, *, title: str) -> tuple[Path, ...]:
-    """``results.json`` (exactly the issue-4 schema, as ``ltlrl compare``), ``details.json``
+    """``results.json`` (exactly the schema of ``ltlrl compare``), ``details.json``
     (the full comparison result), ``learning_curves.png`` and ``summary.txt``."""
     from ltlrl.experiments.comparison import results_schema
     from ltlrl.experiments.files import atomic_path, write_text_atomic

@@ -83,6 +83,7 @@ __all__ = [
     "available_cpus",
     "executor_scope",
     "failures",
+    "group_results",
     "job_seeds",
     "parse_executor_spec",
     "resolve_executor",
@@ -189,6 +190,33 @@ def job_seeds(seed: int | np.random.SeedSequence | None, n: int) -> list[int]:
 def failures(results: Iterable[Any]) -> list[JobFailure]:
     """The :class:`JobFailure` entries of a list returned by :func:`sweep`."""
     return [r for r in results if isinstance(r, JobFailure)]
+
+
+def group_results(configs: Sequence[Any], results: Sequence[Any], key: Callable[[Any], str],
+                  *, groups: Iterable[str] = (),
+                  describe: Callable[[Any], Any] | None = None,
+                  ) -> tuple[dict[str, list[Any]], list[dict[str, Any]]]:
+    """The results of a :func:`sweep` grouped by ``key(config)``, and its failures.
+
+    Args:
+        configs, results: the configs of a sweep and the list it returned (same order).
+        key: the group of a config.
+        groups: groups listed first (and kept when empty), in this order.
+        describe: what a failure's entry shows of its config (default: the config itself).
+
+    Returns:
+        ``(by_group, failed)``: ``by_group[g]`` the results of the group in config order;
+        ``failed`` one ``{"config": ..., "error": message}`` per :class:`JobFailure`.
+    """
+    by: dict[str, list[Any]] = {g: [] for g in groups}
+    failed = []
+    for c, r in zip(configs, results):
+        if isinstance(r, JobFailure):
+            failed.append({"config": c if describe is None else describe(c),
+                           "error": str(r.message)})
+        else:
+            by.setdefault(key(c), []).append(r)
+    return by, failed
 
 
 def _short_repr(obj: Any, limit: int = 200) -> str:

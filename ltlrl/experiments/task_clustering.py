@@ -1,6 +1,6 @@
 """``ltlrl reproduce clustering``: plain against task-constrained behaviour clustering.
 
-The question (issue 16): demonstrators satisfy the same task in different ways; does
+The question: demonstrators satisfy the same task in different ways; does
 non-parametric BCIRL (Algorithm 4, :func:`ltlrl.irl.nonparametric_bcirl`) separate the ways
 when it runs on the product of the MDP with the task automaton, with features replicated per
 automaton state, and not when it runs on the plain MDP with the same features? And what does
@@ -87,6 +87,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ltlrl import irl
+from ltlrl.experiments.plots import pyplot
 
 __all__ = ["GAMMA", "GAMMA_TRUE", "SETTINGS", "METHODS", "NP_OPTIONS", "FEATURE_VARIANTS",
            "Setting", "build_setting", "product_features", "describe_product_features",
@@ -127,15 +128,6 @@ SLIP_RANGE = (0.05, 0.2)
 #: unreplicated base features.
 FEATURE_VARIANTS = ("plain:base", "product-mdp:base", "product:base", "plain:rich",
                     "product:rich")
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 # ----------------------------------------------------------------------------- settings
@@ -725,7 +717,7 @@ def _summarise(rows: list[dict]) -> dict:
 
 
 def _goal(summary: dict) -> dict:
-    """Issue 16's goal for one setting: plain NP-BCIRL below 0.5 ARI on every data set, and
+    """The study's goal for one setting: plain NP-BCIRL below 0.5 ARI on every data set, and
     then task-constrained NP-BCIRL at ARI >= 0.9 on at least 90% of them."""
     plain, prod = summary["np, plain"], summary["np, product"]
     plain_fails = plain["ari_max"] < 0.5
@@ -746,7 +738,7 @@ def _plot_metric(runs: dict[str, list[dict]], key: str, path: Path, *, ylabel: s
                  methods: tuple[str, ...] = METHODS, clip: float | None = None) -> Path:
     """One panel per setting: ``key`` per data set for every method, plain and product
     (values above ``clip`` are drawn at the top edge, with their maximum written there)."""
-    plt = _plt()
+    plt = pyplot()
     names = list(runs)
     fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 3.6), squeeze=False)
     colours = {"plain": "#9e9e9e", "product": "#1e63c8"}
@@ -786,7 +778,7 @@ def _plot_metric(runs: dict[str, list[dict]], key: str, path: Path, *, ylabel: s
 
 def _plot_noise(runs: dict[str, list[dict]], path: Path) -> Path:
     """NP-BCIRL's ARI against the data set's noise and slip, plain and product."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.4), sharey=True)
     markers = {"grid5": "o", "chapter4": "s", "driving": "^"}
     for name, rows in runs.items():
@@ -808,7 +800,7 @@ def _plot_noise(runs: dict[str, list[dict]], path: Path) -> Path:
 
 def _plot_features(runs: dict[str, list[dict]], path: Path,
                    rich_names: dict[str, str]) -> Path | None:
-    plt = _plt()
+    plt = pyplot()
     names = [n for n, rows in runs.items()
              if any(f"np, {v}" in r["results"] for r in rows for v in FEATURE_VARIANTS)]
     if not names:
@@ -843,7 +835,7 @@ def _plot_demonstrations(settings: tuple[str, ...], path: Path, *, seed: int) ->
     state."""
     from ltlrl.envs import CHAPTER4_MAP, GridWorld, driving, plot_gridworld
 
-    plt = _plt()
+    plt = pyplot()
     panels = [n for n in settings if n in ("grid5", "chapter4")]
     n_axes = 2 * len(panels) + ("driving" in settings)
     fig, axes = plt.subplots(1, n_axes, figsize=(3.6 * n_axes, 3.3), squeeze=False)
@@ -952,7 +944,7 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
 
     Args:
         out: output folder (checked before any work, created).
-        runs: fresh data sets per setting (issue 16: 20).
+        runs: fresh data sets per setting (the published study: 20).
         seed: root seed; data set ``k`` of every setting uses ``job_seeds(seed, runs)[k]``
             (the settings were chosen on ``seed=1000``; the report uses 0).
         settings: any of :data:`SETTINGS`.
@@ -971,7 +963,7 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
         ``runs`` (every data set's numbers), ``figures``, ``seconds``.
     """
     from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
-    from ltlrl.experiments.sweep import job_seeds, sweep
+    from ltlrl.experiments.sweep import group_results, job_seeds, sweep
 
     for name, v, lo in (("runs", runs, 1), ("feature_runs", feature_runs, 0)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
@@ -992,14 +984,8 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
                                         if small and name == "driving" else {})})
     results = sweep(data_set_job, configs, executor=executor, progress=progress,
                     desc="task clustering")
-    by: dict[str, list[dict]] = {name: [] for name in settings}
-    failed = []
-    for c, r in zip(configs, results):
-        if isinstance(r, dict):
-            by[c["setting"]].append(r)
-        else:
-            failed.append({"config": {k: v for k, v in c.items() if k != "options"},
-                           "error": str(getattr(r, "message", r))})
+    by, failed = group_results(configs, results, lambda c: c["setting"], groups=settings,
+                               describe=lambda c: {k: v for k, v in c.items() if k != "options"})
     summary: dict[str, dict] = {}
     goal: dict[str, dict] = {}
     for name, rows in by.items():

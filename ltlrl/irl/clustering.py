@@ -33,8 +33,9 @@ from tqdm.auto import tqdm
 
 from ltlrl.irl._common import (SeedLike, as_generator, check_count, check_positive)
 from ltlrl.irl.maxent import IRLProblem
-from ltlrl.irl.proposals import (MERGE_GRACE, check_proposal, dissolve_clusters,
-                                 merge_clusters, reassign_demonstrations, split_cluster)
+from ltlrl.irl.proposals import (MERGE_GRACE, MergeMove, SplitMove, check_proposal,
+                                 dissolve_clusters, merge_clusters, reassign_demonstrations,
+                                 split_cluster)
 
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
