@@ -48,7 +48,9 @@ def test_plan_model_cli_prints_pmax_and_the_policy_as_json(tmp_path, capsys):
     (["plan", "--model", "MODEL"], "--model needs --spec"),
     (["plan", "--model", "MODEL", "--spec", "F goal", "--constants", "N=1"], "no constants"),
     (["plan", "--map", "chapter4", "--constants", "N=1"], "--constants needs --model"),
-    (["plan", "--model", "no/such.nm", "--spec", "F a"], "no such file"),
+    # read_prism asks for stormpy before it looks for the file
+    pytest.param(["plan", "--model", "no/such.nm", "--spec", "F a"], "no such file",
+                 marks=pytest.mark.requires_storm),
     (["plan", "--model", "x.txt", "--spec", "F a"], "ending in .nm"),
 ])
 def test_plan_model_cli_errors(tmp_path, capsys, argv, message):
@@ -58,9 +60,10 @@ def test_plan_model_cli_errors(tmp_path, capsys, argv, message):
     assert message in err and "Traceback" not in err
 
 
+@pytest.mark.requires_storm
+@pytest.mark.requires_spot
 def test_plan_model_on_a_prism_file_with_constants(capsys):
-    stormpy = pytest.importorskip("stormpy")
-    pytest.importorskip("spot")
+    import stormpy
     import stormpy.examples.files as ex
 
     path = os.path.join(ex.testfile_dir, "mdp", "firewire.nm")

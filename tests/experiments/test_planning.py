@@ -106,7 +106,8 @@ def test_cli_plan_errors(tmp_path, capsys, argv, message):
 
 def _storm_pmax(mdp, formula, path):
     """Storm's Pmax from the initial state of ``mdp`` (built from the same arrays, DRN format)."""
-    stormpy = pytest.importorskip("stormpy")
+    import stormpy
+
     T, S, A = mdp.transitions, mdp.n_states, mdp.n_actions
     lines = ["@type: MDP", "@parameters", "", "@reward_models", "", "@nr_states", str(S),
              "@nr_choices", str(S * A), "@model"]
@@ -125,6 +126,7 @@ def _storm_pmax(mdp, formula, path):
     return stormpy.model_checking(model, prop).get_value(model.initial_states[0])
 
 
+@pytest.mark.requires_storm
 def test_chapter4_against_storm(tmp_path):
     """Finite semantics against Storm on the equivalent co-safe formula (issue 3)."""
     grid = chapter4_world(slip=0.1)

@@ -18,15 +18,8 @@ from ltlrl.product.reachability import (action_dtype, evaluate_bounded_reachabil
 from ltlrl.product.satisfaction import solve_product
 
 
-def _has_spot() -> bool:
-    try:
-        import spot  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-requires_spot = pytest.mark.skipif(not _has_spot(), reason="needs Spot for Büchi/parity automata")
+#: Büchi and parity automata come from Spot (the built-in translator makes finite ones).
+requires_spot = pytest.mark.requires_spot
 
 SEMANTICS = ("finite", "infinite")
 

@@ -12,15 +12,7 @@ from ltlrl.product import LabelledMDP, ProductMDP, compose
 
 
 #: Büchi/parity automata need Spot (the builtin backend covers co-safe, safety and LTLf).
-def _has_spot() -> bool:
-    try:
-        import spot  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-requires_spot = pytest.mark.skipif(not _has_spot(), reason="needs Spot for Büchi/parity automata")
+requires_spot = pytest.mark.requires_spot
 
 
 def random_mdp(rng, n_states, n_actions, atoms="ab", p_label=0.35):

@@ -13,8 +13,10 @@ import os
 import numpy as np
 import pytest
 
-stormpy = pytest.importorskip("stormpy")
-pytest.importorskip("spot")
+pytestmark = [pytest.mark.requires_storm, pytest.mark.requires_spot]
+# the module itself needs stormpy to be collected (ImportError too: a blocked import)
+stormpy = pytest.importorskip("stormpy", exc_type=ImportError)
+pytest.importorskip("spot", exc_type=ImportError)
 import stormpy.examples.files as examples  # noqa: E402
 
 from ltlrl.product import LabelledMDP, max_satisfaction  # noqa: E402

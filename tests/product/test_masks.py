@@ -129,10 +129,11 @@ def drn_of_enabled(P: np.ndarray, enabled: np.ndarray, labels) -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.requires_storm
+@pytest.mark.requires_spot
 @pytest.mark.parametrize("seed", range(3))
 def test_random_masked_models_match_storm_on_the_enabled_choices(seed, tmp_path):
-    stormpy = pytest.importorskip("stormpy")
-    pytest.importorskip("spot")
+    import stormpy
     from tests.product.test_io import storm_sound_pmax
 
     rng = np.random.default_rng(100 + seed)

@@ -11,15 +11,7 @@ from ltlrl.product.satisfaction import Satisfaction, solve_product, winning_stat
 
 
 #: Büchi/parity automata need Spot (the builtin backend covers co-safe, safety and LTLf).
-def _has_spot() -> bool:
-    try:
-        import spot  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-requires_spot = pytest.mark.skipif(not _has_spot(), reason="needs Spot for Büchi/parity automata")
+requires_spot = pytest.mark.requires_spot
 
 
 def mdp_from(transitions, labels, initial=0):

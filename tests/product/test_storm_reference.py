@@ -18,8 +18,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-stormpy = pytest.importorskip("stormpy")
-pytest.importorskip("spot")
+pytestmark = [pytest.mark.requires_storm, pytest.mark.requires_spot]
+# the module itself needs stormpy to be collected (ImportError too: a blocked import)
+stormpy = pytest.importorskip("stormpy", exc_type=ImportError)
+pytest.importorskip("spot", exc_type=ImportError)
 
 from ltlrl.envs import chapter4_world  # noqa: E402
 from ltlrl.envs.gridworld import GridWorld  # noqa: E402
