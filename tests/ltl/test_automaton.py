@@ -31,12 +31,13 @@ def _spot_successor(spot, aut, q, label, aps):
     return targets
 
 
+@pytest.mark.requires_spot
 @pytest.mark.parametrize("spec,semantics", [
     (THESIS_TASK, "infinite"), (THESIS_TASK, "finite"), ("G F a & G(b -> X c)", "infinite"),
     ("F G a | G F b", "infinite"), ("a U (b & X c)", "finite"),
 ])
 def test_step_follows_the_hoa_edges_read_by_spot(spec, semantics):
-    spot = pytest.importorskip("spot")
+    import spot
     backend = "spot" if spec.startswith(("G F", "F G")) else "builtin"
     aut = translate(spec, semantics=semantics, backend=backend)
     sp = spot.automaton(aut.to_hoa())
@@ -84,13 +85,14 @@ def _spot_from_state(spot, aut_hoa, q):
     return a
 
 
+@pytest.mark.requires_spot
 @pytest.mark.parametrize("spec,semantics,backend", [
     (THESIS_TASK, "infinite", "builtin"), (THESIS_TASK, "infinite", "spot"),
     ("G F a | F b", "infinite", "spot"), ("F G a & F b", "infinite", "spot"),
     ("(G F a & F G b) | X X c", "infinite", "spot"), ("a W b & F c", "infinite", "builtin"),
 ])
 def test_sinks_match_spot_universality_and_emptiness(spec, semantics, backend):
-    spot = pytest.importorskip("spot")
+    import spot
     aut = translate(spec, semantics=semantics, backend=backend)
     hoa = aut.to_hoa()
     for q in range(aut.n_states):
@@ -116,7 +118,7 @@ def test_hoa_round_trip_keeps_everything():
                                (THESIS_TASK, "infinite", "builtin"),
                                ("F G a | G F b", "infinite", "spot")]:
         if backend == "spot":
-            pytest.importorskip("spot")
+            pytest.importorskip("spot", exc_type=ImportError)
         aut = translate(spec, semantics=sem, backend=backend)
         back = Automaton.from_hoa(aut.to_hoa())
         assert back.acceptance == aut.acceptance
@@ -187,19 +189,22 @@ def test_graph_attributes_and_dot():
     assert aut.to_text().count("state ") == aut.n_states
 
 
+def _spot_case(*values):
+    return pytest.param(*values, marks=pytest.mark.requires_spot)
+
+
 @pytest.mark.parametrize("spec,semantics,backend", [
     (THESIS_TASK, "infinite", "builtin"), (THESIS_TASK, "finite", "builtin"),
-    (THESIS_TASK, "infinite", "spot"), (THESIS_TASK, "finite", "spot"),
-    ("F G a | G F (b <-> X c)", "infinite", "spot"), ("G(a -> X[!] b) | F c", "finite", "spot"),
-    ("F p1 & F p2 & F p3 & F p4 & F p5", "infinite", "spot"),
+    _spot_case(THESIS_TASK, "infinite", "spot"), _spot_case(THESIS_TASK, "finite", "spot"),
+    _spot_case("F G a | G F (b <-> X c)", "infinite", "spot"),
+    _spot_case("G(a -> X[!] b) | F c", "finite", "spot"),
+    _spot_case("F p1 & F p2 & F p3 & F p4 & F p5", "infinite", "spot"),
 ])
 def test_backend_guards_agree_with_their_successor_table(spec, semantics, backend):
     """Backends give the table and build guards lazily: rebuild the table from the guards
     (after other translations have churned Spot's BDD variables) and compare."""
     import gc
 
-    if backend == "spot":
-        pytest.importorskip("spot")
     aut = translate(spec, semantics=semantics, backend=backend)
     gc.collect()
     for other in ["G F x & F y", "z U (w & X v)"]:
@@ -211,8 +216,9 @@ def test_backend_guards_agree_with_their_successor_table(spec, semantics, backen
     assert rebuilt.n_edges == aut.n_edges == aut.graph.number_of_edges()
 
 
+@pytest.mark.requires_spot
 def test_more_than_16_atoms_steps_by_guards():
-    spot = pytest.importorskip("spot")
+    import spot
     spec = " & ".join(f"F a{i}" for i in range(3)) + " & G(" + " | ".join(
         f"b{i}" for i in range(15)) + ")"
     aut = translate(spec, backend="spot")
@@ -228,12 +234,11 @@ def test_more_than_16_atoms_steps_by_guards():
     assert spot.are_equivalent(sp, spot.translate(spec))
 
 
-@pytest.mark.parametrize("backend", ["builtin", "spot"])
+@pytest.mark.parametrize("backend", [
+    "builtin", pytest.param("spot", marks=pytest.mark.requires_spot)])
 def test_automata_pickle_for_process_pools(backend):
     import pickle
 
-    if backend == "spot":
-        pytest.importorskip("spot")
     aut = translate(THESIS_TASK, semantics="finite", backend=backend)
     back = pickle.loads(pickle.dumps(aut))
     assert np.array_equal(back.valuation_table(), aut.valuation_table())

@@ -47,8 +47,8 @@ def test_unsupported_formula_exits_2(capsys):
     assert "backend='spot'" in capsys.readouterr().err
 
 
+@pytest.mark.requires_spot
 def test_translate_command_spot_backend():
-    pytest.importorskip("spot")
     text = translate_command("F G a", semantics="infinite", backend="spot", fmt="text")
     assert "acceptance: parity" in text and "backend:    spot" in text
     with pytest.raises(ValueError, match="Expected format"):

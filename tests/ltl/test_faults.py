@@ -31,7 +31,7 @@ except ImportError:  # pragma: no cover - depends on the machine
 
 @pytest.fixture(scope="module")
 def spot():
-    return pytest.importorskip("spot")
+    return pytest.importorskip("spot", exc_type=ImportError)
 
 
 def chain(n: int, op: str) -> str:
@@ -209,10 +209,9 @@ def test_deep_lbt_formulas_are_refused_too():
     assert f.op == "&" and len(f.args) == 101
 
 
-@pytest.mark.parametrize("backend", ["builtin", "spot"])
+@pytest.mark.parametrize("backend", [
+    "builtin", pytest.param("spot", marks=pytest.mark.requires_spot)])
 def test_formulas_at_the_depth_limit_translate(backend):
-    if backend == "spot":
-        pytest.importorskip("spot")
     for text in ["X" * (MAX_DEPTH - 1) + "a", chain(MAX_DEPTH - 1, "U"),
                  "G(" + chain(MAX_DEPTH - 3, "^") + ")"]:
         for semantics in ("finite", "infinite"):
@@ -346,10 +345,9 @@ def test_size_estimate_on_hand_derived_cases():
     assert size_estimate("a & b") == (0, 2, 2)
 
 
-@pytest.mark.parametrize("backend", ["builtin", "spot"])
+@pytest.mark.parametrize("backend", [
+    "builtin", pytest.param("spot", marks=pytest.mark.requires_spot)])
 def test_large_translation_warns_before_it_starts(backend):
-    if backend == "spot":
-        pytest.importorskip("spot")
     # F p0 & ... & F p11 ran > 60 s (Spot: 3.8 GB) without a word; the warning comes
     # first, so turning it into an error stops before any work
     text = _conjunction("F", 12)
@@ -363,10 +361,9 @@ def test_large_translation_warns_before_it_starts(backend):
     assert "F p0 & F p1" in str(info.value) and "12 atoms" in str(info.value)
 
 
-@pytest.mark.parametrize("backend", ["builtin", "spot"])
+@pytest.mark.parametrize("backend", [
+    "builtin", pytest.param("spot", marks=pytest.mark.requires_spot)])
 def test_no_warning_for_small_or_collapsing_formulas(backend):
-    if backend == "spot":
-        pytest.importorskip("spot")
     with warnings.catch_warnings():
         warnings.simplefilter("error", LargeAutomatonWarning)
         translate("(F(r1 & F r3) | F(r2 & F r3)) & G !o", backend=backend)

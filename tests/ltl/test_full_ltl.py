@@ -63,7 +63,7 @@ SLOW_CHECK = {("LTL_LILY_PATTERNS", 17)}
 
 @pytest.fixture(scope="module")
 def spot():
-    return pytest.importorskip("spot")
+    return pytest.importorskip("spot", exc_type=ImportError)
 
 
 @pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
@@ -162,10 +162,10 @@ def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
             pytest.approx(a.probability, abs=1e-9)
 
 
+@pytest.mark.requires_storm
 @pytest.mark.parametrize("spec", ["G F a", "G(a -> F b)", "F G a", "F G a | G F b",
                                   "G F a -> G F b", "G F a & G F b & G !o"])
 def test_max_satisfaction_builtin_matches_storm(spec):
-    pytest.importorskip("stormpy")
     from ltlrl.product.storm import storm_pmax
 
     rng = np.random.default_rng(sum(map(ord, spec)) + 3)

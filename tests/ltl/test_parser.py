@@ -39,10 +39,11 @@ def test_print_parse_round_trip(f):
     assert hash(parse(str(f))) == hash(f)
 
 
+@pytest.mark.requires_spot
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formulas())
 def test_spot_reads_our_printing_as_the_same_formula(f):
-    spot = pytest.importorskip("spot")
+    import spot
     from ltlrl.ltl.spot_backend import to_spot_formula
 
     # Spot's constructors normalise (sort, flatten, trivial rewritings) identically for
@@ -50,10 +51,11 @@ def test_spot_reads_our_printing_as_the_same_formula(f):
     assert spot.formula(str(f)) == to_spot_formula(f)
 
 
+@pytest.mark.requires_spot
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formulas())
 def test_we_read_spots_printing(f):
-    spot = pytest.importorskip("spot")
+    import spot
     from ltlrl.ltl.spot_backend import from_spot_formula, to_spot_formula
 
     sf = to_spot_formula(f)
@@ -85,9 +87,10 @@ PRECEDENCE_CASES = [
 ]
 
 
+@pytest.mark.requires_spot
 @pytest.mark.parametrize("text", PRECEDENCE_CASES)
 def test_precedence_matches_spot(text):
-    spot = pytest.importorskip("spot")
+    import spot
     from ltlrl.ltl.spot_backend import to_spot_formula
 
     assert to_spot_formula(parse(text)) == spot.formula(text)
@@ -176,8 +179,9 @@ def test_evaluate_propositional():
         parse("F a").evaluate({"a"})
 
 
+@pytest.mark.requires_spot
 def test_syntactic_classes_match_spot_on_random_formulas():
-    spot = pytest.importorskip("spot")
+    import spot
     gen = spot.randltl(["a", "b", "c"], seed=7, tree_size=(3, 18))
     checked = 0
     for sf in gen:

@@ -48,7 +48,7 @@ def fragment_formulas(spot):
 
 @pytest.fixture(scope="module")
 def spot():
-    return pytest.importorskip("spot")
+    return pytest.importorskip("spot", exc_type=ImportError)
 
 
 # ---------------------------------------------------------------------- thesis task
@@ -66,10 +66,9 @@ def test_thesis_task_finite_equivalent_to_spot_ltlf(spot, backend):
     assert spot_finite_equivalent(aut, spot.formula(THESIS_TASK))
 
 
-@pytest.mark.parametrize("backend", ["builtin", "spot"])
+@pytest.mark.parametrize("backend", [
+    "builtin", pytest.param("spot", marks=pytest.mark.requires_spot)])
 def test_thesis_task_two_readings(backend):
-    if backend == "spot":
-        pytest.importorskip("spot")
     episode = [set(), {"r2"}, set(), {"r3"}]
     fin = translate(THESIS_TASK, semantics="finite", backend=backend)
     inf = translate(THESIS_TASK, semantics="infinite", backend=backend)
