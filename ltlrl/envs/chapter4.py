@@ -23,5 +23,31 @@ __all__ = ["CHAPTER4_MAP", "CHAPTER4_TASK", "chapter4_world"]
 
 
 def chapter4_world(*, slip: float = 0.1) -> GridWorld:
-    """The 15 x 10 grid world of thesis Fig. 4.2 (see :data:`CHAPTER4_MAP`)."""
+    """The 15 x 10 grid world of thesis Fig. 4.2 (see :data:`CHAPTER4_MAP`).
+
+    ## Description
+    A :class:`~ltlrl.envs.GridWorld` with regions ``r1`` (2 x 2), ``r2`` (2 x 2) and ``r3``
+    (2 x 2, bottom right) and obstacle walls ``o`` with gaps; the task
+    :data:`CHAPTER4_TASK` asks to visit ``r1`` or ``r2`` and then ``r3`` without touching an
+    obstacle.
+
+    ## Action Space
+    ``Discrete(4)``: right, up, left, down (slipping with probability ``slip``).
+
+    ## Observation Space
+    The state index ``s = y * 15 + x`` of the 150 cells.
+
+    ## Rewards
+    None of its own (the task's, on the product: ``TaskReward`` or ``ProductEnv``).
+
+    ## Starting State
+    The top-left cell ``(0, 9)``.
+
+    ## Episode End
+    None of its own; on the product, entering an accepting or a violating state (finite
+    semantics), or the horizon (100 steps in the thesis).
+
+    ## Arguments
+    - ``slip``: slip probability (thesis: 0.1).
+    """
     return GridWorld.from_ascii(CHAPTER4_MAP, slip=slip)

@@ -95,7 +95,41 @@ def _as_generator(seed: int | np.random.Generator | None) -> np.random.Generator
 
 @dataclass(frozen=True, eq=False, repr=False)
 class DrivingTask:
-    """The driving task's abstract MDP with its geometry.
+    """The driving task's abstract MDP with its geometry (built by :func:`driving_task`).
+
+    ## Description
+    The grid-world driving task of thesis Sec. 3.7 (Fig. 3.2): an agent overtakes a stream
+    of slower cars on a road of ``n_lanes`` lanes, in the traffic's frame (module docstring,
+    "Finite state abstraction"). Two hand-coded drivers (:func:`aggressive_policy`,
+    :func:`evasive_policy`) demonstrate it; behaviour-clustering IRL separates them.
+
+    ## Action Space
+    ``Discrete(6)`` (:data:`ACTIONS`): ``0`` right, ``1`` left, ``2`` hard-right, ``3``
+    hard-left (one or two lanes, clipped at the edges, full speed), ``4`` forward, ``5``
+    brake (the traffic's speed).
+
+    ## Observation Space
+    The state index of ``(agent_lane, car_lane, gap)`` (:meth:`state`),
+    ``n_lanes**2 * (horizon + behind + 1)`` states (300 by default); ``gap`` in
+    ``[-behind, horizon]`` cells to the next car. Labels ``far``, ``near``, ``overtaking``,
+    ``collision``, ``ahead``; features ``(S, 6, 43)`` (module docstring, "Features").
+
+    ## Rewards
+    None: the rewards are what IRL learns (``theta^T phi`` over :attr:`features`).
+
+    ## Starting State
+    The middle lane, a car in the middle lane ``horizon`` cells ahead
+    (``mdp.initial``).
+
+    ## Episode End
+    No terminal states; :func:`simulate` and the demonstrations run a fixed number of steps
+    (30 in the thesis).
+
+    ## Arguments
+    Of :func:`driving_task`: ``n_lanes`` (5), ``behind`` (2: cells behind the car before the
+    next one is the reference), ``horizon`` (9: the largest gap), ``near`` (4: the ``near``
+    situation's gap), ``new_gaps`` / ``new_gap_probs`` (where a new car appears: uniform on
+    ``near .. horizon``).
 
     Attributes:
         mdp: the :class:`~ltlrl.product.LabelledMDP` (``S = n_lanes**2 * n_gaps``, 6 actions).

@@ -20,6 +20,32 @@ Regions: ``regions`` atoms (``a``, ``b``, ...) are each placed as a block of up 
 ``region_size x region_size`` free cells at random positions (never on the start, walls or
 obstacles), all reachable from the start through non-obstacle cells. ``hazards`` adds a second
 avoid atom ``h`` on that many random free cells. The start is a random free cell.
+
+Every generated map is a :class:`~ltlrl.envs.GridWorld` (run it with
+:class:`~ltlrl.envs.GridWorldEnv`), so all families share:
+
+## Action Space
+``Discrete(4)``: right, up, left, down; with probability ``slip`` (default 0.1) a uniformly
+random move instead; a move off the grid or into a wall stays.
+
+## Observation Space
+The state index ``s = y * width + x`` of the ``width x height`` cells; the labels are the
+region atoms ``a``, ``b``, ... (:data:`REGION_ATOMS`), ``o`` on obstacle cells and ``h`` on
+hazards.
+
+## Rewards
+None of their own: the task's (``ltlrl.experiments.suite`` pairs every map with a task).
+
+## Starting State
+A random free cell, fixed per map (drawn from the seed).
+
+## Episode End
+None of their own (no terminal states); on the product, acceptance or violation.
+
+## Arguments
+``width``, ``height`` (at least 5), ``seed``, ``slip``, ``regions``, ``region_size``,
+``hazards``, and per family: ``density`` (open, detour), ``walls``, ``loops``,
+``obstacles`` (maze, rooms), ``rooms``, ``door`` (rooms), ``gap`` (detour).
 """
 
 from __future__ import annotations

@@ -51,9 +51,32 @@ _WALL_COLOUR = "#404040"
 
 
 class GridWorld:
-    """A ``width x height`` slippery grid with labelled cells.
+    """A ``width x height`` slippery grid with labelled cells (the model; its Gymnasium
+    environment is :class:`GridWorldEnv`, its exact MDP :meth:`to_mdp`).
 
-    Args:
+    ## Description
+    A labelled MDP on a grid (thesis Sec. 4.5): cells carry atoms (regions ``r1``, ``r2``,
+    obstacles ``o``, ...) that an LTL task talks about; walls cannot be entered.
+
+    ## Action Space
+    ``Discrete(4)``: ``0`` right ``(+1, 0)``, ``1`` up ``(0, +1)``, ``2`` left, ``3`` down
+    (:data:`ACTIONS`, :data:`ACTION_NAMES`).
+
+    ## Observation Space
+    The state index ``s = y * width + x`` (``Discrete(width * height)``, ``y`` counted from
+    the bottom); ``labels[s]`` the atoms holding there, ``positions`` ``(S, 2)`` the cells.
+
+    ## Rewards
+    None: the grid has no goal of its own; a task gives the rewards
+    (:class:`ltlrl.learners.TaskReward` on the product, or :class:`ltlrl.product.ProductEnv`).
+
+    ## Starting State
+    The cell ``start``.
+
+    ## Episode End
+    Never by itself (no terminal states); a product with a task ends it.
+
+    ## Arguments
         width, height: grid size (positive ints).
         labels: either a mapping ``{(x, y): atoms}`` (cells not listed have no atoms) or a
             sequence of ``width*height`` iterables of atom names indexed by state.
@@ -414,22 +437,40 @@ def plot_gridworld(grid: GridWorld, *, values: np.ndarray | None = None,
 
 # --------------------------------------------------------------------------- gymnasium
 class GridWorldEnv(gym.Env):
-    """Gymnasium environment of a :class:`GridWorld` (observation: the state index).
+    """Gymnasium environment of a :class:`GridWorld` (registered as ``ltlrl/GridWorld-v0``).
 
-    Args:
-        map: an ASCII map (see :meth:`GridWorld.from_ascii`); default: the chapter-4
-            world. Ignored when ``grid`` is given.
-        grid: a :class:`GridWorld` to run instead of parsing ``map``.
-        slip, legend: passed to :meth:`GridWorld.from_ascii`.
-        render_mode: ``None`` or ``"rgb_array"``.
+    ## Description
+    The agent moves on a slippery labelled grid (thesis Sec. 4.5, Fig. 4.2): with probability
+    ``1 - slip`` the chosen move, otherwise one of the four moves uniformly at random; a move
+    off the grid or into a wall leaves it in place. Obstacle cells (``#`` in a map, atom
+    ``o``) can be entered. For planning, ``unwrapped.to_mdp()`` returns the exact
+    :class:`LabelledMDP` and ``unwrapped.P`` the model in the toy-text format (so
+    ``LabelledMDP.from_gymnasium`` works too); ``unwrapped.label(obs)`` is the labeller.
 
-    The environment has no goal of its own: ``step`` never terminates and gives reward 0
-    (wrap it in :class:`ltlrl.product.ProductEnv` to give it a task); the registered
-    ``ltlrl/GridWorld-v0`` truncates after ``max_episode_steps=200``. ``info["label"]``
-    is the label of the current cell. For planning, ``unwrapped.to_mdp()`` returns the
-    exact :class:`LabelledMDP`, and ``unwrapped.P`` the model in the toy-text format
-    (so ``LabelledMDP.from_gymnasium`` works too); ``unwrapped.label(obs)`` is the
-    labeller.
+    ## Action Space
+    ``Discrete(4)``: ``0`` right, ``1`` up, ``2`` left, ``3`` down.
+
+    ## Observation Space
+    ``Discrete(width * height)``: the state index ``s = y * width + x`` (``y`` from the
+    bottom). ``info["label"]`` is the frozenset of atoms of the current cell.
+
+    ## Rewards
+    Always 0: the environment has no goal of its own; wrap it in
+    :class:`ltlrl.product.ProductEnv` to give it an LTL task and its rewards.
+
+    ## Starting State
+    The map's start cell (``S``), every episode.
+
+    ## Episode End
+    Never terminates; the registered ``ltlrl/GridWorld-v0`` truncates after
+    ``max_episode_steps=200``.
+
+    ## Arguments
+    - ``map``: an ASCII map (see :meth:`GridWorld.from_ascii`); default: the chapter-4
+      world (:data:`ltlrl.envs.maps.CHAPTER4_MAP`). Ignored when ``grid`` is given.
+    - ``grid``: a :class:`GridWorld` to run instead of parsing ``map``.
+    - ``slip``, ``legend``: passed to :meth:`GridWorld.from_ascii` (default slip 0.1).
+    - ``render_mode``: ``None`` or ``"rgb_array"`` (:func:`render_rgb`).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}

@@ -184,7 +184,38 @@ def highway_task(*, n_lanes: int = 5, behind: int = 2, horizon: int = 10,
     """The abstract driving MDP for discretised highway trajectories: as
     :func:`~ltlrl.envs.driving.driving_task` with a horizon of 10 cells (46 m) and a next
     car that may appear at any gap ``1 .. horizon`` (real traffic is not spaced as evenly as
-    the grid task's)."""
+    the grid task's).
+
+    ## Description
+    The simulator driving task of thesis Sec. 3.7 (Figs. 3.3-3.5): continuous drives of
+    potential-field drivers (:func:`simulate_highway`) are discretised into 4.6 m x 4 m
+    cells (:func:`discretise`) and clustered on this MDP.
+
+    ## Action Space
+    ``Discrete(6)``, as the grid driving task: right, left, hard-right, hard-left, forward,
+    brake (:func:`discretise` picks, per step, the action whose model outcome is closest to
+    the observed next cell). The simulator itself is driven by the potential field
+    (:class:`DriverParameters`), not by actions.
+
+    ## Observation Space
+    The abstract state ``(agent_lane, car_lane, gap)`` (5 * 5 * 13 = 325 states by
+    default); the simulator's :class:`HighwayRollout` holds the continuous positions
+    ``x, y`` and speeds of the agent and the cars.
+
+    ## Rewards
+    None: IRL learns them over the task's features.
+
+    ## Starting State
+    Simulator: the agent at ``x = 0`` in the middle lane, the cars ahead at random spacings
+    (``spacing``) and speeds (``car_speed``). MDP: ``mdp.initial`` as in the grid task.
+
+    ## Episode End
+    A simulated drive lasts ``duration`` seconds (24 s); the MDP has no terminal states.
+
+    ## Arguments
+    ``n_lanes`` (5), ``behind`` (2), ``horizon`` (10 cells), ``near`` (4), as in
+    :func:`~ltlrl.envs.driving.driving_task`.
+    """
     return driving_task(n_lanes=n_lanes, behind=behind, horizon=horizon, near=near,
                         new_gaps=np.arange(1, horizon + 1))
 
