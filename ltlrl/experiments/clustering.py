@@ -199,9 +199,6 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         proposal: how a new cluster is opened (:func:`ltlrl.irl.nonparametric_bcirl`):
             ``"prior"`` (Algorithm 4 as printed) or ``"split-merge"`` (data-driven moves).
     """
-    from ltlrl import irl
-    from ltlrl.envs import GridWorld
-    from ltlrl.experiments.planning import load_map
     from ltlrl.irl._common import check_gamma
 
     if out is not None:  # before any work, not after the clustering
@@ -213,75 +210,111 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
     gamma = check_gamma(gamma, allow_one=False)
     if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 1:
         raise ValueError(f"Expected restarts >= 1, got {restarts!r}")
-    demos = irl.load_demonstrations(demos_path)
-    grid = GridWorld.from_ascii(load_map(map_source), slip=slip)
-    mdp = grid.to_mdp()
-    phi = grid_features(mdp, features)
-    d_mdp = int(phi.shape[2])
-    model: Any = mdp
-    on_product = spec is not None
-    if on_product:
-        from ltlrl.ltl import translate
-        from ltlrl.product import compose
-
-        product = compose(mdp, translate(spec, semantics=semantics, backend=backend))
-        demos = irl.lift(demos, product)
-        phi = _product_features(phi, product)
-        model = product
-    if restarts == 1:
-        res = _cluster_chain({"model": model, "features": phi, "demos": demos, "gamma": gamma,
-                              "alpha": alpha, "seed": seed, "proposal": proposal,
-                              "progress": progress})
-    else:
-        from ltlrl.experiments.sweep import job_seeds, sweep
-
-        # each chain shows its per-sweep bar too: with many demonstrations a chain takes
-        # minutes, and the bar over finished chains alone would stand still meanwhile
-        configs = [{"model": model, "features": phi, "demos": demos, "gamma": gamma,
-                    "alpha": alpha, "seed": chain_seed, "proposal": proposal,
-                    "progress": progress}
-                   for chain_seed in job_seeds(seed, restarts)]
-        chains = sweep(_cluster_chain, configs, executor=executor, progress=progress,
-                       raise_on_error=True, desc="cluster chains")
-        res = max(chains, key=lambda r: float(r.log_likelihood))
+    problem = _clustering_problem(demos_path, map_source, spec=spec, features=features,
+                                  semantics=semantics, backend=backend, slip=slip)
+    res = _best_chain(problem, gamma=gamma, alpha=alpha, seed=seed, proposal=proposal,
+                      progress=progress, restarts=restarts, executor=executor)
     labels = np.asarray(res.labels)
     K = res.thetas.shape[0]
     sizes = [int(np.sum(labels == j)) for j in range(K)]
     files: list[Path] = []
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        data = {
-            "demonstrations": str(demos_path), "map": str(map_source), "spec": spec,
-            "semantics": semantics if on_product else None, "features": features,
-            "alpha": alpha, "gamma": gamma, "seed": seed, "restarts": restarts,
-            "proposal": proposal,
-            "on_product": on_product,
-            "product_feature_blocks": _product_feature_blocks(product, d_mdp)
-            if on_product else None,
-            "n_states": int(model.n_states), "n_actions": int(model.n_actions),
-            "n_clusters": int(K), "sizes": sizes, "labels": labels.tolist(),
-            "responsibilities": np.asarray(res.responsibilities).round(6).tolist(),
-            "weights": np.asarray(res.weights).tolist(),
-            "thetas": np.asarray(res.thetas).tolist(),
-            "log_likelihood": float(res.log_likelihood),
-            "history": {k: [float(x) for x in v] for k, v in res.history.items()},
-        }
-        from ltlrl.experiments.files import atomic_path, write_text_atomic
-
-        files.append(write_text_atomic(out / "clusters.json", json.dumps(data, indent=1)))
-        rewards = np.einsum("sad,kd->ksa", phi, np.asarray(res.thetas))
-        with atomic_path(out / "rewards.npz") as tmp:
-            np.savez_compressed(tmp, rewards=rewards, thetas=np.asarray(res.thetas))
-        with atomic_path(out / "policies.npz") as tmp:
-            np.savez_compressed(tmp, policies=np.asarray(res.policies))
-        files += [out / "rewards.npz", out / "policies.npz"]
-        from ltlrl.experiments.plots import plot_responsibilities
-
-        with atomic_path(out / "responsibilities.png") as tmp:
-            plot_responsibilities(np.asarray(res.responsibilities), tmp,
-                                   title=f"non-parametric BCIRL: {K} clusters, sizes {sizes}")
-        files.append(out / "responsibilities.png")
+        settings = {"demonstrations": str(demos_path), "map": str(map_source), "spec": spec,
+                    "semantics": semantics if problem.product is not None else None,
+                    "features": features, "alpha": alpha, "gamma": gamma, "seed": seed,
+                    "restarts": restarts, "proposal": proposal}
+        files = _write_clustering(Path(out), res, problem, settings, sizes)
     return ClusterReport(n_clusters=int(K), sizes=sizes, labels=labels.tolist(),
-                         log_likelihood=float(res.log_likelihood), on_product=on_product,
-                         files=files)
+                         log_likelihood=float(res.log_likelihood),
+                         on_product=problem.product is not None, files=files)
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """What the clustering runs on: ``model`` (the grid's MDP, or its product with the task),
+    ``features`` ``(S, A, d)`` over it, the demonstrations over its states, the number
+    ``d_mdp`` of MDP features, and the ``product`` (``None`` without a task)."""
+
+    model: Any
+    features: np.ndarray
+    demos: list
+    d_mdp: int
+    product: Any = None
+
+
+def _clustering_problem(demos_path: str | Path, map_source: str | Path, *, spec: str | None,
+                        features: str, semantics: str, backend: str, slip: float) -> _Problem:
+    """Load the demonstrations and the map, build the features, and with ``spec`` move all
+    three to the product MDP (features replicated per automaton state)."""
+    from ltlrl import irl
+    from ltlrl.envs import GridWorld
+    from ltlrl.experiments.planning import load_map
+
+    demos = irl.load_demonstrations(demos_path)
+    grid = GridWorld.from_ascii(load_map(map_source), slip=slip)
+    mdp = grid.to_mdp()
+    phi = grid_features(mdp, features)
+    d_mdp = int(phi.shape[2])
+    if spec is None:
+        return _Problem(model=mdp, features=phi, demos=demos, d_mdp=d_mdp)
+    from ltlrl.ltl import translate
+    from ltlrl.product import compose
+
+    product = compose(mdp, translate(spec, semantics=semantics, backend=backend))
+    return _Problem(model=product, features=_product_features(phi, product),
+                    demos=irl.lift(demos, product), d_mdp=d_mdp, product=product)
+
+
+def _best_chain(problem: _Problem, *, gamma: float, alpha: float, seed: int | None,
+                proposal: str, progress: bool, restarts: int, executor: Any) -> Any:
+    """One chain with ``seed`` itself (``restarts=1``), or the most likely of ``restarts``
+    chains with seeds from :func:`~ltlrl.experiments.sweep.job_seeds` run by a sweep."""
+    base = {"model": problem.model, "features": problem.features, "demos": problem.demos,
+            "gamma": gamma, "alpha": alpha, "proposal": proposal, "progress": progress}
+    if restarts == 1:
+        return _cluster_chain({**base, "seed": seed})
+    from ltlrl.experiments.sweep import job_seeds, sweep
+
+    # each chain shows its per-sweep bar too: with many demonstrations a chain takes
+    # minutes, and the bar over finished chains alone would stand still meanwhile
+    configs = [{**base, "seed": chain_seed} for chain_seed in job_seeds(seed, restarts)]
+    chains = sweep(_cluster_chain, configs, executor=executor, progress=progress,
+                   raise_on_error=True, desc="cluster chains")
+    return max(chains, key=lambda r: float(r.log_likelihood))
+
+
+def _write_clustering(out: Path, res: Any, problem: _Problem, settings: dict[str, Any],
+                      sizes: list[int]) -> list[Path]:
+    """``clusters.json``, ``rewards.npz``, ``policies.npz`` and ``responsibilities.png`` in
+    ``out`` (each written atomically); returns their paths."""
+    from ltlrl.experiments.files import atomic_path, write_text_atomic
+    from ltlrl.experiments.plots import plot_responsibilities
+
+    out.mkdir(parents=True, exist_ok=True)
+    model, labels, K = problem.model, np.asarray(res.labels), res.thetas.shape[0]
+    on_product = problem.product is not None
+    data = {
+        **settings,
+        "on_product": on_product,
+        "product_feature_blocks": _product_feature_blocks(problem.product, problem.d_mdp)
+        if on_product else None,
+        "n_states": int(model.n_states), "n_actions": int(model.n_actions),
+        "n_clusters": int(K), "sizes": sizes, "labels": labels.tolist(),
+        "responsibilities": np.asarray(res.responsibilities).round(6).tolist(),
+        "weights": np.asarray(res.weights).tolist(),
+        "thetas": np.asarray(res.thetas).tolist(),
+        "log_likelihood": float(res.log_likelihood),
+        "history": {k: [float(x) for x in v] for k, v in res.history.items()},
+    }
+    files = [write_text_atomic(out / "clusters.json", json.dumps(data, indent=1))]
+    rewards = np.einsum("sad,kd->ksa", problem.features, np.asarray(res.thetas))
+    with atomic_path(out / "rewards.npz") as tmp:
+        np.savez_compressed(tmp, rewards=rewards, thetas=np.asarray(res.thetas))
+    with atomic_path(out / "policies.npz") as tmp:
+        np.savez_compressed(tmp, policies=np.asarray(res.policies))
+    files += [out / "rewards.npz", out / "policies.npz"]
+    with atomic_path(out / "responsibilities.png") as tmp:
+        plot_responsibilities(np.asarray(res.responsibilities), tmp,
+                              title=f"non-parametric BCIRL: {K} clusters, sizes {sizes}")
+    files.append(out / "responsibilities.png")
+    return files
