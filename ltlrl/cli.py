@@ -40,6 +40,19 @@ _BACKEND_HELP = ("LTL-to-automaton translator: spot (needs the spot package), bu
                  "auto (default: spot when installed, else builtin)")
 _EXECUTOR_HELP = ("where the runs execute: local (default, one process per CPU, at most one "
                   "per job), local:N, threads[:N], serial, or dask://HOST:PORT")
+#: The executor specifications every --executor flag accepts (ltlrl.experiments.sweep).
+_EXECUTORS = "local (default), local:N, threads[:N], serial, or dask://HOST:PORT"
+
+
+def _add_executor(p: argparse.ArgumentParser, help: str) -> None:
+    """``--executor`` (checked by :func:`parse_executor_spec`, passed on as a string)."""
+    from ltlrl.experiments.sweep import parse_executor_spec
+
+    p.add_argument("--executor", type=parse_executor_spec, default=None, help=help)
+
+
+def _add_quiet(p: argparse.ArgumentParser, help: str = "no progress bars") -> None:
+    p.add_argument("--quiet", action="store_true", help=help)
 
 
 def _print_summary_and_files(report) -> None:
@@ -134,19 +147,16 @@ def _run_plan_model(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- run
 def _add_run(sub: argparse._SubParsersAction) -> None:
-    from ltlrl.experiments.sweep import parse_executor_spec
-
     p = sub.add_parser("run", help="run an experiment file (TOML: world, task, learner "
                                    "variants, runs, iterations, seed)")
     p.add_argument("experiment", help="experiment TOML file, e.g. examples/chapter4.toml")
-    p.add_argument("--executor", type=parse_executor_spec, default=None,
-                   help=_EXECUTOR_HELP)
+    _add_executor(p, _EXECUTOR_HELP)
     p.add_argument("--out", default=None,
                    help="output folder (default: results/runs/<experiment name>)")
     p.add_argument("--dry-run", action="store_true",
                    help="check the file only: build the world, the product and every "
                         "variant's learner, print what a run would do, write nothing")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_quiet(p)
     p.set_defaults(run=_run_run)
 
 
@@ -173,8 +183,6 @@ def _run_run(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- cluster
 def _add_cluster(sub: argparse._SubParsersAction) -> None:
-    from ltlrl.experiments.sweep import parse_executor_spec
-
     p = sub.add_parser("cluster", help="cluster demonstrations into behaviours with "
                                        "non-parametric BCIRL (thesis ch. 3)")
     p.add_argument("demos", help="demonstrations, JSON Lines: {\"states\": [...], "
@@ -208,11 +216,8 @@ def _add_cluster(sub: argparse._SubParsersAction) -> None:
                         "4 as printed: a new cluster drawn from the prior each sweep)")
     p.add_argument("--restarts", type=int, default=1,
                    help="independent chains; the most likely clustering is kept (default 1)")
-    p.add_argument("--executor", type=parse_executor_spec, default=None,
-                   help="where the chains run with --restarts: local (default), local:N, "
-                        "threads[:N], serial, or dask://HOST:PORT")
-    p.add_argument("--quiet", action="store_true",
-                   help="no progress bars (by default one per sweep of the sampler)")
+    _add_executor(p, f"where the chains run with --restarts: {_EXECUTORS}")
+    _add_quiet(p, "no progress bars (by default one per sweep of the sampler)")
     p.set_defaults(run=_run_cluster)
 
 
@@ -232,8 +237,6 @@ def _run_cluster(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- reproduce
 def _add_reproduce(sub: argparse._SubParsersAction) -> None:
-    from ltlrl.experiments.sweep import parse_executor_spec
-
     p = sub.add_parser("reproduce", help="reproduce the experiments of a thesis chapter, or "
                                          "the task-constrained clustering study (figures "
                                          "and JSON in an output folder)")
@@ -247,10 +250,8 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                    help="output folder (default results/<chapter>)")
     p.add_argument("--seed", type=int, default=0,
                    help="root seed; every run derives its own from it (default 0)")
-    p.add_argument("--executor", type=parse_executor_spec, default=None,
-                   help="where the runs execute: local (default), local:N, threads[:N], "
-                        "serial, or dask://HOST:PORT")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_executor(p, f"where the runs execute: {_EXECUTORS}")
+    _add_quiet(p)
     p.set_defaults(run=_run_reproduce)
 
 
@@ -291,7 +292,6 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- compare
 def _add_compare(sub: argparse._SubParsersAction) -> None:
     from ltlrl.experiments.comparison import DEFAULT_ITERATIONS, DEFAULT_VARIANTS, VARIANTS
-    from ltlrl.experiments.sweep import parse_executor_spec
 
     p = sub.add_parser(
         "compare", help="shaped vs unshaped actor-critic on a grid-world LTL task (thesis "
@@ -323,11 +323,8 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--penalty", type=float, default=-5.0,
                    help="reward for entering a violating cell with --violation penalty "
                         "(default -5)")
-    p.add_argument("--executor", type=parse_executor_spec, default=None,
-                   help="where the runs execute: local (default), local:N, threads[:N], "
-                        "serial, or dask://HOST:PORT")
-    p.add_argument("--quiet", action="store_true",
-                   help="no progress bar; print only the one-line result")
+    _add_executor(p, f"where the runs execute: {_EXECUTORS}")
+    _add_quiet(p, "no progress bar; print only the one-line result")
     p.set_defaults(run=_run_compare)
 
 

@@ -288,6 +288,15 @@ def _geometry(task: DrivingTask) -> tuple[np.ndarray, ...]:
     return al, cl, dy, dx, feasible
 
 
+def _situation(task: DrivingTask) -> tuple[np.ndarray, ...]:
+    """What the hand-coded drivers look at, per state: agent lane, gap ``dy``, lane offset
+    ``dx`` of the car and ``|dx|``, the feasible actions ``(S, 6)``, and the masks ``far``
+    (``dy > near``) and ``near`` (``1 <= dy <= near``)."""
+    al, _cl, dy, dx, feasible = _geometry(task)
+    far = dy > task.near
+    return al, dy, dx, np.abs(dx), feasible, far, (dy >= 1) & ~far
+
+
 def _sideways(side: np.ndarray, one: float, hard: float) -> np.ndarray:
     """Weights ``(n, 6)``: ``one`` on the one-lane move and ``hard`` on the two-lane move to
     the right where ``side > 0`` and to the left where ``side < 0`` (none where 0)."""
@@ -321,12 +330,9 @@ def aggressive_policy(task: DrivingTask) -> np.ndarray:
     0.8); further off, close in. Alongside: keep going. In front of it: cut into its lane
     (hard if two lanes away), and once there stay in front.
     """
-    al, cl, dy, dx, feas = _geometry(task)
+    al, dy, dx, adx, feas, far, near = _situation(task)
     S = al.size
-    adx = np.abs(dx)
     w = np.zeros((S, 6))
-    far = dy > task.near
-    near = (dy >= 1) & ~far
     along = dy == 0
     front = dy < 0
     # far
@@ -381,12 +387,9 @@ def evasive_policy(task: DrivingTask) -> np.ndarray:
     two or more lanes off: forward 0.8. Alongside and in front: forward 0.85, away 0.15; it
     never moves toward the car.
     """
-    al, cl, dy, dx, feas = _geometry(task)
+    al, dy, dx, adx, feas, far, near = _situation(task)
     S = al.size
-    adx = np.abs(dx)
     w = np.zeros((S, 6))
-    far = dy > task.near
-    near = (dy >= 1) & ~far
     over = dy <= 0
     m = far & (adx <= 2)
     w[m, _FWD] = 0.6

@@ -94,6 +94,16 @@ def _check_direction(direction: str) -> str:
     return direction
 
 
+def _check_em_options(max_iter: Any, m_steps: Any, step_size: Any, tol: Any,
+                      prior_scale: Any) -> tuple[int, int, float, float, float]:
+    """The options both clustering algorithms share, validated: ``(max_iter >= 1,
+    m_steps >= 0, step_size > 0, tol >= 0, prior_scale > 0)``."""
+    return (check_count(max_iter, "max_iter"), check_count(m_steps, "m_steps", minimum=0),
+            check_positive(step_size, "step_size"),
+            check_positive(tol, "tol", allow_zero=True),
+            check_positive(prior_scale, "prior_scale"))
+
+
 def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
           temperature: float = 1.0, max_iter: int = 100, m_steps: int = 3,
           step_size: float = 0.5, m_step: str = "scaled", tol: float = 1e-5,
@@ -140,11 +150,8 @@ def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
                       horizon=horizon, terminal=terminal, vi_tol=vi_tol, warm_start=warm_start)
     rng = as_generator(seed)
     K = check_count(n_clusters, "n_clusters")
-    max_iter = check_count(max_iter, "max_iter")
-    m_steps = check_count(m_steps, "m_steps", minimum=0)
-    step0 = check_positive(step_size, "step_size")
-    tol = check_positive(tol, "tol", allow_zero=True)
-    scale = check_positive(prior_scale, "prior_scale")
+    max_iter, m_steps, step0, tol, scale = _check_em_options(max_iter, m_steps, step_size, tol,
+                                                             prior_scale)
     direction = _check_direction(m_step)
     thetas = rng.normal(0.0, scale, (K, prob.dim))
     policies = np.stack([prob.policy(t) for t in thetas])
@@ -366,15 +373,12 @@ def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
                       horizon=horizon, terminal=terminal, vi_tol=vi_tol, warm_start=warm_start)
     rng = as_generator(seed)
     alpha = check_positive(alpha, "alpha")
-    max_iter = check_count(max_iter, "max_iter")
+    max_iter, m_steps, step0, tol, scale = _check_em_options(max_iter, m_steps, step_size, tol,
+                                                             prior_scale)
     min_iter = check_count(min_iter, "min_iter", minimum=0)
     patience = check_count(patience, "patience")
-    m_steps = check_count(m_steps, "m_steps", minimum=0)
     final_m_steps = check_count(final_m_steps, "final_m_steps", minimum=0)
-    step0 = check_positive(step_size, "step_size")
     n_particles = check_count(n_particles, "n_particles")
-    scale = check_positive(prior_scale, "prior_scale")
-    tol = check_positive(tol, "tol", allow_zero=True)
     proposal = check_proposal(proposal)
     if m_step == "auto":
         m_step = "maxent" if proposal == "prior" else "scaled"

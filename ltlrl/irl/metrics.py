@@ -68,6 +68,18 @@ def normalized_mutual_information(labels_true: Any, labels_pred: Any) -> float:
     return max(0.0, min(1.0, mi / (0.5 * (ha + hb))))
 
 
+def _stack(arrays: Any, model: Any, name: str) -> np.ndarray:
+    """``arrays`` as a float ``(K, S, A)`` stack (one ``(S, A)`` array: ``K = 1``); ValueError
+    naming ``name`` for any other shape."""
+    X = np.asarray(arrays, dtype=np.float64)
+    if X.ndim == 2:
+        X = X[None]
+    if X.ndim != 3 or X.shape[1:] != (model.n_states, model.n_actions):
+        raise ValueError(f"Expected {name} of shape (K, {model.n_states}, {model.n_actions}), "
+                         f"got {np.shape(arrays)}")
+    return X
+
+
 def optimal_policies(mdp: Any, rewards: Any, *, gamma: float, terminal: Any = None,
                      tol: float = 1e-8) -> np.ndarray:
     """Greedy optimal policies ``(K, S)`` (action indices) of rewards ``(K, S, A)`` by value
@@ -76,12 +88,7 @@ def optimal_policies(mdp: Any, rewards: Any, *, gamma: float, terminal: Any = No
     from ltlrl.learners import value_iteration
 
     model = check_mdp(mdp)
-    R = np.asarray(rewards, dtype=np.float64)
-    if R.ndim == 2:
-        R = R[None]
-    if R.ndim != 3 or R.shape[1:] != (model.n_states, model.n_actions):
-        raise ValueError(f"Expected rewards of shape (K, {model.n_states}, {model.n_actions}), "
-                         f"got {np.shape(rewards)}")
+    R = _stack(rewards, model, "rewards")
     return np.stack([value_iteration(mdp, r, gamma=gamma, terminal=terminal, tol=tol).policy
                      for r in R])
 
@@ -159,12 +166,7 @@ def mixture_log_likelihood(mdp: Any, policies: Any, weights: Any, demos: Any, *,
     every model of the same demonstrations).
     """
     model = check_mdp(mdp)
-    pols = np.asarray(policies, dtype=np.float64)
-    if pols.ndim == 2:
-        pols = pols[None]
-    if pols.ndim != 3 or pols.shape[1:] != (model.n_states, model.n_actions):
-        raise ValueError(f"Expected policies of shape (K, {model.n_states}, "
-                         f"{model.n_actions}), got {np.shape(policies)}")
+    pols = _stack(policies, model, "policies")
     w = np.asarray(weights, dtype=np.float64).ravel()
     if w.shape != (pols.shape[0],) or np.any(w < 0) or not np.isclose(w.sum(), 1.0):
         raise ValueError(f"Expected {pols.shape[0]} non-negative weights summing to 1, got "
