@@ -18,8 +18,11 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
-__all__ = ["check_output_folder", "write_text_atomic", "atomic_path"]
+import numpy as np
+
+__all__ = ["check_output_folder", "write_text_atomic", "atomic_path", "jsonable"]
 
 
 def check_output_folder(out: str | os.PathLike, *, what: str = "output folder") -> Path:
@@ -112,3 +115,19 @@ def write_text_atomic(path: str | os.PathLike, text: str, *, encoding: str = "ut
         with open(tmp, "w", encoding=encoding) as fh:
             fh.write(text)
     return path
+
+
+def jsonable(x: Any) -> Any:
+    """``x`` with numpy arrays and scalars turned into lists, ints and floats, tuples into
+    lists and dict keys into strings, recursively (what :func:`json.dumps` accepts)."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating):
+        return float(x)
+    return x

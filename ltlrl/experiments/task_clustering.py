@@ -883,20 +883,6 @@ def _plot_demonstrations(settings: tuple[str, ...], path: Path, *, seed: int) ->
     return path
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.floating):
-        return float(x)
-    return x
-
-
 def plot_study(runs: dict[str, list[dict]], out: str | Path, *, seed: int = 0) -> list[str]:
     """Write the study's figures into ``out`` from its per-data-set results (``runs`` as in
     ``task_clustering.json``; ``seed`` of the data set drawn for the demonstrations figure).
@@ -962,7 +948,7 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
         setting, per ``"method, model"``), ``goal`` (per setting, see :func:`_goal`),
         ``runs`` (every data set's numbers), ``figures``, ``seconds``.
     """
-    from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
+    from ltlrl.experiments.files import check_output_folder, jsonable, write_text_atomic
     from ltlrl.experiments.sweep import group_results, job_seeds, sweep
 
     for name, v, lo in (("runs", runs, 1), ("feature_runs", feature_runs, 0)):
@@ -1017,7 +1003,7 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
     result = {"setup": setup, "summary": summary, "goal": goal, "runs": by,
               "failed_jobs": failed, "figures": figures,
               "seconds": time.perf_counter() - t0}
-    result = _jsonable(result)
+    result = jsonable(result)
     write_text_atomic(out / "task_clustering.json", json.dumps(result, indent=1))
     return result
 

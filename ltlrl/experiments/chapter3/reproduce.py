@@ -20,19 +20,6 @@ __all__ = ["PARTS", "reproduce_chapter3", "summary_lines"]
 #: The parts of :func:`reproduce_chapter3`.
 PARTS = ("gridworld", "gridworld-maxent", "driving", "highway", "styles")
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.floating,)):
-        return float(x)
-    return x
-
 
 def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100, seed: int = 0,
                        executor: Any = None, progress: bool = True, alpha: float = 3.0,
@@ -70,7 +57,7 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
     unknown = set(parts) - set(PARTS)
     if unknown:
         raise ValueError(f"Expected parts among {', '.join(PARTS)}, got {sorted(unknown)}")
-    from ltlrl.experiments.files import check_output_folder, write_text_atomic
+    from ltlrl.experiments.files import check_output_folder, jsonable, write_text_atomic
 
     out = check_output_folder(out)  # before any work
     out.mkdir(parents=True, exist_ok=True)
@@ -114,7 +101,7 @@ def reproduce_chapter3(out: str | Path = "results/chapter3", *, runs: int = 100,
         result["ltlrl_version"] = version("ltlrl")
     except Exception:  # pragma: no cover - not installed
         result["ltlrl_version"] = None
-    result = _jsonable(result)
+    result = jsonable(result)
     path = out / "chapter3.json"
     if merge and path.is_file():
         old = json.loads(path.read_text(encoding="utf-8"))
