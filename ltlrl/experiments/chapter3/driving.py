@@ -136,13 +136,18 @@ def _cluster_report(mdp, task, demos, style, style_names, *, alpha, seed, progre
     return report, fitted[best], variants[best], fitted[thesis_me]
 
 
-def _plot_style_responsibilities(res: Any, path: Path, what: str, n_per_style: int) -> str:
-    """The responsibilities of a clustering of ``n_per_style`` aggressive then as many evasive
-    demonstrations, written to ``path``; returns the file name."""
-    plot_responsibilities(np.asarray(res.responsibilities), path,
+def _save_figures(fig: Any, path: Path, res: Any, resp_path: Path, what: str,
+                  n_per_style: int) -> list[str]:
+    """Save (and close) a study's figure ``fig`` to ``path``, and plot the responsibilities
+    of its clustering ``res`` of ``n_per_style`` aggressive then as many evasive
+    demonstrations to ``resp_path``; returns both file names."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    pyplot().close(fig)
+    plot_responsibilities(np.asarray(res.responsibilities), resp_path,
                           title=f"{what}: responsibilities (1-{n_per_style} aggressive, "
                                 f"{n_per_style + 1}-{2 * n_per_style} evasive)")
-    return path.name
+    return [path.name, resp_path.name]
 
 
 def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: bool = True,
@@ -193,13 +198,9 @@ def driving_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
     for ax, (r, title) in zip(axes, panels):
         driving.plot_rollout(task, r, ax, title=title)
     fig.suptitle(f"Grid driving ({report['best_bcirl']})")
-    fig.tight_layout()
-    fig.savefig(out / "fig3_2_driving.png", dpi=100)
-    plt.close(fig)
-    report["figures"] = ["fig3_2_driving.png",
-                         _plot_style_responsibilities(res, out / "driving_responsibilities.png",
-                                                      f"Grid driving, {report['best_bcirl']}",
-                                                      n_per_style)]
+    report["figures"] = _save_figures(fig, out / "fig3_2_driving.png", res,
+                                      out / "driving_responsibilities.png",
+                                      f"Grid driving, {report['best_bcirl']}", n_per_style)
     report["setup"] = {"lanes": task.n_lanes, "states": task.mdp.n_states,
                        "features": int(task.features.shape[-1]), "gamma": GAMMA,
                        "demonstrations": f"{n_per_style} aggressive + {n_per_style} evasive, "
@@ -230,13 +231,9 @@ def highway_study(out: Path, *, seed: int = 0, alpha: float = 3.0, progress: boo
                                      (n_per_style, "evasive (potential field), demonstration 1"),
                                      (n_per_style + 1, "evasive, demonstration 2")]):
         highway.plot_highway(rolls[k], ax, title=title)
-    fig.tight_layout()
-    fig.savefig(out / "fig3_4_3_5_highway.png", dpi=100)
-    plt.close(fig)
-    report["figures"] = ["fig3_4_3_5_highway.png",
-                         _plot_style_responsibilities(res, out / "highway_responsibilities.png",
-                                                      f"Highway, {report['best_bcirl']}",
-                                                      n_per_style)]
+    report["figures"] = _save_figures(fig, out / "fig3_4_3_5_highway.png", res,
+                                      out / "highway_responsibilities.png",
+                                      f"Highway, {report['best_bcirl']}", n_per_style)
     report["setup"] = {"cells": "4.6 m x 4 m", "states": task.mdp.n_states, "gamma": GAMMA,
                        "demonstrations": f"{n_per_style} aggressive + {n_per_style} evasive",
                        "alpha": alpha, "seed": seed}
