@@ -637,7 +637,14 @@ def _outcome(future: Future, index: int, config: Any) -> Any:
 class _CallableModule(types.ModuleType):
     """Lets ``ltlrl.experiments.sweep(fn, configs, ...)`` call :func:`sweep` while
     ``ltlrl.experiments.sweep`` stays this module (``from ltlrl.experiments.sweep import
-    job_seeds`` and ``import ltlrl.experiments.sweep as m`` keep working)."""
+    job_seeds`` and ``import ltlrl.experiments.sweep as m`` keep working).
+
+    A module-level ``__getattr__`` (PEP 562) cannot do this: it customises attribute
+    lookup, not calls, and the import system binds ``ltlrl.experiments.sweep`` to the
+    module object itself. Setting the module's ``__class__`` to a ``ModuleType`` subclass is
+    the mechanism the Python reference gives for behaviour beyond attribute lookup
+    ("Customizing module attribute access"); every other module attribute is unchanged.
+    """
 
     def __call__(self, fn: Callable[[Any], Any], configs: Iterable[Any], **kwargs: Any
                  ) -> list[Any]:
