@@ -36,6 +36,7 @@ from ltlrl.irl.maxent import IRLProblem
 from ltlrl.irl.proposals import (MERGE_GRACE, MergeMove, SplitMove, check_proposal,
                                  dissolve_clusters, merge_clusters, reassign_demonstrations,
                                  split_cluster)
+from ltlrl.product.contract import MDPLike
 
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
@@ -104,7 +105,7 @@ def _check_em_options(max_iter: Any, m_steps: Any, step_size: Any, tol: Any,
             check_positive(prior_scale, "prior_scale"))
 
 
-def bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float, n_clusters: int,
+def bcirl(mdp: MDPLike, features: Any, demos: Any, *, gamma: float, n_clusters: int,
           temperature: float = 1.0, max_iter: int = 100, m_steps: int = 3,
           step_size: float = 0.5, m_step: str = "scaled", tol: float = 1e-5,
           prior_scale: float = 1.0, horizon: Any = "demonstrations", terminal: Any = None,
@@ -289,7 +290,7 @@ class _Clusters:
         self.hard(move.labels)
 
 
-def nonparametric_bcirl(mdp: Any, features: Any, demos: Any, *, gamma: float,
+def nonparametric_bcirl(mdp: MDPLike, features: Any, demos: Any, *, gamma: float,
                         alpha: float = 3.0, temperature: float = 1.0, max_iter: int = 100,
                         min_iter: int = 10, patience: int = 5, m_steps: int = 1,
                         final_m_steps: int = 20, step_size: float = 0.5,

@@ -3,11 +3,14 @@ policy averaged over visited states."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ltlrl import irl
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import MDPLike
 
 __all__ = ["GAMMA", "demonstration_likelihood", "visited_policy"]
 
@@ -15,7 +18,7 @@ __all__ = ["GAMMA", "demonstration_likelihood", "visited_policy"]
 GAMMA = 0.9
 
 
-def demonstration_likelihood(mdp: Any, policies: np.ndarray, weights: np.ndarray,
+def demonstration_likelihood(mdp: MDPLike, policies: np.ndarray, weights: np.ndarray,
                              demos: list) -> float:
     """Per-step geometric-mean likelihood of the demonstrated actions under a mixture of
     policies ``(K, S, A)`` with weights ``(K,)`` (one policy: ``K = 1``)."""
