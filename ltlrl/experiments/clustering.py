@@ -175,7 +175,7 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
                            alpha: float = 3.0, gamma: float = 0.9, semantics: str = "finite",
                            backend: str = "auto", slip: float = 0.1, seed: int | None = 0,
                            out: str | Path | None = None, restarts: int = 1,
-                           executor: Any = None, proposal: str = "prior",
+                           executor: Any = None, proposal: str = "split-merge",
                            progress: bool = True) -> ClusterReport:
     """Cluster the demonstrations of a JSON Lines file on the grid world of a map.
 
@@ -200,7 +200,8 @@ def cluster_demonstrations(demos_path: str | Path, map_source: str | Path, *,
         executor: where the chains run (see :func:`ltlrl.experiments.sweep.resolve_executor`;
             default: a local process pool when ``restarts > 1``).
         proposal: how a new cluster is opened (:func:`ltlrl.irl.nonparametric_bcirl`):
-            ``"prior"`` (Algorithm 4 as printed) or ``"split-merge"`` (data-driven moves).
+            ``"prior"`` (Algorithm 4 as printed) or ``"split-merge"`` (data-driven moves;
+            the default, as in ``ltlrl cluster``).
     """
     from ltlrl.irl._common import check_gamma
 

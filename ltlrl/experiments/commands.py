@@ -4,8 +4,10 @@ from __future__ import annotations
 
 __all__ = ["THESIS_TASK", "translate_command"]
 
+from ltlrl.envs.maps import CHAPTER4_TASK
+
 #: The chapter-4 task: visit r1 or r2, then r3, never touching an obstacle o.
-THESIS_TASK = "(F(r1 & F r3) | F(r2 & F r3)) & G !o"
+THESIS_TASK = CHAPTER4_TASK
 
 
 def translate_command(spec: str | None, *, semantics: str = "infinite", backend: str = "auto",

@@ -69,6 +69,7 @@ from typing import Any
 from ltlrl.experiments.config_validation import (_NAME_RE, ExperimentConfigError, _type_name,
                                                  _Validator)
 from ltlrl.experiments.config_variants import VARIANT_PRESETS, parse_variants
+from ltlrl.experiments.comparison import DEFAULT_ITERATIONS as _COMPARISON_ITERATIONS
 from ltlrl.experiments.toml_writer import dump_toml
 
 __all__ = [
@@ -96,7 +97,7 @@ _SEMANTICS = ("finite", "infinite")
 _VIOLATIONS = ("terminate", "penalty")
 
 DEFAULT_RUNS = 20
-DEFAULT_ITERATIONS = 200
+DEFAULT_ITERATIONS = _COMPARISON_ITERATIONS  # one default, in ltlrl.experiments.comparison
 DEFAULT_SEED = 0
 
 

@@ -41,7 +41,7 @@ from ltlrl.product.contract import MDPLike
 __all__ = ["ClusteringResult", "bcirl", "nonparametric_bcirl", "adjusted_rand_index"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ClusteringResult:
     """Result of :func:`bcirl` and :func:`nonparametric_bcirl`.
 
@@ -75,6 +75,12 @@ class ClusteringResult:
     @property
     def n_clusters(self) -> int:
         return int(self.thetas.shape[0])
+
+    @property
+    def mixture_weights(self) -> np.ndarray:
+        """``(K,)`` the cluster prior ``Psi(c_j)``: the same array as :attr:`weights` (named so
+        that it is not read as reward weights, which are :attr:`thetas`)."""
+        return self.weights
 
 
 #: M-step directions: ``"scaled"`` (the MaxEnt gradient, diagonally preconditioned),
