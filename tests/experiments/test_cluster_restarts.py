@@ -34,7 +34,8 @@ def test_restarts_keep_the_most_likely_chain_whatever_the_executor(demo_files, t
     by_executor = {}
     for executor in ("serial", "threads:2"):
         rep = cluster_demonstrations(demos, grid_map, seed=7, restarts=3, executor=executor,
-                                     proposal="prior", progress=False, out=tmp_path / executor.replace(":", "_"))
+                                     proposal="prior", progress=False,
+                                     out=tmp_path / executor.replace(":", "_"))
         by_executor[executor] = rep
         assert rep.log_likelihood == pytest.approx(best, abs=1e-9)
     assert by_executor["serial"].labels == by_executor["threads:2"].labels
