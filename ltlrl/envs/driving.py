@@ -95,7 +95,41 @@ def _as_generator(seed: int | np.random.Generator | None) -> np.random.Generator
 
 @dataclass(frozen=True, eq=False, repr=False)
 class DrivingTask:
-    """The driving task's abstract MDP with its geometry.
+    """The driving task's abstract MDP with its geometry (built by :func:`driving_task`).
+
+    ## Description
+    The grid-world driving task of thesis Sec. 3.7 (Fig. 3.2): an agent overtakes a stream
+    of slower cars on a road of ``n_lanes`` lanes, in the traffic's frame (module docstring,
+    "Finite state abstraction"). Two hand-coded drivers (:func:`aggressive_policy`,
+    :func:`evasive_policy`) demonstrate it; behaviour-clustering IRL separates them.
+
+    ## Action Space
+    ``Discrete(6)`` (:data:`ACTIONS`): ``0`` right, ``1`` left, ``2`` hard-right, ``3``
+    hard-left (one or two lanes, clipped at the edges, full speed), ``4`` forward, ``5``
+    brake (the traffic's speed).
+
+    ## Observation Space
+    The state index of ``(agent_lane, car_lane, gap)`` (:meth:`state`),
+    ``n_lanes**2 * (horizon + behind + 1)`` states (300 by default); ``gap`` in
+    ``[-behind, horizon]`` cells to the next car. Labels ``far``, ``near``, ``overtaking``,
+    ``collision``, ``ahead``; features ``(S, 6, 43)`` (module docstring, "Features").
+
+    ## Rewards
+    None: the rewards are what IRL learns (``theta^T phi`` over :attr:`features`).
+
+    ## Starting State
+    The middle lane, a car in the middle lane ``horizon`` cells ahead
+    (``mdp.initial``).
+
+    ## Episode End
+    No terminal states; :func:`simulate` and the demonstrations run a fixed number of steps
+    (30 in the thesis).
+
+    ## Arguments
+    Of :func:`driving_task`: ``n_lanes`` (5), ``behind`` (2: cells behind the car before the
+    next one is the reference), ``horizon`` (9: the largest gap), ``near`` (4: the ``near``
+    situation's gap), ``new_gaps`` / ``new_gap_probs`` (where a new car appears: uniform on
+    ``near .. horizon``).
 
     Attributes:
         mdp: the :class:`~ltlrl.product.LabelledMDP` (``S = n_lanes**2 * n_gaps``, 6 actions).
@@ -254,6 +288,15 @@ def _geometry(task: DrivingTask) -> tuple[np.ndarray, ...]:
     return al, cl, dy, dx, feasible
 
 
+def _situation(task: DrivingTask) -> tuple[np.ndarray, ...]:
+    """What the hand-coded drivers look at, per state: agent lane, gap ``dy``, lane offset
+    ``dx`` of the car and ``|dx|``, the feasible actions ``(S, 6)``, and the masks ``far``
+    (``dy > near``) and ``near`` (``1 <= dy <= near``)."""
+    al, _cl, dy, dx, feasible = _geometry(task)
+    far = dy > task.near
+    return al, dy, dx, np.abs(dx), feasible, far, (dy >= 1) & ~far
+
+
 def _sideways(side: np.ndarray, one: float, hard: float) -> np.ndarray:
     """Weights ``(n, 6)``: ``one`` on the one-lane move and ``hard`` on the two-lane move to
     the right where ``side > 0`` and to the left where ``side < 0`` (none where 0)."""
@@ -287,12 +330,9 @@ def aggressive_policy(task: DrivingTask) -> np.ndarray:
     0.8); further off, close in. Alongside: keep going. In front of it: cut into its lane
     (hard if two lanes away), and once there stay in front.
     """
-    al, cl, dy, dx, feas = _geometry(task)
+    al, dy, dx, adx, feas, far, near = _situation(task)
     S = al.size
-    adx = np.abs(dx)
     w = np.zeros((S, 6))
-    far = dy > task.near
-    near = (dy >= 1) & ~far
     along = dy == 0
     front = dy < 0
     # far
@@ -347,12 +387,9 @@ def evasive_policy(task: DrivingTask) -> np.ndarray:
     two or more lanes off: forward 0.8. Alongside and in front: forward 0.85, away 0.15; it
     never moves toward the car.
     """
-    al, cl, dy, dx, feas = _geometry(task)
+    al, dy, dx, adx, feas, far, near = _situation(task)
     S = al.size
-    adx = np.abs(dx)
     w = np.zeros((S, 6))
-    far = dy > task.near
-    near = (dy >= 1) & ~far
     over = dy <= 0
     m = far & (adx <= 2)
     w[m, _FWD] = 0.6
