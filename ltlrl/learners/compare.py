@@ -581,8 +581,13 @@ class ComparisonError(RuntimeError):
 
     def __init__(self, failures: Sequence[RunFailure], n_runs: int):
         self.failures = list(failures)
+        self.n_runs = int(n_runs)
         super().__init__(f"{len(self.failures)} of {n_runs} runs failed (the other runs "
                          f"finished):\n  " + "\n  ".join(f.summary() for f in self.failures))
+
+    def __reduce__(self) -> tuple[type, tuple[list[RunFailure], int]]:
+        # rebuilt from its arguments (not from the message) when it crosses a process pool
+        return (type(self), (self.failures, self.n_runs))
 
 
 @dataclass(frozen=True, eq=False)

@@ -186,6 +186,11 @@ def test_failed_runs_are_run_failures_with_variant_run_and_seed(product):
     assert str(info.value).startswith("3 of 6 runs failed")
     assert failures[1].summary() in str(info.value)
     assert isinstance(info.value, RuntimeError)
+    # it crosses a process pool intact (when compare() itself runs as a job)
+    import pickle
+
+    back = pickle.loads(pickle.dumps(info.value))
+    assert str(back) == str(info.value) and back.failures == failures
 
 
 def test_compare_rejects_what_is_not_a_variant_by_name(product):
