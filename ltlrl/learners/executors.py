@@ -62,10 +62,15 @@ def stop_pool_now(ex: Executor) -> None:
     """Shut a pool down without waiting for its running jobs (after Ctrl-C): pending jobs
     are cancelled and a process pool's workers are terminated.
 
-    Do not ``cancel()`` a process pool's futures before: on Python 3.11 the pool's manager
-    thread then fails on them (``InvalidStateError``) before it closes its call queue, and
-    the interpreter hangs at exit on a job still being sent to a dead worker (the pool's own
-    cancellation, ``shutdown(cancel_futures=True)`` below, is safe)."""
+    Futures the caller cancelled before are dropped from the pool's queue first: Python 3.11
+    (fixed in 3.12) fails on them when it finds its workers dead (``InvalidStateError`` in
+    the pool's manager thread, before it closes its call queue), and the interpreter then
+    hangs at exit on a large job still being sent to a dead worker."""
+    pending = getattr(ex, "_pending_work_items", None)
+    if isinstance(pending, dict):  # a ProcessPoolExecutor's work items by id
+        for work_id, item in list(pending.items()):
+            if item.future.cancelled():
+                pending.pop(work_id, None)
     processes = list((getattr(ex, "_processes", None) or {}).values())
     for proc in processes:  # first stop the workers (reaped, so no longer "alive"), ...
         try:

@@ -35,3 +35,38 @@ def test_default_pool_has_one_worker_per_cpu_at_most_one_per_job_and_ignores_sig
         assert many._max_workers == available_cpus()
     with pytest.raises(ValueError):
         local_process_pool(0)  # ProcessPoolExecutor's own check: max_workers must be > 0
+
+
+_STOP_AFTER_CANCEL = """
+import time
+import numpy as np
+from ltlrl.learners.executors import local_process_pool, stop_pool_now
+
+def job(data):
+    time.sleep(30)
+
+
+pool = local_process_pool(2)
+futures = [pool.submit(job, np.ones(300_000)) for _ in range(8)]  # 2.4 MB each
+time.sleep(2.0)
+for f in futures:
+    f.cancel()  # what sweep() does on Ctrl-C before its executor scope stops the pool
+stop_pool_now(pool)
+print("stopped", flush=True)
+"""
+
+
+def test_stop_pool_now_after_cancelled_futures_lets_the_interpreter_exit():
+    """Python 3.11's pool fails on futures cancelled from outside when its workers are
+    terminated (InvalidStateError) and then hangs at exit on a large job still being sent
+    to the dead worker; stop_pool_now must leave nothing that blocks the exit."""
+    import subprocess
+    import sys
+    import time
+
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", _STOP_AFTER_CANCEL], capture_output=True,
+                          text=True, timeout=30)
+    assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr
+    assert "InvalidStateError" not in done.stderr
+    assert time.perf_counter() - start < 20.0
