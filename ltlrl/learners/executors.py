@@ -2,8 +2,9 @@
 :func:`ltlrl.experiments.sweep.sweep` start by default, and the CPU count that sizes it.
 
 Dependency-free (standard library only), so that both stages share one pool: ``compare``
-cannot import ``ltlrl.experiments`` (a higher stage), and ``ltlrl.experiments.sweep``
-re-exports :func:`available_cpus` from here.
+cannot import ``ltlrl.experiments`` (a higher stage), and ``ltlrl.experiments.sweep`` calls
+these (its ``available_cpus`` is the one here; it imports this module when it needs it, so
+that importing ``sweep`` does not import all of ``ltlrl.learners``).
 
 - :func:`available_cpus`: the CPUs this process may run on (``os.process_cpu_count`` on
   Python >= 3.13, else the scheduler affinity), not the machine's ``os.cpu_count()``: in a

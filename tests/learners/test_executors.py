@@ -66,7 +66,7 @@ def test_stop_pool_now_after_cancelled_futures_lets_the_interpreter_exit():
 
     start = time.perf_counter()
     done = subprocess.run([sys.executable, "-c", _STOP_AFTER_CANCEL], capture_output=True,
-                          text=True, timeout=30)
+                          text=True, timeout=30, check=False)
     assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr
     assert "InvalidStateError" not in done.stderr
     assert time.perf_counter() - start < 20.0
