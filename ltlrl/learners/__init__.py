@@ -17,7 +17,8 @@ them.
 """
 
 from ltlrl.learners.actor_critic import ActorCritic, softmax
-from ltlrl.learners.compare import LEARNERS, ComparisonResult, Variant, VariantResult, compare
+from ltlrl.learners.compare import (LEARNERS, ComparisonError, ComparisonResult, RunFailure, Variant,
+                                    VariantResult, compare)
 from ltlrl.learners.dp import (ConvergenceError, MaxReachability, PolicyValue, SoftValueResult,
                                ValueResult,
                                max_reachability_probability, policy_evaluation, policy_iteration,
@@ -35,7 +36,7 @@ from ltlrl.product.contract import MDPLike, ProductLike
 __all__ = [
     "ActorCritic", "BASELINES", "ComparisonResult", "LEARNERS", "Variant", "VariantResult",
     "compare", "ConvergenceError", "MaxReachability", "MDPLike", "PolicyValue", "ProductLike",
-    "QLearning", "Rollouts",
+    "QLearning", "Rollouts", "ComparisonError", "RunFailure",
     "SoftValueResult", "TabularModel", "TaskReward", "TaskRewardArrays", "TrainingHistory", "TransitionSampler",
     "ValueResult", "greedy_policy", "gym_q_learning", "max_reachability_probability", "monte_carlo_evaluation",
     "policy_evaluation", "policy_iteration", "q_from_v", "q_learning",
