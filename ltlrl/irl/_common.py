@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ltlrl.irl.trajectories import Trajectory, as_trajectories, check_in_range
+from ltlrl.irl.trajectories import (Trajectory, as_trajectories, check_enabled_actions,
+                                    check_in_range)
 from ltlrl.learners._common import (Model, SeedLike, as_generator, check_count, check_mdp,
                                     check_positive)
 from ltlrl.learners._common import check_gamma as _check_gamma
@@ -224,7 +225,8 @@ def pack_demos(demos: Any, model: Model) -> Demos:
     """Validate demonstrations against the MDP and pack them.
 
     Raises ValueError naming the demonstration index and step of a state or action out of
-    range, or of a transition with probability 0 under the MDP.
+    range, of an action disabled in its state (``model.enabled``), or of a transition with
+    probability 0 under the MDP.
     """
     trajs = as_trajectories(demos)
     S, A, P = model.n_states, model.n_actions, model.P
@@ -232,6 +234,7 @@ def pack_demos(demos: Any, model: Model) -> Demos:
     lengths = np.array([len(t) for t in trajs], dtype=np.int64)
     for i, t in enumerate(trajs):
         check_in_range(i, t, S, A)
+        check_enabled_actions(i, t, model.enabled)
     starts = np.array([int(t.states[0]) for t in trajs], dtype=np.int64)
     N = int(lengths.sum())
     demo = np.repeat(np.arange(n, dtype=np.int64), lengths)

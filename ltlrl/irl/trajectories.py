@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Trajectory", "load_demonstrations", "save_demonstrations", "lift"]
+__all__ = ["Trajectory", "load_demonstrations", "save_demonstrations", "lift",
+           "check_enabled_actions"]
 
 
 def _int_vector(values: Any, what: str) -> np.ndarray:
@@ -195,6 +196,23 @@ def check_in_range(i: int, trajectory: Trajectory, n_states: int, n_actions: int
                          f"[0, {n_actions}), got {int(ac[bad[0]])}")
 
 
+def check_enabled_actions(i: int, trajectory: Trajectory, enabled: np.ndarray | None, *,
+                          state_kind: str = "state") -> None:
+    """``ValueError`` naming demonstration ``i``, the step, the state and the action of its
+    first action that is disabled in that state (``enabled``: bool ``(S, A)`` mask of the
+    MDP, ``None``: every action enabled). States and actions must be in range
+    (:func:`check_in_range`)."""
+    if enabled is None or not len(trajectory.actions):
+        return
+    st, ac = trajectory.states[:-1], trajectory.actions
+    bad = np.flatnonzero(~np.asarray(enabled, dtype=bool)[st, ac])
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"demonstration {i}, step {k}: expected an enabled action, got action "
+                         f"{int(ac[k])} in {state_kind} {int(st[k])}, where it is disabled "
+                         "(the MDP's enabled-action mask)")
+
+
 def lift(demos: Sequence[Trajectory], product: Any) -> list[Trajectory]:
     """Run the task automaton along MDP trajectories: trajectories of the product MDP.
 
@@ -227,6 +245,7 @@ def lift(demos: Sequence[Trajectory], product: Any) -> list[Trajectory]:
     for i, tr in enumerate(trajs):
         st, ac = tr.states, tr.actions
         check_in_range(i, tr, S, A, state_kind="an MDP state")
+        check_enabled_actions(i, tr, getattr(mdp, "enabled", None), state_kind="MDP state")
         q0 = aut.step(aut.initial, labels[int(st[0])])
         p = int(product.index(int(st[0]), int(q0)))
         if p < 0:

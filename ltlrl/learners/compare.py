@@ -33,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 from tqdm.auto import tqdm
 
-from ltlrl.learners._common import check_count, check_mdp
+from ltlrl.learners._common import check_count, check_mdp, masked_probabilities
 from ltlrl.learners.dp import max_reachability_probability, reachability_probability
 from ltlrl.learners.episode_settings import AUTO, episode_settings
 from ltlrl.learners.registry import learner_names, learner_spec
@@ -150,6 +150,10 @@ class _ProductArrays:
     rejecting: np.ndarray
     violating: np.ndarray
     violation: str | None
+    #: bool ``(S, A)`` enabled-action mask of the product (``None``: every action enabled);
+    #: the learners built from these arrays read it (``check_mdp``) and never sample a
+    #: disabled action.
+    enabled: np.ndarray | None = None
 
 
 def _product_arrays(product: Any) -> _ProductArrays:
@@ -165,7 +169,7 @@ def _product_arrays(product: Any) -> _ProductArrays:
             raise ValueError(f"Expected product.{name} of shape ({S},), got {m.shape}")
         masks.append(m.copy())
     return _ProductArrays(S, model.n_actions, model.P, product.initial, *masks,
-                          getattr(product, "violation", None))
+                          getattr(product, "violation", None), model.enabled)
 
 
 def _resolve(values: StateValues, product: Any, gamma: float, what: str,
@@ -208,9 +212,20 @@ def bounded_success_probability(model: _ProductArrays, policy: np.ndarray,
     return float(v[int(model.initial)])
 
 
-def _policy_of(agent: Any) -> np.ndarray:
-    """The agent's current policy as ``(S, A)`` probabilities."""
-    return np.asarray(agent.policy, dtype=np.float64)
+def _followed(model: _ProductArrays, policy: np.ndarray) -> np.ndarray:
+    """``policy`` ``(S, A)`` as the learners' samplers follow it: restricted to the enabled
+    actions and renormalised (:func:`ltlrl.learners._common.masked_probabilities`; a softmax
+    policy such as the actor-critic's keeps some mass on disabled actions, never taken)."""
+    policy = np.asarray(policy, dtype=np.float64)
+    if model.enabled is None:
+        return policy
+    return masked_probabilities(np.clip(policy, 0.0, None), model)
+
+
+def _policy_of(agent: Any, model: _ProductArrays) -> np.ndarray:
+    """The agent's current policy as ``(S, A)`` probabilities (as followed: see
+    :func:`_followed`)."""
+    return _followed(model, agent.policy)
 
 
 def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
@@ -228,25 +243,26 @@ def _run_one(model: _ProductArrays, learner: str, reward: TaskReward,
     spec = learner_spec(learner)
     agent = spec.build(model, reward, critic, potential, rng, hyper)
     if eval_every > 0 and spec.incremental:
-        curve.append(bounded_success_probability(model, _policy_of(agent), horizon))
+        curve.append(bounded_success_probability(model, _policy_of(agent, model), horizon))
         at.append(0)
         done = 0
         while done < iterations:
             k = min(eval_every, iterations - done)
             agent.train(k, progress=False)
             done += k
-            curve.append(bounded_success_probability(model, _policy_of(agent), horizon))
+            curve.append(bounded_success_probability(model, _policy_of(agent, model), horizon))
             at.append(done)
         hist = agent.history()
     else:
         hist = agent.train(iterations, progress=False)
     fail = model.rejecting | model.violating
     init = int(model.initial)
-    p = reachability_probability(model, hist.policy, model.accepting, avoid=fail)[init]
-    greedy = np.zeros_like(hist.policy)
-    greedy[np.arange(model.n_states), hist.policy.argmax(axis=1)] = 1.0
+    final = _followed(model, hist.policy)
+    p = reachability_probability(model, final, model.accepting, avoid=fail)[init]
+    greedy = np.zeros_like(final)
+    greedy[np.arange(model.n_states), final.argmax(axis=1)] = 1.0
     pg = reachability_probability(model, greedy, model.accepting, avoid=fail)[init]
-    pb = bounded_success_probability(model, hist.policy, horizon)
+    pb = bounded_success_probability(model, final, horizon)
     return {"mean_return": hist.mean_return, "success_rate": hist.success_rate,
             "violation_rate": hist.violation_rate, "first_success": hist.first_success,
             "final_success_probability": float(p), "final_greedy_success_probability": float(pg),

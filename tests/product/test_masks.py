@@ -163,3 +163,62 @@ def test_maxent_irl_learns_a_policy_over_enabled_actions_only():
     res = irl.maxent_irl(mdp, F, demos, gamma=0.95, max_iter=20, seed=0, progress=False)
     assert np.all(res.policy[~mdp.enabled] == 0.0)
     np.testing.assert_allclose(res.policy.sum(axis=1), 1.0)
+
+
+def test_compare_workers_keep_the_mask_and_never_sample_a_disabled_action():
+    """``compare`` hands its workers the product's arrays; they must carry the mask (before
+    the fix they did not, and the actor-critic's policy put mass on the disabled action)."""
+    from ltlrl.learners import TaskReward, Variant, compare
+    from ltlrl.learners.compare import _product_arrays
+    from ltlrl.learners.registry import learner_names, learner_spec
+
+    prod = compose(attractive_mdp(), translate("F g", semantics="finite"))
+    en = prod.enabled
+    arrays = _product_arrays(prod)
+    np.testing.assert_array_equal(arrays.enabled, en)
+    live = ~(np.asarray(prod.accepting) | np.asarray(prod.rejecting))
+    for name in learner_names():   # the agents exactly as compare's worker builds them
+        agent = learner_spec(name).build(arrays, TaskReward(), None, None,
+                                         np.random.default_rng(0), {"horizon": 10})
+        policy = agent.train(50, progress=False).policy
+        if name == "actor_critic":
+            # its softmax covers all actions, its sampler not (see
+            # test_learners_never_sample_a_disabled_action): the mask must reach its model
+            np.testing.assert_array_equal(agent.task.model.enabled, en)
+        else:
+            assert np.all(policy[live][~en[live]] == 0.0), name
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1) as ex:
+        res = compare(prod, [Variant("ac", hyperparameters={"horizon": 10})], runs=2,
+                      iterations=20, seed=0, executor=ex, progress=False)
+    assert res.pmax == pytest.approx(0.5, abs=1e-12)          # 0.9 if a1 were allowed
+    assert np.all(res.variants["ac"].final_success_probability <= 0.5 + 1e-12)
+
+
+def test_irl_refuses_demonstrations_with_a_disabled_action():
+    from ltlrl import irl
+
+    mdp = attractive_mdp()
+    F = np.eye(9).reshape(3, 3, 9)
+    good = [irl.Trajectory([0, 1], [2]), irl.Trajectory([0, 2, 2], [0, 1])]
+    bad = good + [irl.Trajectory([0, 1, 1], [2, 1])]     # action 1 is disabled in state 1
+    msg = ("demonstration 2, step 1: expected an enabled action, got action 1 in state 1, "
+           "where it is disabled")
+    with pytest.raises(ValueError, match=msg):
+        irl.maxent_irl(mdp, F, bad, gamma=0.9, max_iter=2, seed=0, progress=False)
+    with pytest.raises(ValueError, match=msg):
+        irl.bcirl(mdp, F, bad, n_clusters=2, gamma=0.9, max_iter=2, seed=0, progress=False)
+    with pytest.raises(ValueError, match=msg):
+        irl.nonparametric_bcirl(mdp, F, bad, gamma=0.9, max_iter=2, seed=0, progress=False)
+    first = [irl.Trajectory([0, 2], [1])]                 # disabled at the start state
+    with pytest.raises(ValueError, match="demonstration 0, step 0: expected an enabled action, "
+                                         "got action 1 in state 0"):
+        irl.maxent_irl(mdp, F, first, gamma=0.9, max_iter=2, seed=0, progress=False)
+    # lifting onto a product checks the MDP's mask too
+    prod = compose(mdp, translate("F g", semantics="finite"))
+    with pytest.raises(ValueError, match="demonstration 0, step 0: expected an enabled action, "
+                                         "got action 1 in MDP state 0"):
+        irl.lift(first, prod)
+    res = irl.maxent_irl(mdp, F, good, gamma=0.9, max_iter=2, seed=0, progress=False)
+    assert np.all(res.policy[~mdp.enabled] == 0.0)
