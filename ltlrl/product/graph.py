@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 __all__ = [
     "SparseGraph",
@@ -158,53 +158,86 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
     ``distance`` (int; 0 on target, ``-1`` if not reached). Following ``action`` moves closer to
     the target with positive probability from every reached state. ``greedy=True`` picks,
     among the candidate actions of a state, one with the largest probability of moving
-    closer (a better starting policy for policy iteration; costs one more pass per layer).
+    closer (a better starting policy for policy iteration; ties: the lowest action).
+
+    One breadth-first search in compiled code
+    (:func:`scipy.sparse.csgraph.breadth_first_order` on the reversed state graph of the
+    allowed choices, from a virtual node linked to every target state), distances from the
+    search tree by pointer jumping, witnesses by one pass over the stored entries: no Python
+    loop per search layer (deep, small models -- a chain of 100 levels -- cost ~ one layer).
     """
     S, A = graph.n_states, graph.n_actions
-    reach = np.asarray(target, dtype=bool).copy()
-    if states is not None:
-        states = np.asarray(states, dtype=bool)
+    target = np.asarray(target, dtype=bool)
+    reach = target.copy()
     action = np.full(S, -1, dtype=np.int64)
     distance = np.full(S, -1, dtype=np.int64)
     distance[reach] = 0
-    frontier = np.flatnonzero(reach)
-    rev_ptr, rev_idx = graph.rev.indptr, graph.rev.indices
-    stamp = np.empty(S, dtype=np.int64)
-    level = 0
-    while frontier.size:
-        level += 1
-        rows = rev_idx[_positions(rev_ptr, frontier)].astype(np.int64)
-        if allowed is not None:
-            rows = rows[allowed[rows]]
-        src = rows // A
-        keep = ~reach[src]
-        if states is not None:
-            keep &= states[src]
-        rows, src = rows[keep], src[keep]
-        if not rows.size:
-            break
-        if greedy:
-            # among the candidate choices of a state take the one with the largest
-            # probability of entering the already reached set (a better witness)
-            pos, owner = gather_rows(graph.T.indptr, rows)
-            hit = reach[graph.T.indices[pos]]
-            mass = np.bincount(owner[hit], weights=graph.T.data[pos][hit], minlength=rows.size)
-            order = np.lexsort((-mass, src))
-            rows, src = rows[order], src[order]
-            first = np.flatnonzero(np.concatenate(([True], src[1:] != src[:-1])))
-            new = src[first]
-            action[new] = rows[first] % A
-        else:
-            # one candidate per state without sorting: the last write to stamp[s] wins,
-            # and exactly one position of each state then holds its own index
-            k = np.arange(src.size)
-            stamp[src] = k
-            win = stamp[src] == k
-            new = src[win]
-            action[new] = rows[win] % A
-        distance[new] = level
-        reach[new] = True
-        frontier = new
+    if not reach.any() or S == 0:
+        return reach, action, distance
+    rev = graph.rev                     # row t: the choices s*A + a with P(t | s, a) > 0
+    choice = rev.indices.astype(np.int64)
+    keep = None
+    if allowed is not None:
+        keep = np.asarray(allowed, dtype=bool)[choice]
+    if states is not None:
+        in_states = np.asarray(states, dtype=bool)[choice // A]
+        keep = in_states if keep is None else keep & in_states
+    if keep is None:
+        indptr, src = rev.indptr, choice // A
+    else:
+        cum = np.zeros(choice.size + 1, dtype=np.int64)
+        np.cumsum(keep, out=cum[1:])
+        indptr, src = cum[rev.indptr], choice[keep] // A
+    roots = np.flatnonzero(target)
+    indptr = np.concatenate([indptr, [indptr[-1] + roots.size]])
+    G = sp.csr_matrix((np.ones(src.size + roots.size), np.concatenate([src, roots]), indptr),
+                      shape=(S + 1, S + 1))
+    order, pred = breadth_first_order(G, S, directed=True, return_predecessors=True)
+    found = order[1:]
+    found = found[~target[found]]
+    if not found.size:
+        return reach, action, distance
+    reach[found] = True
+    # distances: depth in the search tree (the virtual root at depth -1), by pointer jumping
+    up = np.full(S + 1, S, dtype=np.int64)
+    up[found] = pred[found]
+    depth = np.zeros(S + 1, dtype=np.int64)
+    depth[found] = 1
+    live = found
+    while live.size:
+        nxt = up[live]
+        depth[live] += depth[nxt]
+        up[live] = up[nxt]
+        live = live[up[live] != S]
+    roots_depth = depth  # targets: depth 0 (one hop from the virtual root, not counted)
+    distance[found] = roots_depth[found]
+    # witnesses: allowed choices of reached non-target states with a successor one closer
+    T = graph.T
+    rows_all = graph.entry_row
+    s_of = rows_all // A
+    cand = reach[s_of] & ~target[s_of] & (distance[T.indices] >= 0) & \
+        (distance[T.indices] == distance[s_of] - 1)
+    if allowed is not None:
+        cand &= np.asarray(allowed, dtype=bool)[rows_all]
+    cand_rows = rows_all[cand]
+    if greedy:
+        # (entries come row by row: cand_rows is sorted)
+        head = np.concatenate(([True], cand_rows[1:] != cand_rows[:-1]))
+        r = cand_rows[head]
+        mass = np.add.reduceat(T.data[cand], np.flatnonzero(head)) if r.size else r
+        mass_of = np.zeros(S * A)
+        mass_of[r] = mass
+        mass = mass_of
+        st = r // A
+        # per state the largest mass, lowest action first among ties: sort by (state, -mass)
+        o = np.lexsort((r % A, -mass[r], st))
+        r, st = r[o], st[o]
+        first = np.concatenate(([True], st[1:] != st[:-1]))
+        action[st[first]] = r[first] % A
+    else:
+        st = cand_rows // A
+        first = np.concatenate(([True], st[1:] != st[:-1]))   # rows ascend: lowest action
+        action[st[first]] = cand_rows[first] % A
     return reach, action, distance
 
 

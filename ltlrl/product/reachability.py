@@ -176,6 +176,8 @@ def _topological_batches(graph: SparseGraph, maybe_states: np.ndarray, local: np
     """
     T, A = graph.T, graph.n_actions
     m = maybe_states.size
+    if m <= min_batch:  # every level would be merged into one batch anyway
+        return [maybe_states]
     rows = (maybe_states[:, None] * A + np.arange(A)[None, :]).ravel()
     pos, owner = gather_rows(T.indptr, rows)
     dst = local[T.indices[pos]]
