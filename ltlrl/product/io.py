@@ -182,15 +182,15 @@ def _build(program: Any, source: str) -> ImportedModel:
     return from_stormpy(model, source)
 
 
-def read_prism(path: str | os.PathLike, constants: Mapping[str, Any] | None = None
-               ) -> ImportedModel:
-    """A PRISM model (``.nm``/``.prism``), built by stormpy; ``constants`` gives values of
-    undefined constants, e.g. ``{"N": 10, "p": 0.1}``."""
-    stormpy = _stormpy()
+def _read_program(path: str | os.PathLike, constants: Mapping[str, Any] | None,
+                  parse: Any, what: str) -> ImportedModel:
+    """Parse ``path`` with ``parse`` (a stormpy parser returning a PRISM program or a JANI
+    model), instantiate its undefined ``constants`` and build it (:func:`read_prism`)."""
     path = os.fspath(path)
     if not os.path.exists(path):
-        raise FileNotFoundError(f"Expected a PRISM model file, got {path!r} (no such file)")
-    program = stormpy.parse_prism_program(path)
+        raise FileNotFoundError(f"Expected a {what} model file, got {path!r} (no such file)")
+    stormpy = _stormpy()
+    program = parse(stormpy, path)
     text = _constants_text(constants)
     _check_defined(program, constants, path)
     if text or program.has_undefined_constants:
@@ -202,21 +202,17 @@ def read_prism(path: str | os.PathLike, constants: Mapping[str, Any] | None = No
     return _build(program, path)
 
 
+def read_prism(path: str | os.PathLike, constants: Mapping[str, Any] | None = None
+               ) -> ImportedModel:
+    """A PRISM model (``.nm``/``.prism``), built by stormpy; ``constants`` gives values of
+    undefined constants, e.g. ``{"N": 10, "p": 0.1}``."""
+    return _read_program(path, constants, lambda st, p: st.parse_prism_program(p), "PRISM")
+
+
 def read_jani(path: str | os.PathLike, constants: Mapping[str, Any] | None = None
               ) -> ImportedModel:
     """A JANI model, built by stormpy (``constants`` as for :func:`read_prism`)."""
-    stormpy = _stormpy()
-    path = os.fspath(path)
-    model, _ = stormpy.parse_jani_model(path)
-    text = _constants_text(constants)
-    _check_defined(model, constants, path)
-    if text or model.has_undefined_constants:
-        try:
-            model = stormpy.instantiate_constants(model, text)[0]
-        except (RuntimeError, ValueError, TypeError) as exc:
-            raise ValueError(f"Expected values for the undefined constants of {path}, got "
-                             f"{text or 'none'} ({exc})") from exc
-    return _build(model, path)
+    return _read_program(path, constants, lambda st, p: st.parse_jani_model(p)[0], "JANI")
 
 
 # ---------------------------------------------------------------------------- native readers
