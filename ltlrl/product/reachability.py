@@ -72,12 +72,17 @@ NOISE_LEVEL = 1e-11
 SWEEP_COST_RATIO = 4.0
 MIN_SWEEPS = 10
 MAX_SWEEPS = 400
-#: Modified policy iteration before the first factorisation (``_warm_up``): at most
-#: ``MPI_ROUNDS`` rounds of ``max(MPI_SWEEPS, sqrt(batch size) / 2)`` evaluation sweeps; stop
-#: when at most ``MPI_STOP_FRACTION`` of the batch switches.
-MPI_ROUNDS = 50
-MPI_SWEEPS = 20
-MPI_STOP_FRACTION = 0.002
+#: Modified policy iteration before the first factorisation (``_warm_up``): a first round of
+#: ``max(MPI_SWEEPS, MPI_FIRST_SWEEPS * sqrt(batch size))`` evaluation sweeps (long enough for
+#: the values to cross the batch: its width on grid-like models), then rounds of
+#: ``MPI_SWEEPS`` sweeps from the previous values; at most ``MPI_ROUNDS`` rounds; stop when at
+#: most ``MPI_STOP_FRACTION`` of the batch switches. (Before: every round
+#: ``max(20, sqrt(m) / 2)`` sweeps, 50 rounds; the long first round and short later rounds
+#: need 2-3x fewer factorisations on the detour map: 12 -> 4 at 200x200.)
+MPI_ROUNDS = 400
+MPI_SWEEPS = 30
+MPI_FIRST_SWEEPS = 2.0
+MPI_STOP_FRACTION = 0.001
 #: ... and at most this many sweeps in all (on a 240 000-state batch 50 rounds of 245 sweeps
 #: cost 15 factorisations).
 MPI_TOTAL_SWEEPS = 5000
@@ -331,8 +336,9 @@ def _evaluate(B: _Batch, pol: np.ndarray):
 def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
     """Cheap rounds before the first factorisation (monotone modified policy iteration).
 
-    Each round evaluates the current policy approximately by ``max(MPI_SWEEPS, sqrt(m) / 2)``
-    sweeps ``x <- max(x, P_sigma x + b)`` started from the previous ``x`` (first ``0``) and
+    Each round evaluates the current policy approximately by sweeps
+    ``x <- max(x, P_sigma x + b)`` started from the previous ``x`` (first ``0``;
+    ``MPI_FIRST_SWEEPS * sqrt(m)`` sweeps in the first round, ``MPI_SWEEPS`` afterwards) and
     switches actions that are strictly better for ``x``. Started from ``x = 0`` (so
     ``x <= T_sigma x``), the sweeps increase ``x`` monotonically and ``x <= T_sigma' x`` holds
     after every switch, so, exactly as for policy iteration, a closed class of a new policy
@@ -342,10 +348,12 @@ def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
     scaled chapter-4 worlds) this alone gives an optimal policy."""
     m = B.m
     x = np.zeros(m)
-    sweeps = max(MPI_SWEEPS, int(np.sqrt(m) / 2))
-    rounds = max(1, min(MPI_ROUNDS, MPI_TOTAL_SWEEPS // sweeps))
     pol = pol.copy()
-    for _ in range(rounds):
+    used = 0
+    for r in range(MPI_ROUNDS):
+        sweeps = max(MPI_SWEEPS, int(MPI_FIRST_SWEEPS * np.sqrt(m))) if r == 0 else MPI_SWEEPS
+        sweeps = max(1, min(sweeps, MPI_TOTAL_SWEEPS - used))
+        used += sweeps
         rows = B._rows(pol)
         M, b = B.Ti[rows], B.c[rows]
         for _ in range(sweeps):
@@ -356,7 +364,7 @@ def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
         best = q.argmax(axis=1)
         better = q[B.idx, best] > q[B.idx, pol] + IMPROVEMENT_TOLERANCE
         pol[better] = best[better]
-        if int(better.sum()) <= MPI_STOP_FRACTION * m:
+        if int(better.sum()) <= MPI_STOP_FRACTION * m or used >= MPI_TOTAL_SWEEPS:
             break
     return pol
 
