@@ -299,3 +299,41 @@ def test_mec_decomposition_rounds_do_not_grow_with_the_width_of_a_region(monkeyp
     # the self-loop at n is the one end component when n is searched too
     mec, inside = maximal_end_components(g, np.ones(n + 1, dtype=bool))
     assert np.flatnonzero(mec >= 0).tolist() == [n] and inside[n]
+
+
+def test_attractor_on_a_deep_chain_hand_derived():
+    """A chain of 300 states (one compiled search, not a loop per layer): state ``i`` has
+    action 0 -> ``i-1`` w.p. 0.5 (else stay) and action 1 -> ``i-1`` w.p. 0.9, ``i+1`` w.p.
+    0.1. Distances are ``i``; the greedy witness is action 1 (0.9 > 0.5), the plain one the
+    lowest action moving closer (0); masks restrict both."""
+    n = 300
+    rows, cols, vals = [], [], []
+    for i in range(n):
+        lo, hi = max(i - 1, 0), min(i + 1, n - 1)
+        rows += [2 * i, 2 * i, 2 * i + 1, 2 * i + 1]
+        cols += [lo, i, lo, hi]
+        vals += [0.5, 0.5, 0.9, 0.1]
+    T = sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, n))
+    T.sum_duplicates()
+    g = SparseGraph.from_transitions(T, 2)
+    target = np.zeros(n, dtype=bool)
+    target[0] = True
+    reach, act, dist = attractor(g, target)
+    assert reach.all() and dist.tolist() == list(range(n))
+    assert act[0] == -1 and np.all(act[1:] == 0)
+    _, act, _ = attractor(g, target, greedy=True)
+    assert np.all(act[1:] == 1)
+    allowed = np.ones(2 * n, dtype=bool)
+    allowed[2 * np.arange(1, n, 2) + 1] = False          # action 1 disabled in odd states
+    _, act, _ = attractor(g, target, allowed=allowed, greedy=True)
+    assert np.all(act[1::2] == 0) and np.all(act[2::2] == 1)
+    states = np.arange(n) < 150                          # only the first 150 may be added
+    reach, act, dist = attractor(g, target, states=states)
+    assert reach.tolist() == states.tolist()
+    assert np.all(dist[150:] == -1) and np.all(act[150:] == -1)
+    # a target outside `states` still counts; nothing reaches a target no choice leads to
+    reach, _, dist = attractor(g, np.arange(n) == n - 1, states=np.arange(n) >= n - 3)
+    assert np.flatnonzero(reach).tolist() == [n - 3, n - 2, n - 1]
+    assert dist[n - 3:].tolist() == [2, 1, 0]
+    reach, _, _ = attractor(g, np.zeros(n, dtype=bool))
+    assert not reach.any()
