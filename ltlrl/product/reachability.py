@@ -69,7 +69,7 @@ NOISE_LEVEL = 1e-11
 #: ``SWEEP_COST_RATIO * flops(LU) / nnz(choices of the batch)`` sweeps -- a sweep costs a
 #: product with the batch's choices, a factorisation about its multiply-adds
 #: (``_lu_flops``) -- clipped to ``[MIN_SWEEPS, MAX_SWEEPS]``.
-SWEEP_COST_RATIO = 4.0
+SWEEP_COST_RATIO = 2.0  # (4.0 before: the same factorisations, ~2x the sweeps)
 MIN_SWEEPS = 10
 MAX_SWEEPS = 400
 #: Modified policy iteration before the first factorisation (``_warm_up``): a first round of
