@@ -96,6 +96,9 @@ SWEEP_SWITCH_TOLERANCE = 1e-12
 #: A sweep-chosen policy that lowers some values is repaired once (the plain step's actions
 #: where it lowered them) before it is rejected.
 REPAIR_CANDIDATES = True
+#: A batch of at most this many states is solved by plain policy iteration (no warm-up, no
+#: sweeps): its factorisations cost ~0.1 ms, the sweeps' numpy calls more (small models).
+SMALL_BATCH = 256
 #: After this many rejected sweep-chosen policies a batch continues with plain steps only.
 MAX_REJECTIONS = 1
 
@@ -403,10 +406,11 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     B = _Batch(graph, batch, values, local)
     m, idx = B.m, B.idx
     pol = policy[batch].copy()
-    if MPI_ROUNDS:
+    small = m <= SMALL_BATCH
+    if MPI_ROUNDS and not small:
         pol = _warm_up(B, pol)
     steps = factorisations = 0
-    sweeps = None
+    sweeps = 0 if small else None
     force_plain = was_plain = False
     rejected = 0
     ev = _evaluate(B, pol)

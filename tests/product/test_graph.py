@@ -337,3 +337,24 @@ def test_attractor_on_a_deep_chain_hand_derived():
     assert dist[n - 3:].tolist() == [2, 1, 0]
     reach, _, _ = attractor(g, np.zeros(n, dtype=bool))
     assert not reach.any()
+
+
+@pytest.mark.parametrize("small_batch", [0, 10**6])
+def test_small_batches_by_plain_policy_iteration_agree(monkeypatch, small_batch):
+    """``SMALL_BATCH``: batches up to that size skip the warm-up and the sweeps (plain
+    policy iteration). Both paths give the value-iteration fixpoint on the 400-state MDP."""
+    import ltlrl.product.reachability as reach
+
+    monkeypatch.setattr(reach, "SMALL_BATCH", small_batch)
+    rng = np.random.default_rng(78)
+    S, A = 400, 3
+    T = random_csr(rng, S, A)
+    g = SparseGraph.from_transitions(T, A)
+    target = np.zeros(S, dtype=bool)
+    target[rng.choice(S, 6, replace=False)] = True
+    res = max_reachability(g, target)
+    vi = value_iteration(T, A, target, n=100_000)
+    np.testing.assert_allclose(res.values, vi, atol=1e-9)
+    np.testing.assert_allclose(evaluate_reachability(g, res.policy, target), res.values,
+                               atol=1e-12)
+    assert res.error_bound < 1e-9

@@ -360,3 +360,22 @@ def test_frozenlake_bounded_matches_storm():
         assert task.probability == pytest.approx(on_product, abs=BOUNDED_TOL)
     unbounded = max_satisfaction(mdp, "F(k & F g) & G !h", semantics="finite").probability
     assert 0.8 < task.probability < unbounded - 0.01  # 200 steps cut the slow optimum
+
+
+def test_open_field_with_warm_up_and_sweeps_matches_storm():
+    """A 30x30 open field with 10% obstacles (~800 maybe states: the warm-up rounds and the
+    optimistic sweeps run, not the small-batch path), finite-semantics reach and the thesis
+    task, against Storm on the co-safe rewrites."""
+    from ltlrl.envs.families import generate_map
+    from ltlrl.product.reachability import SMALL_BATCH
+
+    mdp = generate_map("open", 30, seed=1, density=0.1).to_mdp()
+    for spec, storm_f in [("F a & G !o", "!o U (a & !o)"),
+                          ("(F(a & F c) | F(b & F c)) & G !o",
+                           "(!o U (a & !o & (!o U (c & !o)))) | "
+                           "(!o U (b & !o & (!o U (c & !o))))")]:
+        sat = max_satisfaction(mdp, spec, semantics="finite")
+        maybe = (sat.values > 0) & (sat.values < 1)
+        assert maybe.sum() > SMALL_BATCH
+        assert sat.probability == pytest.approx(storm_pmax(mdp, storm_f), abs=1e-9)
+        assert 0.1 < sat.probability < 1.0
