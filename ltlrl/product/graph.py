@@ -146,8 +146,16 @@ class SparseGraph:
         return ~bad
 
 
+#: :func:`attractor` searches graphs with more stored entries than this layer by layer
+#: (:func:`_attractor_layers`), smaller ones by one compiled search: the compiled search costs
+#: a few passes over all entries, the layered one ~50 us of numpy calls per layer (a
+#: 116 000-state product: 29 ms layered, 34 ms compiled; csma2-2, 1038 states and ~90 layers:
+#: 5 ms layered, 0.4 ms compiled).
+ATTRACTOR_LAYERS_NNZ = 200_000
+
+
 def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | None = None,
-              states: np.ndarray | None = None, greedy: bool = False
+              states: np.ndarray | None = None, greedy: bool = False, witness: bool = True
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Backward breadth-first search: who can reach ``target`` with positive probability.
 
@@ -159,13 +167,19 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
     the target with positive probability from every reached state. ``greedy=True`` picks,
     among the candidate actions of a state, one with the largest probability of moving
     closer (a better starting policy for policy iteration; ties: the lowest action).
+    ``witness=False``: skip the witnesses (``action`` all ``-1``; only ``reach`` and
+    ``distance`` wanted -- one pass over the reached states' choices less).
 
-    One breadth-first search in compiled code
+    Graphs with up to ``ATTRACTOR_LAYERS_NNZ`` stored entries: one breadth-first search in
+    compiled code
     (:func:`scipy.sparse.csgraph.breadth_first_order` on the reversed state graph of the
     allowed choices, from a virtual node linked to every target state), distances from the
     search tree by pointer jumping, witnesses by one pass over the stored entries: no Python
     loop per search layer (deep, small models -- a chain of 100 levels -- cost ~ one layer).
+    Larger graphs: one numpy pass per layer (:func:`_attractor_layers`).
     """
+    if graph.T.nnz > ATTRACTOR_LAYERS_NNZ:
+        return _attractor_layers(graph, target, allowed, states, greedy)
     S, A = graph.n_states, graph.n_actions
     target = np.asarray(target, dtype=bool)
     reach = target.copy()
@@ -211,20 +225,24 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
         live = live[up[live] != S]
     roots_depth = depth  # targets: depth 0 (one hop from the virtual root, not counted)
     distance[found] = roots_depth[found]
+    if not witness:
+        return reach, action, distance
     # witnesses: allowed choices of reached non-target states with a successor one closer
     T = graph.T
-    rows_all = graph.entry_row
-    s_of = rows_all // A
-    cand = reach[s_of] & ~target[s_of] & (distance[T.indices] >= 0) & \
-        (distance[T.indices] == distance[s_of] - 1)
+    found = np.sort(found)
+    rows = (found[:, None] * A + np.arange(A)[None, :]).ravel()
     if allowed is not None:
-        cand &= np.asarray(allowed, dtype=bool)[rows_all]
+        rows = rows[np.asarray(allowed, dtype=bool)[rows]]
+    pos, owner = gather_rows(T.indptr, rows)
+    rows_all = rows[owner]
+    succ_d = distance[T.indices[pos]]
+    cand = (succ_d >= 0) & (succ_d == distance[rows_all // A] - 1)
     cand_rows = rows_all[cand]
     if greedy:
         # (entries come row by row: cand_rows is sorted)
         head = np.concatenate(([True], cand_rows[1:] != cand_rows[:-1]))
         r = cand_rows[head]
-        mass = np.add.reduceat(T.data[cand], np.flatnonzero(head)) if r.size else r
+        mass = np.add.reduceat(T.data[pos[cand]], np.flatnonzero(head)) if r.size else r
         mass_of = np.zeros(S * A)
         mass_of[r] = mass
         mass = mass_of
@@ -241,9 +259,63 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
     return reach, action, distance
 
 
+def _attractor_layers(graph: SparseGraph, target: np.ndarray, allowed: np.ndarray | None,
+                      states: np.ndarray | None, greedy: bool
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`attractor` by one numpy pass per search layer over the frontier's entries (the
+    search touches each entry once; the cost per layer is ~50 us of numpy calls, so this wins
+    on large graphs, the compiled search on deep small ones)."""
+    S, A = graph.n_states, graph.n_actions
+    reach = np.asarray(target, dtype=bool).copy()
+    if states is not None:
+        states = np.asarray(states, dtype=bool)
+    action = np.full(S, -1, dtype=np.int64)
+    distance = np.full(S, -1, dtype=np.int64)
+    distance[reach] = 0
+    frontier = np.flatnonzero(reach)
+    rev_ptr, rev_idx = graph.rev.indptr, graph.rev.indices
+    stamp = np.empty(S, dtype=np.int64)
+    level = 0
+    while frontier.size:
+        level += 1
+        rows = rev_idx[_positions(rev_ptr, frontier)].astype(np.int64)
+        if allowed is not None:
+            rows = rows[allowed[rows]]
+        src = rows // A
+        keep = ~reach[src]
+        if states is not None:
+            keep &= states[src]
+        rows, src = rows[keep], src[keep]
+        if not rows.size:
+            break
+        if greedy:
+            # among the candidate choices of a state take the one with the largest
+            # probability of entering the already reached set (a better witness)
+            pos, owner = gather_rows(graph.T.indptr, rows)
+            hit = reach[graph.T.indices[pos]]
+            mass = np.bincount(owner[hit], weights=graph.T.data[pos][hit], minlength=rows.size)
+            order = np.lexsort((-mass, src))
+            rows, src = rows[order], src[order]
+            first = np.flatnonzero(np.concatenate(([True], src[1:] != src[:-1])))
+            new = src[first]
+            action[new] = rows[first] % A
+        else:
+            # one candidate per state without sorting: the last write to stamp[s] wins,
+            # and exactly one position of each state then holds its own index
+            k = np.arange(src.size)
+            stamp[src] = k
+            win = stamp[src] == k
+            new = src[win]
+            action[new] = rows[win] % A
+        distance[new] = level
+        reach[new] = True
+        frontier = new
+    return reach, action, distance
+
+
 def prob0_max(graph: SparseGraph, target: np.ndarray) -> np.ndarray:
     """Bool mask of the states with ``Pmax(F target) = 0`` (no path to ``target``; Prob0A)."""
-    reach, _, _ = attractor(graph, target)
+    reach, _, _ = attractor(graph, target, witness=False)
     return ~reach
 
 
@@ -303,7 +375,7 @@ def prob1_max(graph: SparseGraph, target: np.ndarray, *, positive: np.ndarray | 
     """
     target = np.asarray(target, dtype=bool)
     if positive is None:
-        positive, _, _ = attractor(graph, target)
+        positive, _, _ = attractor(graph, target, witness=False)
     U = np.asarray(positive, dtype=bool) | target
     while True:
         # first drop, in one pass, the states that cannot even stay in U (the target counts

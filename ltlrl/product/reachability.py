@@ -502,7 +502,7 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
     target = np.asarray(target, dtype=bool)
     if target.shape != (S,):
         raise ValueError(f"Expected a target mask of shape ({S},), got {target.shape}")
-    positive, _, _ = attractor(graph, target)
+    positive, _, _ = attractor(graph, target, witness=False)
     prob1, reach_action = prob1_max(graph, target, positive=positive)
     prob0 = ~positive
     maybe = positive & ~prob1
@@ -547,7 +547,7 @@ def evaluate_reachability(graph: SparseGraph, policy: np.ndarray, target: np.nda
     policy = np.asarray(policy, dtype=np.int64)
     allowed = np.zeros(S * A, dtype=bool)
     allowed[np.arange(S) * A + policy] = True
-    reach, _, _ = attractor(graph, target, allowed=allowed)
+    reach, _, _ = attractor(graph, target, allowed=allowed, witness=False)
     values = np.zeros(S, dtype=np.float64)
     values[target] = 1.0
     rest = np.flatnonzero(reach & ~target)
@@ -633,7 +633,7 @@ def _target_and_active(graph: SparseGraph, target: np.ndarray
     target = np.asarray(target, dtype=bool)
     if target.shape != (S,):
         raise ValueError(f"Expected a target mask of shape ({S},), got {target.shape}")
-    positive, _, _ = attractor(graph, target)
+    positive, _, _ = attractor(graph, target, witness=False)
     return target, positive, np.flatnonzero(positive & ~target)
 
 

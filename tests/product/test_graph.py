@@ -301,11 +301,15 @@ def test_mec_decomposition_rounds_do_not_grow_with_the_width_of_a_region(monkeyp
     assert np.flatnonzero(mec >= 0).tolist() == [n] and inside[n]
 
 
-def test_attractor_on_a_deep_chain_hand_derived():
-    """A chain of 300 states (one compiled search, not a loop per layer): state ``i`` has
+@pytest.mark.parametrize("layers_nnz", [10**9, 0])
+def test_attractor_on_a_deep_chain_hand_derived(monkeypatch, layers_nnz):
+    """A chain of 300 states, by the compiled search and by the layered one: state ``i`` has
     action 0 -> ``i-1`` w.p. 0.5 (else stay) and action 1 -> ``i-1`` w.p. 0.9, ``i+1`` w.p.
-    0.1. Distances are ``i``; the greedy witness is action 1 (0.9 > 0.5), the plain one the
-    lowest action moving closer (0); masks restrict both."""
+    0.1. Distances are ``i``; the greedy witness is action 1 (0.9 > 0.5); masks restrict
+    both."""
+    import ltlrl.product.graph as graph_module
+
+    monkeypatch.setattr(graph_module, "ATTRACTOR_LAYERS_NNZ", layers_nnz)
     n = 300
     rows, cols, vals = [], [], []
     for i in range(n):
@@ -320,7 +324,7 @@ def test_attractor_on_a_deep_chain_hand_derived():
     target[0] = True
     reach, act, dist = attractor(g, target)
     assert reach.all() and dist.tolist() == list(range(n))
-    assert act[0] == -1 and np.all(act[1:] == 0)
+    assert act[0] == -1 and np.all(act[1:] >= 0)      # both actions move closer
     _, act, _ = attractor(g, target, greedy=True)
     assert np.all(act[1:] == 1)
     allowed = np.ones(2 * n, dtype=bool)
