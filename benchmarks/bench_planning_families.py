@@ -19,7 +19,8 @@ Times as in ``bench_planning.py``: ltlrl = translate + compose + max_satisfactio
 build (stormpy sparse MDP from the same arrays) + check (``Pmax=? [...]``, topological
 value iteration, absolute precision 1e-12). Best of ``--repeat`` runs, the tools
 interleaved; ``ratio`` = ltlrl / Storm (wall clock). Also printed: the LU factorisations and
-policy-iteration steps of ltlrl's solve and its error bound. The worst ratio is reported.
+policy-iteration steps of ltlrl's solve, its error bound and the 1-minute load average after
+the cell (``os.getloadavg``). The worst ratio is reported.
 
 Run: ``python benchmarks/bench_planning_families.py [--sizes 100 200] [--repeat 2]
 [--tasks thesis buchi] [--families open5 maze] [--json out.json] [--no-storm]``.
@@ -153,13 +154,14 @@ def main(argv=None) -> None:
                              "product_states": sat.product.n_states, "ltlrl": best,
                              "storm": best_storm, "ratio": ratio, **stats,
                              "pmax": sat.probability, "pmax_storm": p_storm,
-                             "agree": bool(agree)})
+                             "agree": bool(agree), "load": os.getloadavg()[0]})
                 parts = f"{best['build']:.2f}/{best['solve']:.2f}"
                 print(f"{fam + ' ' + str(n):>12} {task:<7} {sat.product.n_states:>8} "
                       f"{best['total']:>8.3f} {parts:>12} {storm_total:>8.3f} {ratio:>6.2f} "
                       f"{stats['factorisations']:>4} {stats['iterations']:>3} "
                       f"{stats['error_bound']:>8.1e}  {sat.probability:.10f} / "
-                      f"{p_storm:.10f}{'' if agree else '  DISAGREE'}", flush=True)
+                      f"{p_storm:.10f}{'' if agree else '  DISAGREE'}  load "
+                      f"{os.getloadavg()[0]:.1f}", flush=True)
     valid = [r for r in rows if np.isfinite(r["ratio"])]
     if valid:
         worst = max(valid, key=lambda r: r["ratio"])
