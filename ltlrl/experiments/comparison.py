@@ -13,7 +13,7 @@
 3. computes ``Pmax`` with :func:`ltlrl.product.max_satisfaction` (same semantics);
 4. trains the variants with :func:`ltlrl.learners.compare` (``runs`` independent seeds each,
    ``iterations`` iterations of 10 episodes, so 2,000 episodes per run by default);
-5. writes ``OUT/results.json`` (exactly the issue-4 schema, below), ``OUT/details.json`` (the
+5. writes ``OUT/results.json`` (exactly the schema of :func:`results_schema`), ``OUT/details.json`` (the
    full :class:`~ltlrl.learners.compare.ComparisonResult`: rewards, hyperparameters, greedy
    success probabilities, timings) and ``OUT/learning_curves.png`` (mean and 10-90% band over
    runs, as thesis Fig. 4.3).
@@ -68,9 +68,12 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import LabelledMDP, ProductMDP
 
 __all__ = ["VARIANTS", "DEFAULT_VARIANTS", "DEFAULT_ITERATIONS", "AC_HYPERPARAMETERS", "PRESETS",
            "LTLRL_AC_HYPERPARAMETERS", "risk_critic",
@@ -107,7 +110,7 @@ LTLRL_QL_HYPERPARAMETERS = {"gamma": "auto", "alpha": 0.5, "epsilon": 0.1, "roll
                             "horizon": "auto"}
 
 
-def thesis_critic(product: Any, gamma: float) -> np.ndarray:
+def thesis_critic(product: ProductMDP, gamma: float) -> np.ndarray:
     """Eq. 4.33 on ``product``: Manhattan distances when the MDP has grid positions,
     shortest-path distances otherwise."""
     from ltlrl.shaping import critic_init
@@ -117,14 +120,14 @@ def thesis_critic(product: Any, gamma: float) -> np.ndarray:
                        distance="manhattan" if has_pos else "shortest_path")
 
 
-def risk_critic(product: Any, gamma: float) -> np.ndarray:
+def risk_critic(product: ProductMDP, gamma: float) -> np.ndarray:
     """The risk-aware heuristic (``critic_init(method="risk")``)."""
     from ltlrl.shaping import critic_init
 
     return critic_init(product, gamma=gamma, method="risk")
 
 
-def product_critic(product: Any, gamma: float) -> np.ndarray:
+def product_critic(product: ProductMDP, gamma: float) -> np.ndarray:
     """The product-graph critic (``critic_init(method="product")``)."""
     from ltlrl.shaping import critic_init
 
@@ -181,9 +184,9 @@ class TaskSetup:
     """What :func:`build_task` returns: the grid, labelled MDP, automaton, product, Pmax."""
 
     grid: Any
-    mdp: Any
+    mdp: LabelledMDP
     automaton: Any
-    product: Any
+    product: ProductMDP
     pmax: float
     spec: str
     map_text: str
@@ -253,7 +256,7 @@ def build_task(map_source: Any = None, spec: str | None = None, *,
 
 
 def results_schema(result: Any) -> dict[str, Any]:
-    """The issue-4 ``results.json`` dict of a :class:`ComparisonResult` (exactly its keys)."""
+    """The ``results.json`` dict of a :class:`ComparisonResult` (exactly its keys)."""
     def rows(a: np.ndarray) -> list:
         return [[None if not np.isfinite(x) else float(x) for x in r] for r in np.asarray(a)]
 

@@ -1,6 +1,6 @@
 """``ltlrl reproduce clustering``: plain against task-constrained behaviour clustering.
 
-The question (issue 16): demonstrators satisfy the same task in different ways; does
+The question: demonstrators satisfy the same task in different ways; does
 non-parametric BCIRL (Algorithm 4, :func:`ltlrl.irl.nonparametric_bcirl`) separate the ways
 when it runs on the product of the MDP with the task automaton, with features replicated per
 automaton state, and not when it runs on the plain MDP with the same features? And what does
@@ -81,12 +81,16 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.sparse as sp
 
 from ltlrl import irl
+from ltlrl.experiments.plots import pyplot
+
+if TYPE_CHECKING:  # the MDP contract (ltlrl.product.contract)
+    from ltlrl.product import LabelledMDP, ProductMDP
 
 __all__ = ["GAMMA", "GAMMA_TRUE", "SETTINGS", "METHODS", "NP_OPTIONS", "FEATURE_VARIANTS",
            "Setting", "build_setting", "product_features", "describe_product_features",
@@ -129,15 +133,6 @@ FEATURE_VARIANTS = ("plain:base", "product-mdp:base", "product:base", "plain:ric
                     "product:rich")
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 # ----------------------------------------------------------------------------- settings
 @dataclass(frozen=True, eq=False)
 class Setting:
@@ -165,8 +160,8 @@ class Setting:
     name: str
     description: str
     spec: str
-    mdp: Any
-    product: Any
+    mdp: LabelledMDP
+    product: ProductMDP
     terminal: np.ndarray
     keep_accepting: bool
     rewards: np.ndarray
@@ -274,7 +269,7 @@ def _chapter4(slip: float) -> Setting:
                    max_length=80, starts=np.array([prod.initial]))
 
 
-def slippery(mdp: Any, slip: float) -> Any:
+def slippery(mdp: LabelledMDP, slip: float) -> LabelledMDP:
     """The MDP where, with probability ``slip``, a uniformly random action is executed instead
     of the chosen one: ``P'(.|s,a) = (1 - slip) P(.|s,a) + slip * mean_b P(.|s,b)``."""
     from ltlrl.product import LabelledMDP
@@ -353,7 +348,7 @@ def _feature_blocks(product: Any, states: np.ndarray | None) -> np.ndarray:
     return np.unique(q if states is None else q[np.asarray(states, dtype=bool)])
 
 
-def product_features(phi: np.ndarray, product: Any, *, states: np.ndarray | None = None
+def product_features(phi: np.ndarray, product: ProductMDP, *, states: np.ndarray | None = None
                      ) -> np.ndarray:
     """MDP features replicated per automaton state: ``(S_p, A, d * m)``.
 
@@ -377,7 +372,7 @@ def product_features(phi: np.ndarray, product: Any, *, states: np.ndarray | None
     return out
 
 
-def describe_product_features(product: Any, d: int, *, states: np.ndarray | None = None
+def describe_product_features(product: ProductMDP, d: int, *, states: np.ndarray | None = None
                               ) -> list[dict[str, Any]]:
     """The column blocks of :func:`product_features`: ``[{"automaton_state": q, "columns":
     [k*d, (k+1)*d), "accepting": ..., "rejecting": ...}, ...]``."""
@@ -725,7 +720,7 @@ def _summarise(rows: list[dict]) -> dict:
 
 
 def _goal(summary: dict) -> dict:
-    """Issue 16's goal for one setting: plain NP-BCIRL below 0.5 ARI on every data set, and
+    """The study's goal for one setting: plain NP-BCIRL below 0.5 ARI on every data set, and
     then task-constrained NP-BCIRL at ARI >= 0.9 on at least 90% of them."""
     plain, prod = summary["np, plain"], summary["np, product"]
     plain_fails = plain["ari_max"] < 0.5
@@ -746,7 +741,7 @@ def _plot_metric(runs: dict[str, list[dict]], key: str, path: Path, *, ylabel: s
                  methods: tuple[str, ...] = METHODS, clip: float | None = None) -> Path:
     """One panel per setting: ``key`` per data set for every method, plain and product
     (values above ``clip`` are drawn at the top edge, with their maximum written there)."""
-    plt = _plt()
+    plt = pyplot()
     names = list(runs)
     fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 3.6), squeeze=False)
     colours = {"plain": "#9e9e9e", "product": "#1e63c8"}
@@ -786,7 +781,7 @@ def _plot_metric(runs: dict[str, list[dict]], key: str, path: Path, *, ylabel: s
 
 def _plot_noise(runs: dict[str, list[dict]], path: Path) -> Path:
     """NP-BCIRL's ARI against the data set's noise and slip, plain and product."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.4), sharey=True)
     markers = {"grid5": "o", "chapter4": "s", "driving": "^"}
     for name, rows in runs.items():
@@ -808,7 +803,7 @@ def _plot_noise(runs: dict[str, list[dict]], path: Path) -> Path:
 
 def _plot_features(runs: dict[str, list[dict]], path: Path,
                    rich_names: dict[str, str]) -> Path | None:
-    plt = _plt()
+    plt = pyplot()
     names = [n for n, rows in runs.items()
              if any(f"np, {v}" in r["results"] for r in rows for v in FEATURE_VARIANTS)]
     if not names:
@@ -843,7 +838,7 @@ def _plot_demonstrations(settings: tuple[str, ...], path: Path, *, seed: int) ->
     state."""
     from ltlrl.envs import CHAPTER4_MAP, GridWorld, driving, plot_gridworld
 
-    plt = _plt()
+    plt = pyplot()
     panels = [n for n in settings if n in ("grid5", "chapter4")]
     n_axes = 2 * len(panels) + ("driving" in settings)
     fig, axes = plt.subplots(1, n_axes, figsize=(3.6 * n_axes, 3.3), squeeze=False)
@@ -889,20 +884,6 @@ def _plot_demonstrations(settings: tuple[str, ...], path: Path, *, seed: int) ->
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.floating):
-        return float(x)
-    return x
 
 
 def plot_study(runs: dict[str, list[dict]], out: str | Path, *, seed: int = 0) -> list[str]:
@@ -952,7 +933,7 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
 
     Args:
         out: output folder (checked before any work, created).
-        runs: fresh data sets per setting (issue 16: 20).
+        runs: fresh data sets per setting (the published study: 20).
         seed: root seed; data set ``k`` of every setting uses ``job_seeds(seed, runs)[k]``
             (the settings were chosen on ``seed=1000``; the report uses 0).
         settings: any of :data:`SETTINGS`.
@@ -970,8 +951,8 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
         setting, per ``"method, model"``), ``goal`` (per setting, see :func:`_goal`),
         ``runs`` (every data set's numbers), ``figures``, ``seconds``.
     """
-    from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
-    from ltlrl.experiments.sweep import job_seeds, sweep
+    from ltlrl.experiments.files import check_output_folder, jsonable, write_text_atomic
+    from ltlrl.experiments.sweep import group_results, job_seeds, sweep
 
     for name, v, lo in (("runs", runs, 1), ("feature_runs", feature_runs, 0)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
@@ -992,14 +973,8 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
                                         if small and name == "driving" else {})})
     results = sweep(data_set_job, configs, executor=executor, progress=progress,
                     desc="task clustering")
-    by: dict[str, list[dict]] = {name: [] for name in settings}
-    failed = []
-    for c, r in zip(configs, results):
-        if isinstance(r, dict):
-            by[c["setting"]].append(r)
-        else:
-            failed.append({"config": {k: v for k, v in c.items() if k != "options"},
-                           "error": str(getattr(r, "message", r))})
+    by, failed = group_results(configs, results, lambda c: c["setting"], groups=settings,
+                               describe=lambda c: {k: v for k, v in c.items() if k != "options"})
     summary: dict[str, dict] = {}
     goal: dict[str, dict] = {}
     for name, rows in by.items():
@@ -1031,7 +1006,7 @@ def task_clustering_study(out: str | Path, *, runs: int = 20, seed: int = 0,
     result = {"setup": setup, "summary": summary, "goal": goal, "runs": by,
               "failed_jobs": failed, "figures": figures,
               "seconds": time.perf_counter() - t0}
-    result = _jsonable(result)
+    result = jsonable(result)
     write_text_atomic(out / "task_clustering.json", json.dumps(result, indent=1))
     return result
 
