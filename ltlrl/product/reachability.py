@@ -21,7 +21,9 @@ thesis Sec. 2.2 for value and policy iteration). The solver
    obstacles needed 25 steps per batch); the sweeps move it ``K`` cells. A sweep-chosen
    policy is kept only if it is proper, well conditioned and raises the values everywhere
    (one repair first: where it lowered values, the plain step's actions); otherwise the
-   plain step is taken (and, after ``MAX_REJECTIONS``, only plain steps).
+   plain step is taken (and, after ``MAX_REJECTIONS``, only plain steps). A batch of at most
+   ``SMALL_BATCH`` states skips the warm-up and the sweeps (plain policy iteration: on small
+   models numpy's per-call cost, not the factorisations, dominates).
 
 Why this is sound and exact: the initial policy moves closer to the ``Pmax = 1`` states with
 positive probability from every maybe state (backward BFS witness), so it leaves the maybe
