@@ -365,9 +365,14 @@ def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
             y = M @ x
             y += b
             np.maximum(y, x, out=x)
-        q = B.q(x)
-        best = q.argmax(axis=1)
-        better = q[B.idx, best] > q[B.idx, pol] + IMPROVEMENT_TOLERANCE
+        # Q-values action-major (A, m), contiguous: a max over the rows and two takes are
+        # several times cheaper than argmax / fancy indexing on the (m, A) view
+        qa = B.q(x).T
+        qmax = qa.max(axis=0)
+        best = np.full(m, B.A - 1, dtype=pol.dtype)
+        for a in range(B.A - 2, -1, -1):      # the first best action, as argmax
+            best[qa[a] == qmax] = a
+        better = qmax > qa.ravel()[B._rows(pol)] + IMPROVEMENT_TOLERANCE
         pol[better] = best[better]
         if int(better.sum()) <= MPI_STOP_FRACTION * m or used >= MPI_TOTAL_SWEEPS:
             break
