@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ltlrl.irl.trajectories import Trajectory, as_trajectories, check_in_range
+from ltlrl.irl.trajectories import (Trajectory, as_trajectories, check_enabled_actions,
+                                    check_in_range)
 from ltlrl.product.contract import (MDPLike, Model, SeedLike, as_float_array, as_generator,
                                     check_count, check_mdp, check_positive, first_invalid_row)
 from ltlrl.product.contract import check_gamma as _check_gamma
@@ -225,7 +226,8 @@ def pack_demos(demos: Any, model: Model) -> Demos:
     """Validate demonstrations against the MDP and pack them.
 
     Raises ValueError naming the demonstration index and step of a state or action out of
-    range, or of a transition with probability 0 under the MDP.
+    range, of an action disabled in its state (``model.enabled``), or of a transition with
+    probability 0 under the MDP.
     """
     trajs = as_trajectories(demos)
     S, A, P = model.n_states, model.n_actions, model.P
@@ -233,6 +235,7 @@ def pack_demos(demos: Any, model: Model) -> Demos:
     lengths = np.array([len(t) for t in trajs], dtype=np.int64)
     for i, t in enumerate(trajs):
         check_in_range(i, t, S, A)
+        check_enabled_actions(i, t, model.enabled)
     starts = np.array([int(t.states[0]) for t in trajs], dtype=np.int64)
     N = int(lengths.sum())
     demo = np.repeat(np.arange(n, dtype=np.int64), lengths)

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 if TYPE_CHECKING:
     from ltlrl.product.contract import MDPLike
@@ -159,8 +159,16 @@ class SparseGraph:
         return ~bad
 
 
+#: :func:`attractor` searches graphs with more stored entries than this layer by layer
+#: (:func:`_attractor_layers`), smaller ones by one compiled search: the compiled search costs
+#: a few passes over all entries, the layered one ~50 us of numpy calls per layer (a
+#: 116 000-state product: 29 ms layered, 34 ms compiled; csma2-2, 1038 states and ~90 layers:
+#: 5 ms layered, 0.4 ms compiled).
+ATTRACTOR_LAYERS_NNZ = 200_000
+
+
 def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | None = None,
-              states: np.ndarray | None = None, greedy: bool = False
+              states: np.ndarray | None = None, greedy: bool = False, witness: bool = True
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Backward breadth-first search: who can reach ``target`` with positive probability.
 
@@ -171,8 +179,105 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
     ``distance`` (int; 0 on target, ``-1`` if not reached). Following ``action`` moves closer to
     the target with positive probability from every reached state. ``greedy=True`` picks,
     among the candidate actions of a state, one with the largest probability of moving
-    closer (a better starting policy for policy iteration; costs one more pass per layer).
+    closer (a better starting policy for policy iteration; ties: the lowest action).
+    ``witness=False``: skip the witnesses (``action`` all ``-1``; only ``reach`` and
+    ``distance`` wanted -- one pass over the reached states' choices less).
+
+    Graphs with up to ``ATTRACTOR_LAYERS_NNZ`` stored entries: one breadth-first search in
+    compiled code
+    (:func:`scipy.sparse.csgraph.breadth_first_order` on the reversed state graph of the
+    allowed choices, from a virtual node linked to every target state), distances from the
+    search tree by pointer jumping, witnesses by one pass over the stored entries: no Python
+    loop per search layer (deep, small models -- a chain of 100 levels -- cost ~ one layer).
+    Larger graphs: one numpy pass per layer (:func:`_attractor_layers`).
     """
+    if graph.T.nnz > ATTRACTOR_LAYERS_NNZ:
+        return _attractor_layers(graph, target, allowed, states, greedy)
+    S, A = graph.n_states, graph.n_actions
+    target = np.asarray(target, dtype=bool)
+    reach = target.copy()
+    action = np.full(S, -1, dtype=np.int64)
+    distance = np.full(S, -1, dtype=np.int64)
+    distance[reach] = 0
+    if not reach.any() or S == 0:
+        return reach, action, distance
+    rev = graph.rev                     # row t: the choices s*A + a with P(t | s, a) > 0
+    choice = rev.indices.astype(np.int64)
+    keep = None
+    if allowed is not None:
+        keep = np.asarray(allowed, dtype=bool)[choice]
+    if states is not None:
+        in_states = np.asarray(states, dtype=bool)[choice // A]
+        keep = in_states if keep is None else keep & in_states
+    if keep is None:
+        indptr, src = rev.indptr, choice // A
+    else:
+        cum = np.zeros(choice.size + 1, dtype=np.int64)
+        np.cumsum(keep, out=cum[1:])
+        indptr, src = cum[rev.indptr], choice[keep] // A
+    roots = np.flatnonzero(target)
+    indptr = np.concatenate([indptr, [indptr[-1] + roots.size]])
+    G = sp.csr_matrix((np.ones(src.size + roots.size), np.concatenate([src, roots]), indptr),
+                      shape=(S + 1, S + 1))
+    order, pred = breadth_first_order(G, S, directed=True, return_predecessors=True)
+    found = order[1:]
+    found = found[~target[found]]
+    if not found.size:
+        return reach, action, distance
+    reach[found] = True
+    # distances: depth in the search tree (the virtual root at depth -1), by pointer jumping
+    up = np.full(S + 1, S, dtype=np.int64)
+    up[found] = pred[found]
+    depth = np.zeros(S + 1, dtype=np.int64)
+    depth[found] = 1
+    live = found
+    while live.size:
+        nxt = up[live]
+        depth[live] += depth[nxt]
+        up[live] = up[nxt]
+        live = live[up[live] != S]
+    roots_depth = depth  # targets: depth 0 (one hop from the virtual root, not counted)
+    distance[found] = roots_depth[found]
+    if not witness:
+        return reach, action, distance
+    # witnesses: allowed choices of reached non-target states with a successor one closer
+    T = graph.T
+    found = np.sort(found)
+    rows = (found[:, None] * A + np.arange(A)[None, :]).ravel()
+    if allowed is not None:
+        rows = rows[np.asarray(allowed, dtype=bool)[rows]]
+    pos, owner = gather_rows(T.indptr, rows)
+    rows_all = rows[owner]
+    succ_d = distance[T.indices[pos]]
+    cand = (succ_d >= 0) & (succ_d == distance[rows_all // A] - 1)
+    cand_rows = rows_all[cand]
+    if greedy:
+        # (entries come row by row: cand_rows is sorted)
+        head = np.concatenate(([True], cand_rows[1:] != cand_rows[:-1]))
+        r = cand_rows[head]
+        mass = np.add.reduceat(T.data[pos[cand]], np.flatnonzero(head)) if r.size else r
+        mass_of = np.zeros(S * A)
+        mass_of[r] = mass
+        mass = mass_of
+        st = r // A
+        # per state the largest mass, lowest action first among ties: sort by (state, -mass)
+        o = np.lexsort((r % A, -mass[r], st))
+        r, st = r[o], st[o]
+        first = np.concatenate(([True], st[1:] != st[:-1]))
+        action[st[first]] = r[first] % A
+    else:
+        st = cand_rows // A
+        first = np.concatenate(([True], st[1:] != st[:-1]))   # rows ascend: lowest action
+        action[st[first]] = cand_rows[first] % A
+    return reach, action, distance
+
+
+def _attractor_layers(graph: SparseGraph, target: np.ndarray, allowed: np.ndarray | None,
+                      states: np.ndarray | None, greedy: bool
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`attractor` by one numpy pass per search layer over the frontier's entries (the
+    search touches each entry once; the cost per layer is ~50 us of numpy calls, so this wins
+    on large graphs, the compiled search on deep small ones)."""
     S, A = graph.n_states, graph.n_actions
     reach = np.asarray(target, dtype=bool).copy()
     if states is not None:
@@ -223,7 +328,7 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
 
 def prob0_max(graph: SparseGraph, target: np.ndarray) -> np.ndarray:
     """Bool mask of the states with ``Pmax(F target) = 0`` (no path to ``target``; Prob0A)."""
-    reach, _, _ = attractor(graph, target)
+    reach, _, _ = attractor(graph, target, witness=False)
     return ~reach
 
 
@@ -283,7 +388,7 @@ def prob1_max(graph: SparseGraph, target: np.ndarray, *, positive: np.ndarray | 
     """
     target = np.asarray(target, dtype=bool)
     if positive is None:
-        positive, _, _ = attractor(graph, target)
+        positive, _, _ = attractor(graph, target, witness=False)
     U = np.asarray(positive, dtype=bool) | target
     while True:
         # first drop, in one pass, the states that cannot even stay in U (the target counts

@@ -21,7 +21,9 @@ thesis Sec. 2.2 for value and policy iteration). The solver
    obstacles needed 25 steps per batch); the sweeps move it ``K`` cells. A sweep-chosen
    policy is kept only if it is proper, well conditioned and raises the values everywhere
    (one repair first: where it lowered values, the plain step's actions); otherwise the
-   plain step is taken (and, after ``MAX_REJECTIONS``, only plain steps).
+   plain step is taken (and, after ``MAX_REJECTIONS``, only plain steps). A batch of at most
+   ``SMALL_BATCH`` states skips the warm-up and the sweeps (plain policy iteration: on small
+   models numpy's per-call cost, not the factorisations, dominates).
 
 Why this is sound and exact: the initial policy moves closer to the ``Pmax = 1`` states with
 positive probability from every maybe state (backward BFS witness), so it leaves the maybe
@@ -69,15 +71,20 @@ NOISE_LEVEL = 1e-11
 #: ``SWEEP_COST_RATIO * flops(LU) / nnz(choices of the batch)`` sweeps -- a sweep costs a
 #: product with the batch's choices, a factorisation about its multiply-adds
 #: (``_lu_flops``) -- clipped to ``[MIN_SWEEPS, MAX_SWEEPS]``.
-SWEEP_COST_RATIO = 4.0
+SWEEP_COST_RATIO = 2.0  # (4.0 before: the same factorisations, ~2x the sweeps)
 MIN_SWEEPS = 10
 MAX_SWEEPS = 400
-#: Modified policy iteration before the first factorisation (``_warm_up``): at most
-#: ``MPI_ROUNDS`` rounds of ``max(MPI_SWEEPS, sqrt(batch size) / 2)`` evaluation sweeps; stop
-#: when at most ``MPI_STOP_FRACTION`` of the batch switches.
-MPI_ROUNDS = 50
-MPI_SWEEPS = 20
-MPI_STOP_FRACTION = 0.002
+#: Modified policy iteration before the first factorisation (``_warm_up``): a first round of
+#: ``max(MPI_SWEEPS, MPI_FIRST_SWEEPS * sqrt(batch size))`` evaluation sweeps (long enough for
+#: the values to cross the batch: its width on grid-like models), then rounds of
+#: ``MPI_SWEEPS`` sweeps from the previous values; at most ``MPI_ROUNDS`` rounds; stop when at
+#: most ``MPI_STOP_FRACTION`` of the batch switches. (Before: every round
+#: ``max(20, sqrt(m) / 2)`` sweeps, 50 rounds; the long first round and short later rounds
+#: need 2-3x fewer factorisations on the detour map: 12 -> 4 at 200x200.)
+MPI_ROUNDS = 400
+MPI_SWEEPS = 30
+MPI_FIRST_SWEEPS = 2.0
+MPI_STOP_FRACTION = 0.001
 #: ... and at most this many sweeps in all (on a 240 000-state batch 50 rounds of 245 sweeps
 #: cost 15 factorisations).
 MPI_TOTAL_SWEEPS = 5000
@@ -91,6 +98,9 @@ SWEEP_SWITCH_TOLERANCE = 1e-12
 #: A sweep-chosen policy that lowers some values is repaired once (the plain step's actions
 #: where it lowered them) before it is rejected.
 REPAIR_CANDIDATES = True
+#: A batch of at most this many states is solved by plain policy iteration (no warm-up, no
+#: sweeps): its factorisations cost ~0.1 ms, the sweeps' numpy calls more (small models).
+SMALL_BATCH = 256
 #: After this many rejected sweep-chosen policies a batch continues with plain steps only.
 MAX_REJECTIONS = 1
 
@@ -176,6 +186,8 @@ def _topological_batches(graph: SparseGraph, maybe_states: np.ndarray, local: np
     """
     T, A = graph.T, graph.n_actions
     m = maybe_states.size
+    if m <= min_batch:  # every level would be merged into one batch anyway
+        return [maybe_states]
     rows = (maybe_states[:, None] * A + np.arange(A)[None, :]).ravel()
     pos, owner = gather_rows(T.indptr, rows)
     dst = local[T.indices[pos]]
@@ -329,8 +341,9 @@ def _evaluate(B: _Batch, pol: np.ndarray):
 def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
     """Cheap rounds before the first factorisation (monotone modified policy iteration).
 
-    Each round evaluates the current policy approximately by ``max(MPI_SWEEPS, sqrt(m) / 2)``
-    sweeps ``x <- max(x, P_sigma x + b)`` started from the previous ``x`` (first ``0``) and
+    Each round evaluates the current policy approximately by sweeps
+    ``x <- max(x, P_sigma x + b)`` started from the previous ``x`` (first ``0``;
+    ``MPI_FIRST_SWEEPS * sqrt(m)`` sweeps in the first round, ``MPI_SWEEPS`` afterwards) and
     switches actions that are strictly better for ``x``. Started from ``x = 0`` (so
     ``x <= T_sigma x``), the sweeps increase ``x`` monotonically and ``x <= T_sigma' x`` holds
     after every switch, so, exactly as for policy iteration, a closed class of a new policy
@@ -340,21 +353,28 @@ def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
     scaled chapter-4 worlds) this alone gives an optimal policy."""
     m = B.m
     x = np.zeros(m)
-    sweeps = max(MPI_SWEEPS, int(np.sqrt(m) / 2))
-    rounds = max(1, min(MPI_ROUNDS, MPI_TOTAL_SWEEPS // sweeps))
     pol = pol.copy()
-    for _ in range(rounds):
+    used = 0
+    for r in range(MPI_ROUNDS):
+        sweeps = max(MPI_SWEEPS, int(MPI_FIRST_SWEEPS * np.sqrt(m))) if r == 0 else MPI_SWEEPS
+        sweeps = max(1, min(sweeps, MPI_TOTAL_SWEEPS - used))
+        used += sweeps
         rows = B._rows(pol)
         M, b = B.Ti[rows], B.c[rows]
         for _ in range(sweeps):
             y = M @ x
             y += b
             np.maximum(y, x, out=x)
-        q = B.q(x)
-        best = q.argmax(axis=1)
-        better = q[B.idx, best] > q[B.idx, pol] + IMPROVEMENT_TOLERANCE
+        # Q-values action-major (A, m), contiguous: a max over the rows and two takes are
+        # several times cheaper than argmax / fancy indexing on the (m, A) view
+        qa = B.q(x).T
+        qmax = qa.max(axis=0)
+        best = np.full(m, B.A - 1, dtype=pol.dtype)
+        for a in range(B.A - 2, -1, -1):      # the first best action, as argmax
+            best[qa[a] == qmax] = a
+        better = qmax > qa.ravel()[B._rows(pol)] + IMPROVEMENT_TOLERANCE
         pol[better] = best[better]
-        if int(better.sum()) <= MPI_STOP_FRACTION * m:
+        if int(better.sum()) <= MPI_STOP_FRACTION * m or used >= MPI_TOTAL_SWEEPS:
             break
     return pol
 
@@ -393,10 +413,11 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     B = _Batch(graph, batch, values, local)
     m, idx = B.m, B.idx
     pol = policy[batch].copy()
-    if MPI_ROUNDS:
+    small = m <= SMALL_BATCH
+    if MPI_ROUNDS and not small:
         pol = _warm_up(B, pol)
     steps = factorisations = 0
-    sweeps = None
+    sweeps = 0 if small else None
     force_plain = was_plain = False
     rejected = 0
     ev = _evaluate(B, pol)
@@ -488,7 +509,7 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
     target = np.asarray(target, dtype=bool)
     if target.shape != (S,):
         raise ValueError(f"Expected a target mask of shape ({S},), got {target.shape}")
-    positive, _, _ = attractor(graph, target)
+    positive, _, _ = attractor(graph, target, witness=False)
     prob1, reach_action = prob1_max(graph, target, positive=positive)
     prob0 = ~positive
     maybe = positive & ~prob1
@@ -533,7 +554,7 @@ def evaluate_reachability(graph: SparseGraph, policy: np.ndarray, target: np.nda
     policy = np.asarray(policy, dtype=np.int64)
     allowed = np.zeros(S * A, dtype=bool)
     allowed[np.arange(S) * A + policy] = True
-    reach, _, _ = attractor(graph, target, allowed=allowed)
+    reach, _, _ = attractor(graph, target, allowed=allowed, witness=False)
     values = np.zeros(S, dtype=np.float64)
     values[target] = 1.0
     rest = np.flatnonzero(reach & ~target)
@@ -619,7 +640,7 @@ def _target_and_active(graph: SparseGraph, target: np.ndarray
     target = np.asarray(target, dtype=bool)
     if target.shape != (S,):
         raise ValueError(f"Expected a target mask of shape ({S},), got {target.shape}")
-    positive, _, _ = attractor(graph, target)
+    positive, _, _ = attractor(graph, target, witness=False)
     return target, positive, np.flatnonzero(positive & ~target)
 
 
