@@ -65,7 +65,6 @@ from concurrent.futures import (
     Future,
     ProcessPoolExecutor,
     ThreadPoolExecutor,
-    as_completed,
 )
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -437,6 +436,14 @@ def _process_pool(n: int, **kwargs: Any) -> ProcessPoolExecutor:
     return local_process_pool(n, **kwargs)
 
 
+def _as_finished(futures: Iterable[Future]) -> Iterator[Future]:
+    """``futures`` as they finish, waking often enough that Ctrl-C is handled at once
+    (:func:`ltlrl.learners.executors.as_finished`, shared with ``compare``)."""
+    from ltlrl.learners.executors import as_finished
+
+    return as_finished(futures)
+
+
 def _stop_pool_now(ex: Executor) -> None:
     """Shut a pool down without waiting for its running jobs (after Ctrl-C):
     :func:`ltlrl.learners.executors.stop_pool_now`, shared with ``compare``."""
@@ -537,7 +544,7 @@ def sweep(
                 futures[ex.submit(job, config)] = i
             with tqdm(total=len(configs), desc=desc, disable=not progress, unit="job",
                       dynamic_ncols=True) as bar:
-                for future in as_completed(futures):
+                for future in _as_finished(futures):
                     i = futures[future]
                     results[i] = _outcome(future, i, configs[i])
                     if isinstance(results[i], JobFailure):

@@ -28,7 +28,7 @@ import os
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,7 +40,7 @@ from tqdm.auto import tqdm
 from ltlrl.learners._common import check_count, check_mdp, masked_probabilities
 from ltlrl.learners.dp import max_reachability_probability, reachability_probability
 from ltlrl.learners.episode_settings import AUTO, episode_settings
-from ltlrl.learners.executors import default_executor, stop_pool_now
+from ltlrl.learners.executors import as_finished, default_executor, stop_pool_now
 from ltlrl.learners.registry import DEFAULT_GAMMA, DEFAULT_HORIZON, learner_names, learner_spec
 from ltlrl.learners.reward import TaskReward
 from ltlrl.product.contract import ProductLike
@@ -775,7 +775,7 @@ def _collect(futures: Mapping[Future, tuple[int, int]], progress: bool
     out: dict[tuple[int, int], dict[str, Any]] = {}
     failed: list[tuple[tuple[int, int], BaseException]] = []
     bar = tqdm(total=len(futures), desc="compare", disable=not progress)
-    for fut in as_completed(futures):
+    for fut in as_finished(futures):
         try:
             out[futures[fut]] = fut.result()
         except Exception as exc:  # reported with the run's variant and seed by _run_all

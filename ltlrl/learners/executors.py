@@ -19,10 +19,12 @@ that importing ``sweep`` does not import all of ``ltlrl.learners``).
 from __future__ import annotations
 
 import os
-from concurrent.futures import Executor, ProcessPoolExecutor
+from collections.abc import Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from typing import Any
 
-__all__ = ["available_cpus", "default_executor", "local_process_pool", "stop_pool_now"]
+__all__ = ["as_finished", "available_cpus", "default_executor", "local_process_pool",
+           "stop_pool_now"]
 
 
 def available_cpus() -> int:
@@ -88,3 +90,18 @@ def _worker_ignores_sigint() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def as_finished(futures: Iterable[Future], *, poll: float = 0.25) -> Iterator[Future]:
+    """Yield ``futures`` as they finish, like :func:`concurrent.futures.as_completed`, but
+    waking every ``poll`` seconds, so that a Ctrl-C is handled at once.
+
+    ``as_completed`` blocks the main thread in one lock wait; a SIGINT is turned into
+    ``KeyboardInterrupt`` only when that wait is interrupted, which does not happen when the
+    kernel delivers the signal to another thread of the process -- as it does once a native
+    library (stormpy, loaded to read a PRISM model) has started threads of its own. Ctrl-C then
+    waited for every submitted job."""
+    pending = set(futures)
+    while pending:
+        done, pending = wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
+        yield from done

@@ -8,6 +8,7 @@ import signal
 import pytest
 
 from ltlrl.learners.executors import (
+    as_finished,
     available_cpus,
     default_executor,
     local_process_pool,
@@ -70,3 +71,32 @@ def test_stop_pool_now_after_cancelled_futures_lets_the_interpreter_exit():
     assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr
     assert "InvalidStateError" not in done.stderr
     assert time.perf_counter() - start < 20.0
+
+
+def test_ctrl_c_is_handled_while_waiting_even_when_another_thread_receives_the_signal():
+    """A SIGINT delivered to a thread other than the main one (as happens once a native
+    library such as stormpy has started threads) only sets Python's flag: as_completed's lock
+    wait would sleep through it until a job finishes; as_finished wakes and raises at once."""
+    import threading
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()  # created before the mask below: this thread can receive SIGINT
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    release = threading.Event()
+    try:
+        with ThreadPoolExecutor(1) as pool:
+            future = pool.submit(release.wait, 30.0)
+            start = time.perf_counter()
+            try:
+                with pytest.raises(KeyboardInterrupt):
+                    for _ in as_finished([future]):
+                        pass
+            finally:
+                release.set()
+            assert time.perf_counter() - start < 5.0
+            assert future.result() is True  # the job itself was left to finish
+    finally:
+        timer.cancel()
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
