@@ -357,7 +357,7 @@ class VariantResult:
 @dataclass(frozen=True, eq=False)
 class ComparisonResult:
     """All variants of a comparison; :meth:`save_json` writes the one schema of comparison
-    results (``ltlrl compare``'s ``details.json``); ``results.json`` is its documented issue-4
+    results (``ltlrl compare``'s ``details.json``); ``results.json`` is its documented
     subset (keys ``spec, map, pmax, runs, iterations`` and per variant ``mean_return,
     success_rate, first_success, final_success_probability``, equal to the same keys here),
     and :meth:`load_json` reads both.
