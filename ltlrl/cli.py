@@ -293,26 +293,36 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
     from ltlrl.experiments.comparison import DEFAULT_ITERATIONS, DEFAULT_VARIANTS, VARIANTS
     from ltlrl.experiments.sweep import parse_executor_spec
 
+    from ltlrl.experiments.env_comparison import ENV_VARIANTS
+
     p = sub.add_parser(
         "compare", help="shaped vs unshaped actor-critic on a grid-world LTL task (thesis "
-                        "ch. 4): results.json and learning_curves.png")
-    p.add_argument("--map", dest="map_file", default=None, metavar="FILE",
-                   help="ASCII map file (one character per cell, first line = top row; "
-                        "default: the chapter-4 world)")
+                        "ch. 4), or with --env on any gymnasium environment: results.json "
+                        "and learning_curves.png")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--map", dest="map_file", default=None, metavar="FILE",
+                       help="ASCII map file (one character per cell, first line = top row; "
+                            "default: the chapter-4 world)")
+    where.add_argument("--env", dest="env_id", default=None, metavar="ID",
+                       help="a gymnasium environment id (e.g. ltlrl/PointRobot-v0, "
+                            "FrozenLake-v1): learn from env.step (docs/env_learning.md)")
+    _add_compare_env_options(p)
     p.add_argument("--spec", default=None,
                    help="LTL task in Spot syntax, read over the episode (finite semantics; "
                         "default: the chapter-4 task)")
-    p.add_argument("--runs", type=int, default=20, help="runs per variant (default 20)")
-    p.add_argument("--iterations", type=int, default=DEFAULT_ITERATIONS,
+    p.add_argument("--runs", type=int, default=None,
+                   help="runs per variant (default 20; 5 with --env)")
+    p.add_argument("--iterations", type=int, default=None,
                    help=f"iterations of 10 episodes per run (default {DEFAULT_ITERATIONS}: "
-                        "2,000 episodes)")
+                        "2,000 episodes; 50 with --env)")
     p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
     p.add_argument("--out", default="results/compare",
                    help="output folder (default results/compare)")
-    p.add_argument("--variants", nargs="+", choices=list(VARIANTS),
+    p.add_argument("--variants", nargs="+", choices=list(dict.fromkeys(VARIANTS
+                                                                         + ENV_VARIANTS)),
                    default=list(DEFAULT_VARIANTS), metavar="VARIANT",
-                   help=f"learner variants among {', '.join(VARIANTS)} (default: "
-                        f"{' '.join(DEFAULT_VARIANTS)})")
+                   help=f"learner variants among {', '.join(VARIANTS)}; with --env among "
+                        f"{', '.join(ENV_VARIANTS)} (default: {' '.join(DEFAULT_VARIANTS)})")
     p.add_argument("--preset", choices=["ltlrl", "thesis"], default="ltlrl",
                    help="ltlrl (default: our learner, risk-aware critic, discount and horizon "
                         "derived from the map; docs/shaping_suite.md) or thesis (Sec. 4.4 and "
@@ -331,12 +341,94 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_compare)
 
 
+def _add_compare_env_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("with --env (ltlrl.experiments.env_comparison)")
+    g.add_argument("--labeller", default=None, metavar="MODULE:FUNCTION",
+                   help="labeller obs -> atom names (default: the environment's label method; "
+                        "required for other environments)")
+    g.add_argument("--distance", default=None, metavar="MODULE:FUNCTION",
+                   help="distance(obs, atom) -> float >= 0 for the shaped variant (default: "
+                        "the environment's distance method)")
+    g.add_argument("--env-kwargs", default=None, metavar="JSON",
+                   help='keyword arguments of gym.make, e.g. \'{"map_name": "8x8"}\'')
+    g.add_argument("--atoms", default=None, metavar="A,B,...",
+                   help="atoms the labeller may return (default: the task's atoms for a "
+                        "--labeller); any other atom is an error")
+    g.add_argument("--max-steps", type=int, default=None,
+                   help="cap on env steps per run (default: none)")
+    g.add_argument("--max-episode-steps", type=int, default=None,
+                   help="step limit of an episode (default: the environment's)")
+    g.add_argument("--features", choices=["auto", "rbf", "tiles"], default="auto",
+                   help="features of Box observations: rbf (default) or tiles (tile coding)")
+    g.add_argument("--n-envs", type=int, default=16, help="batched env copies (default 16)")
+    g.add_argument("--eval-episodes", type=int, default=100,
+                   help="episodes to estimate each greedy policy's success rate (default 100)")
+
+
+def _run_compare_env(args: argparse.Namespace) -> int:
+    import json
+
+    from ltlrl.experiments.env_comparison import (DEFAULT_ENV_ITERATIONS, ENV_VARIANTS,
+                                                  run_env_comparison)
+    from ltlrl.experiments.files import check_output_folder
+
+    if args.preset != "ltlrl" or args.violation != "terminate":
+        raise CLIError("Expected no --preset / --violation with --env (the actor-critic of "
+                       "learn_env; violations end the episode)")
+    bad = [v for v in args.variants if v not in ENV_VARIANTS]
+    if bad:
+        raise CLIError(f"Expected --variants among {', '.join(ENV_VARIANTS)} with --env, got "
+                       f"{', '.join(bad)}")
+    runs = 5 if args.runs is None else args.runs
+    iterations = DEFAULT_ENV_ITERATIONS if args.iterations is None else args.iterations
+    for name, v in (("runs", runs), ("iterations", iterations), ("n-envs", args.n_envs),
+                    ("eval-episodes", args.eval_episodes), ("max-steps", args.max_steps),
+                    ("max-episode-steps", args.max_episode_steps)):
+        if v is not None and v < 1:
+            raise CLIError(f"Expected --{name} >= 1, got {v}")
+    kwargs = None
+    if args.env_kwargs is not None:
+        try:
+            kwargs = json.loads(args.env_kwargs)
+        except json.JSONDecodeError as exc:
+            raise CLIError(f"Expected --env-kwargs a JSON object, got {args.env_kwargs!r} "
+                           f"({exc.msg} at column {exc.colno})") from None
+        if not isinstance(kwargs, dict):
+            raise CLIError(f"Expected --env-kwargs a JSON object, got {args.env_kwargs!r}")
+    atoms = None if args.atoms is None else [a.strip() for a in args.atoms.split(",")
+                                             if a.strip()]
+    check_output_folder(args.out)  # before the training, not after it
+    run = run_env_comparison(args.env_id, args.spec, labeller=args.labeller,
+                             distance=args.distance, env_kwargs=kwargs, atoms=atoms, runs=runs,
+                             iterations=iterations, max_steps=args.max_steps,
+                             max_episode_steps=args.max_episode_steps, variants=args.variants,
+                             seed=args.seed, out=args.out, n_envs=args.n_envs,
+                             features=args.features, eval_episodes=args.eval_episodes,
+                             executor=args.executor, progress=not args.quiet)
+    print(_one_line_result(run, args.out) if args.quiet else run.summary())
+    return 0
+
+
 def _run_compare(args: argparse.Namespace) -> int:
     import warnings
 
-    from ltlrl.experiments.comparison import run_comparison
+    from ltlrl.experiments.comparison import DEFAULT_ITERATIONS, VARIANTS, run_comparison
     from ltlrl.experiments.files import check_output_folder
 
+    if getattr(args, "env_id", None) is not None:
+        return _run_compare_env(args)
+    env_only = [f"--{n.replace('_', '-')}" for n in ("labeller", "distance", "env_kwargs",
+                                                      "atoms", "max_steps",
+                                                      "max_episode_steps")
+                if getattr(args, n, None) is not None]
+    if env_only:
+        raise CLIError(f"Expected {', '.join(env_only)} only with --env ID")
+    args.runs = 20 if args.runs is None else args.runs
+    args.iterations = DEFAULT_ITERATIONS if args.iterations is None else args.iterations
+    bad = [v for v in args.variants if v not in VARIANTS]
+    if bad:
+        raise CLIError(f"Expected --variants among {', '.join(VARIANTS)} with a map, got "
+                       f"{', '.join(bad)}")
     for name in ("runs", "iterations"):
         if getattr(args, name) < 1:
             raise CLIError(f"Expected --{name} >= 1, got {getattr(args, name)}")

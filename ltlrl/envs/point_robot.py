@@ -129,6 +129,9 @@ class PointRobotEnv(gym.Env):
         d = np.sqrt(dx * dx + dy * dy).min(axis=1)
         return float(d[0]) if single else d
 
+    #: ``distance`` takes batches ``(N, 2)`` (read by ``ltlrl compare --env``)
+    distance.batched = True  # type: ignore[attr-defined]
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self._pos = np.array(self.start, dtype=np.float64)

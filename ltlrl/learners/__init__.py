@@ -45,3 +45,7 @@ from ltlrl.learners.env_learning import (  # noqa: E402
 
 __all__ += ["ENV_ALGORITHMS", "EnvLearningResult", "EnvPolicy", "RBFFeatures", "compare_env",
             "evaluate_env", "learn_env"]
+
+from ltlrl.learners.tiles import TileCoding  # noqa: E402
+
+__all__ += ["TileCoding"]

@@ -29,8 +29,10 @@ Algorithms (``algorithm=``):
 State representation: a ``Discrete`` observation ``s`` gives the tabular index
 ``z = s * n_q + q``; a ``Box`` observation goes through linear function approximation (thesis
 Ch. 2: ``V(s, q; w) = w_q . f(s)``, preferences ``theta_q^T f(s)``), with :class:`RBFFeatures`
-by default (Gaussian radial basis functions on a grid over the box, numpy only), one weight
-vector per automaton state ``q``. Q-learning is tabular only.
+by default (Gaussian radial basis functions on a grid over the box, numpy only) or tile coding
+(``features="tiles"``: :class:`~ltlrl.learners.tiles.TileCoding`, ``n_tilings`` offset grids,
+exactly ``n_tilings`` active features per observation), one weight vector per automaton state
+``q``. Q-learning is tabular only.
 
 Shaping: ``potential`` is ``Phi(obs, q)`` -- a :class:`~ltlrl.shaping.DistancePotential`, any
 callable ``(obs, q) -> float``, or (discrete observations) an array ``(n_obs, n_q)``.
@@ -99,6 +101,29 @@ class RBFFeatures:
         e = np.exp(-0.5 * np.einsum("nkd,nkd->nk", z, z))
         e /= np.maximum(e.sum(axis=1, keepdims=True), 1e-300)
         return np.concatenate([e, np.ones((x.shape[0], 1))], axis=1)
+
+
+#: Names of the built-in feature maps of :func:`learn_env` (``features=``).
+FEATURE_KINDS = ("rbf", "tiles")
+
+
+def _default_features(kind: str | None, obs_space: spaces.Box, seed: int):
+    """``"rbf"`` (default): :class:`RBFFeatures` with 8 centres per dimension; ``"tiles"``:
+    :class:`~ltlrl.learners.tiles.TileCoding` with 8 tiles per dimension and 8 tilings
+    (offsets seeded by ``seed``); both over the space's (finite) bounds."""
+    kind = "rbf" if kind is None else kind
+    if kind not in FEATURE_KINDS:
+        raise ValueError(f"Expected features among {FEATURE_KINDS} or a callable, got {kind!r}")
+    lo = np.asarray(obs_space.low, dtype=np.float64).ravel()
+    hi = np.asarray(obs_space.high, dtype=np.float64).ravel()
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError(f"Expected a callable features= for a Box observation space with "
+                         f"infinite bounds, got features={kind!r} for {obs_space}")
+    if kind == "tiles":
+        from ltlrl.learners.tiles import TileCoding
+
+        return TileCoding(lo, hi, 8, n_tilings=8, seed=seed)
+    return RBFFeatures(lo, hi, 8)
 
 
 # ---------------------------------------------------------------------------- batches
@@ -374,7 +399,7 @@ def _check_box_obs(x: np.ndarray, space: spaces.Box) -> np.ndarray:
 def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000,
               n_envs: int = 16, gamma: float = 0.99, alpha: float = 0.5, beta: float = 0.5,
               epsilon: float = 0.1, potential: Any = None, shaping: str = "reward",
-              features: Callable[[np.ndarray], np.ndarray] | None = None,
+              features: Callable[[np.ndarray], np.ndarray] | str | None = None,
               vectorization: str = "loop", log_every: int | None = None,
               max_steps: int | None = None, seed: int = 0) -> EnvLearningResult:
     """Learn the task of a :class:`~ltlrl.product.ProductEnv` from ``env.step`` (see module doc).
@@ -389,8 +414,10 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
             Q-learning exploration rate.
         potential: ``Phi(obs, q)`` (see module doc) or ``None``.
         shaping: ``"reward"`` (Eq. 4.1) or ``"init"`` (critic initialisation, tabular).
-        features: ``Box`` observations: ``(N, d) -> (N, k)`` features; default
-            :class:`RBFFeatures` with 8 centres per dimension over the space's bounds.
+        features: ``Box`` observations: ``(N, d) -> (N, k)`` features (e.g.
+            :class:`RBFFeatures`, :class:`~ltlrl.learners.tiles.TileCoding`), or ``"rbf"``
+            (the default: RBFs with 8 centres per dimension over the space's bounds) or
+            ``"tiles"`` (tile coding, 8 tiles per dimension, 8 tilings seeded by ``seed``).
         vectorization: ``"loop"``, ``"sync"`` or ``"async"`` (for a factory / single env).
         log_every: episodes per history entry (default ``n_envs``).
         max_steps: optional cap on the total environment steps.
@@ -458,13 +485,11 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         def encode(o, q):
             return _check_discrete_obs(o, n_s, s_start) * n_q + q
     else:
-        if features is None:
-            lo = np.asarray(obs_space.low, dtype=np.float64).ravel()
-            hi = np.asarray(obs_space.high, dtype=np.float64).ravel()
-            if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-                raise ValueError("Expected features= for a Box observation space with "
-                                 "infinite bounds")
-            features = RBFFeatures(lo, hi, 8)
+        if features is None or isinstance(features, str):
+            features = _default_features(features, obs_space, int(seed))
+        elif not callable(features):
+            raise ValueError(f"Expected features None, 'rbf', 'tiles' or a callable "
+                             f"(N, d) -> (N, k), got {type(features).__name__}")
         shaped = phi_fn
         k = int(np.asarray(features(np.asarray(obs_space.sample(), dtype=np.float64)
                                     .reshape(1, -1))).shape[1])
