@@ -7,7 +7,10 @@ stepped as a batch of ``n_envs`` copies, either a ``gymnasium.vector`` environme
 step after the end of an episode is a reset step, not a transition, and is not learnt from --
 or ``SAME_STEP``: the last observation is ``info["final_obs"]``) or a factory that
 :func:`learn_env` vectorises itself (``vectorization="loop"``: a plain Python loop over the
-copies, the cheapest form on one core; ``"sync"`` / ``"async"``: gymnasium's).
+copies, the cheapest form on one core for a black-box env; ``"sync"`` / ``"async"``:
+gymnasium's; ``"native"``: when the ProductEnv wraps a finite model -- an ltlrl grid or a
+toy-text ``P`` -- :class:`~ltlrl.learners.product_vector.ProductVectorEnv` steps all copies
+with numpy; ``"auto"``, the default, picks it when it applies, else ``"loop"``).
 
 Algorithms (``algorithm=``):
 
@@ -62,7 +65,7 @@ __all__ = ["learn_env", "compare_env", "EnvLearningResult", "EnvPolicy", "RBFFea
 
 #: The algorithms of :func:`learn_env`.
 ENV_ALGORITHMS = ("actor_critic", "q_learning")
-_VECTORIZATION = ("loop", "sync", "async")
+_VECTORIZATION = ("auto", "native", "loop", "sync", "async")
 _SHAPING = ("reward", "init")
 
 
@@ -241,7 +244,21 @@ def _make_batch(env: Any, n_envs: int, vectorization: str):
     else:
         raise ValueError(f"Expected a gymnasium Env, a VectorEnv or an env factory, got "
                          f"{type(env).__name__}")
-    if vectorization == "loop":
+    if vectorization in ("auto", "native"):
+        from ltlrl.learners.product_vector import product_vector_env
+
+        first = envs[0] if envs is not None else factory()
+        native = product_vector_env(first, n_envs) if isinstance(first, gym.Env) else None
+        if native is not None:
+            first.close()
+            return _GymVector(native)
+        if vectorization == "native":
+            raise ValueError("Expected a ProductEnv over a finite model (an ltlrl GridWorldEnv "
+                             "or a toy-text env with unwrapped.P, under TimeLimit only) for "
+                             f"vectorization='native', got {first!r}; use 'loop'")
+        if envs is None:
+            envs = [first] + [factory() for _ in range(n_envs - 1)]
+    if vectorization in ("auto", "native", "loop"):
         if envs is None:
             envs = [factory() for _ in range(n_envs)]
         for e in envs:
@@ -398,9 +415,11 @@ def _check_box_obs(x: np.ndarray, space: spaces.Box) -> np.ndarray:
 # ---------------------------------------------------------------------------- learn_env
 def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000,
               n_envs: int = 16, gamma: float = 0.99, alpha: float = 0.5, beta: float = 0.5,
-              epsilon: float = 0.1, potential: Any = None, shaping: str = "reward",
+              epsilon: float = 0.1, epsilon_final: float | None = None,
+              alpha_decay: float = 0.0, q_init: float = 0.0,
+              potential: Any = None, shaping: str = "reward",
               features: Callable[[np.ndarray], np.ndarray] | str | None = None,
-              vectorization: str = "loop", log_every: int | None = None,
+              vectorization: str = "auto", log_every: int | None = None,
               max_steps: int | None = None, seed: int = 0) -> EnvLearningResult:
     """Learn the task of a :class:`~ltlrl.product.ProductEnv` from ``env.step`` (see module doc).
 
@@ -412,13 +431,24 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         n_envs: copies stepped together (ignored for a VectorEnv).
         gamma: discount; alpha: actor (or Q) step size; beta: critic step size; epsilon:
             Q-learning exploration rate.
+        epsilon_final: Q-learning: decay epsilon linearly to this value over the budget (the
+            larger of the fractions of ``max_steps`` and of ``episodes`` used); ``None``: a
+            constant epsilon.
+        alpha_decay: Q-learning: step size ``alpha / (1 + n(z, a)) ** alpha_decay`` with
+            ``n(z, a)`` the earlier updates of the pair (0: constant; a value in (0.5, 1]
+            is a schedule under which tabular Q-learning converges, Even-Dar & Mansour 2003).
+        q_init: Q-learning: initial Q values (added to a ``shaping="init"`` potential); 1 =
+            the accept reward is optimistic and drives exploration (Sutton & Barto Sec. 2.6).
         potential: ``Phi(obs, q)`` (see module doc) or ``None``.
         shaping: ``"reward"`` (Eq. 4.1) or ``"init"`` (critic initialisation, tabular).
         features: ``Box`` observations: ``(N, d) -> (N, k)`` features (e.g.
             :class:`RBFFeatures`, :class:`~ltlrl.learners.tiles.TileCoding`), or ``"rbf"``
             (the default: RBFs with 8 centres per dimension over the space's bounds) or
             ``"tiles"`` (tile coding, 8 tiles per dimension, 8 tilings seeded by ``seed``).
-        vectorization: ``"loop"``, ``"sync"`` or ``"async"`` (for a factory / single env).
+        vectorization: for a factory / single env: ``"auto"`` (default: ``"native"`` when
+            it applies, else ``"loop"``), ``"native"`` (a numpy-batched
+            :class:`~ltlrl.learners.product_vector.ProductVectorEnv` of the ProductEnv's
+            model: ltlrl grids, toy-text ``P``), ``"loop"``, ``"sync"`` or ``"async"``.
         log_every: episodes per history entry (default ``n_envs``).
         max_steps: optional cap on the total environment steps.
         seed: seeds the env copies (``seed + i``) and the learner.
@@ -436,6 +466,10 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     alpha = _check_number("alpha", alpha, 0.0, np.inf)
     beta = _check_number("beta", beta, 0.0, np.inf)
     epsilon = _check_number("epsilon", epsilon, 0.0, 1.0, lo_open=False)
+    eps_final = (None if epsilon_final is None else
+                 _check_number("epsilon_final", epsilon_final, 0.0, 1.0, lo_open=False))
+    alpha_decay = _check_number("alpha_decay", alpha_decay, 0.0, 2.0, lo_open=False)
+    q_init = _check_number("q_init", q_init, -1e6, 1e6)
     log_every = int(n_envs if log_every is None else log_every)
     rng = np.random.default_rng(seed)
 
@@ -480,7 +514,9 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         else:
             shaped = phi_fn
         theta = np.zeros((S, n_a))
-        qtab = np.repeat(values[:, None], n_a, axis=1) if algorithm == "q_learning" else None
+        qtab = (np.repeat(values[:, None], n_a, axis=1) + q_init if algorithm == "q_learning"
+                else None)
+        n_sa = np.zeros(S * n_a) if algorithm == "q_learning" and alpha_decay > 0 else None
 
         def encode(o, q):
             return _check_discrete_obs(o, n_s, s_start) * n_q + q
@@ -520,7 +556,13 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                 if algorithm == "q_learning":
                     qz = qtab[x]
                     greedy = np.argmax(qz + 1e-9 * rng.random(qz.shape), axis=1)
-                    explore = rng.random(x.shape[0]) < epsilon
+                    eps = epsilon
+                    if eps_final is not None:
+                        frac = done_eps / episodes
+                        if max_steps is not None:
+                            frac = max(frac, steps / max_steps)
+                        eps = eps_final + (epsilon - eps_final) * max(0.0, 1.0 - frac)
+                    explore = rng.random(x.shape[0]) < eps
                     act = np.where(explore, rng.integers(n_a, size=x.shape[0]), greedy)
                 else:
                     pi = _softmax(theta[x])
@@ -546,7 +588,13 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     keys, inv, cnt = np.unique(x[v] * n_a + act[v], return_inverse=True,
                                                return_counts=True)
                     mean_td = np.bincount(inv, weights=td[v], minlength=keys.size) / cnt
-                    qtab.reshape(-1)[keys] += _rate(alpha, cnt) * mean_td
+                    if n_sa is None:
+                        qtab.reshape(-1)[keys] += _rate(alpha, cnt) * mean_td
+                    else:
+                        a_k = alpha / (1.0 + n_sa[keys]) ** alpha_decay
+                        qtab.reshape(-1)[keys] += (1.0 - (1.0 - np.minimum(a_k, 1.0)) ** cnt) \
+                            * mean_td
+                        n_sa[keys] += cnt
                 else:
                     delta = learn_r + gamma * cont * values[x2] - values[x]
                     grad = -pi
@@ -607,10 +655,13 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     if tabular:
         if algorithm == "q_learning":
             greedy_a = qtab.argmax(axis=1)
-            table = np.full((S, n_a), epsilon / n_a)
-            table[np.arange(S), greedy_a] += 1.0 - epsilon
+            eps_end = epsilon if eps_final is None else eps_final
+            table = np.full((S, n_a), eps_end / n_a)
+            table[np.arange(S), greedy_a] += 1.0 - eps_end
             value = qtab.max(axis=1)
             extra = {"q": qtab}
+            if n_sa is not None:
+                extra["visits"] = n_sa.reshape(S, n_a)
             probs_table = qtab
         else:
             table = _softmax(theta)

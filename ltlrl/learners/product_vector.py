@@ -1,0 +1,237 @@
+"""A numpy-batched ``gymnasium.vector.VectorEnv`` of a ProductEnv over a finite model.
+
+``SyncVectorEnv`` steps its ``n`` ProductEnvs one after the other in Python (the grid's own
+``step``, gymnasium's wrappers, the labeller, the automaton step: ~40 us per env step on this
+machine, so at most ~25 000 steps/s). When the environment of a
+:class:`~ltlrl.product.ProductEnv` *is* a finite model -- an ltlrl ``GridWorldEnv``
+(``unwrapped.to_mdp()``) or a toy-text environment with ``unwrapped.P`` (FrozenLake,
+CliffWalking) -- :class:`ProductVectorEnv` steps all copies at once with numpy: one
+``searchsorted`` samples the next states of the batch from the model's transition rows, one
+table lookup advances the automata (``automaton.transition_table`` over the model's labels),
+and rewards, termination (the automaton's accepting / rejecting states, the wrapped
+environment's terminal states), truncation (the time limit) and the violation handling
+(``"terminate"`` / ``"penalty"``) are those of :class:`~ltlrl.product.ProductEnv` wrapped
+around ``TimeLimit`` exactly (tested transition by transition on a deterministic grid and in
+distribution on a slippery one).
+
+Autoreset is gymnasium 1.x's default, ``NEXT_STEP``: the step after a copy's episode ended
+resets that copy (its action is ignored; reward 0, not terminated, not truncated). Observations
+are the batch of ``Tuple(Discrete(S), Discrete(n_q))``: a tuple ``(s (N,), q (N,))`` of int64
+arrays; ``info`` holds ``"accepting"``, ``"rejecting"``, ``"violation"`` (bool ``(N,)``) and
+``"automaton_state"``.
+
+:func:`product_vector_env` builds one from a ProductEnv when its wrapper stack is one it can
+reproduce (``TimeLimit`` / ``OrderEnforcing`` / ``PassiveEnvChecker`` around the model env),
+and returns ``None`` otherwise; :func:`ltlrl.learners.learn_env` uses it with
+``vectorization="native"`` (or ``"auto"``, the default, when it applies).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["ProductVectorEnv", "product_vector_env"]
+
+_PLAIN_WRAPPERS = ("TimeLimit", "OrderEnforcing", "PassiveEnvChecker")
+
+
+class ProductVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` copies of ``ProductEnv(TimeLimit(model env), automaton)``, stepped with numpy.
+
+    Args:
+        mdp: the model, a :class:`~ltlrl.product.LabelledMDP` (``transitions`` ``(S * A, S)``,
+            ``labels``, ``initial``).
+        automaton: the task automaton (``ProductEnv(...).automaton``).
+        num_envs: copies (>= 1).
+        max_episode_steps: the time limit (``None``: none).
+        accepting, rejecting: bool masks over automaton states (as ProductEnv's).
+        terminal: optional bool mask over model states where the wrapped environment
+            terminates (toy-text holes and goals).
+        violation, accept_reward, penalty: as :class:`~ltlrl.product.ProductEnv`'s.
+    """
+
+    metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, mdp: Any, automaton: Any, num_envs: int, *,
+                 max_episode_steps: int | None = None, accepting: np.ndarray | None = None,
+                 rejecting: np.ndarray | None = None, terminal: np.ndarray | None = None,
+                 violation: str = "terminate", accept_reward: float = 1.0,
+                 penalty: float = -5.0) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
+                or num_envs < 1:
+            raise ValueError(f"Expected num_envs a positive int, got {num_envs!r}")
+        if violation not in ("terminate", "penalty"):
+            raise ValueError(f"Expected violation 'terminate' or 'penalty', got {violation!r}")
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not
+                                              isinstance(max_episode_steps, (int, np.integer))
+                                              or max_episode_steps < 1):
+            raise ValueError(f"Expected max_episode_steps None or a positive int, got "
+                             f"{max_episode_steps!r}")
+        T = mdp.transitions.tocsr()
+        n_s = int(T.shape[1])
+        n_a = int(T.shape[0] // n_s)
+        n_q = int(automaton.n_states)
+        self.num_envs = int(num_envs)
+        self.n_states, self.n_actions, self.n_q = n_s, n_a, n_q
+        self.single_observation_space = spaces.Tuple((spaces.Discrete(n_s),
+                                                      spaces.Discrete(n_q)))
+        self.single_action_space = spaces.Discrete(n_a)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space,
+                                                              self.num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space,
+                                                         self.num_envs)
+        # sampling rows: row r's cumulative probabilities shifted by r (monotone overall)
+        T.sort_indices()
+        self._indptr = T.indptr.astype(np.int64)
+        self._cols = T.indices.astype(np.int64)
+        cum = np.empty(T.data.size)
+        rows = np.repeat(np.arange(T.shape[0]), np.diff(self._indptr))
+        for r0, r1 in zip(self._indptr[:-1], self._indptr[1:]):
+            if r1 > r0:
+                c = np.cumsum(T.data[r0:r1])
+                c /= c[-1]
+                c[-1] = 1.0
+                cum[r0:r1] = c
+        self._key = rows + cum
+        self._delta = np.asarray(automaton.transition_table(list(mdp.labels)), dtype=np.int64)
+        self._q0 = int(automaton.initial)
+        self._s0 = int(mdp.initial)
+        acc = np.zeros(n_q, bool) if accepting is None else np.asarray(accepting, bool)
+        rej = np.zeros(n_q, bool) if rejecting is None else np.asarray(rejecting, bool)
+        self._acc, self._rej = acc, rej
+        self._terminal = (np.zeros(n_s, bool) if terminal is None
+                          else np.asarray(terminal, bool))
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.violation = violation
+        self.accept_reward = float(accept_reward)
+        self.penalty = float(penalty)
+        self.automaton = automaton
+        self._rng = np.random.default_rng()
+        self._s = np.zeros(self.num_envs, np.int64)
+        self._q = np.zeros(self.num_envs, np.int64)
+        self._t = np.zeros(self.num_envs, np.int64)
+        self._ended = np.zeros(self.num_envs, bool)
+
+    def _advance(self, q: np.ndarray, s2: np.ndarray):
+        q2 = self._delta[q, s2]
+        violated = self._rej[q2] & ~self._rej[q]
+        if self.violation == "penalty":
+            q2 = np.where(violated, q, q2)
+        return q2, violated
+
+    def _reset_idx(self, idx: np.ndarray) -> np.ndarray:
+        self._s[idx] = self._s0
+        q2, violated = self._advance(np.full(idx.size, self._q0), self._s[idx])
+        self._q[idx] = q2
+        self._t[idx] = 0
+        self._ended[idx] = False
+        return violated
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        violated = self._reset_idx(np.arange(self.num_envs))
+        return (self._s.copy(), self._q.copy()), self._info(violated)
+
+    def _info(self, violated: np.ndarray) -> dict[str, np.ndarray]:
+        return {"automaton_state": self._q.copy(), "accepting": self._acc[self._q],
+                "rejecting": self._rej[self._q], "violation": violated}
+
+    def step(self, actions: Any):
+        a = np.asarray(actions, dtype=np.int64).reshape(-1)
+        if a.shape != (self.num_envs,):
+            raise ValueError(f"Expected {self.num_envs} actions, got shape {np.shape(actions)}")
+        if ((a < 0) | (a >= self.n_actions)).any():
+            bad = a[(a < 0) | (a >= self.n_actions)][0]
+            raise ValueError(f"Expected actions in Discrete({self.n_actions}), got {bad}")
+        reset = self._ended
+        live = ~reset
+        rows = self._s * self.n_actions + a
+        pos = np.searchsorted(self._key, rows + self._rng.random(self.num_envs), side="right")
+        pos = np.minimum(pos, self._indptr[rows + 1] - 1)
+        s2 = np.where(live, self._cols[pos], self._s)
+        q2, violated = self._advance(self._q, s2)
+        reward = np.where(violated & (self.violation == "penalty"), self.penalty, 0.0)
+        acc = self._acc[q2]
+        reward = reward + np.where(acc, self.accept_reward, 0.0)
+        term = self._terminal[s2] | acc | self._rej[q2]
+        t2 = self._t + 1
+        trunc = (np.zeros(self.num_envs, bool) if self.max_episode_steps is None
+                 else t2 >= self.max_episode_steps)
+        self._s = np.where(live, s2, self._s)
+        self._q = np.where(live, q2, self._q)
+        self._t = np.where(live, t2, self._t)
+        reward = np.where(live, reward, 0.0)
+        term &= live
+        trunc &= live
+        violated &= live
+        if reset.any():
+            idx = np.flatnonzero(reset)
+            violated[idx] = self._reset_idx(idx)
+        self._ended = term | trunc
+        return (self._s.copy(), self._q.copy()), reward, term, trunc, self._info(violated)
+
+
+def _model_of(product: Any):
+    """(mdp, terminal mask, max_episode_steps) of a ProductEnv's inner stack, or None."""
+    from ltlrl.product import LabelledMDP
+
+    inner = product.env
+    limit = None
+    while isinstance(inner, gym.Wrapper):
+        name = type(inner).__name__
+        if name not in _PLAIN_WRAPPERS:
+            return None
+        if name == "TimeLimit":
+            if limit is not None:
+                return None
+            limit = int(inner._max_episode_steps)
+        inner = inner.env
+    u = inner
+    to_mdp = getattr(u, "to_mdp", None)
+    if callable(to_mdp) and type(u).__name__ == "GridWorldEnv" and product.labeller == u.label:
+        return u.to_mdp(), None, limit
+    P = getattr(u, "P", None)
+    if isinstance(P, dict) and isinstance(u.observation_space, spaces.Discrete) \
+            and isinstance(u.action_space, spaces.Discrete) and \
+            isinstance(getattr(u, "initial_state_distrib", None), np.ndarray):
+        if np.count_nonzero(u.initial_state_distrib) != 1:
+            return None
+        try:
+            mdp = LabelledMDP.from_gymnasium(u, product.label)
+        except ValueError:
+            return None
+        terminal = np.zeros(int(u.observation_space.n), bool)
+        for s, acts in P.items():
+            for outs in acts.values():
+                for p, s2, _, done in outs:
+                    if done and p > 0:
+                        terminal[int(s2)] = True
+        return mdp, terminal, limit
+    return None
+
+
+def product_vector_env(product: Any, num_envs: int) -> ProductVectorEnv | None:
+    """A :class:`ProductVectorEnv` equivalent to ``num_envs`` copies of the ProductEnv
+    ``product``, or ``None`` when its stack is not one of a known model (see module doc).
+    The labeller is applied once to every model state (through ``product.label``, so an
+    unknown atom is named)."""
+    if not hasattr(product, "automaton") or not hasattr(product, "accepting_states"):
+        return None
+    found = _model_of(product)
+    if found is None:
+        return None
+    mdp, terminal, limit = found
+    if terminal is None:
+        # a grid: the labels through the ProductEnv's validated labeller
+        for s in range(len(mdp.labels)):
+            product.label(s)
+    return ProductVectorEnv(mdp, product.automaton, num_envs, max_episode_steps=limit,
+                            accepting=product.accepting_states,
+                            rejecting=product.rejecting_states, terminal=terminal,
+                            violation=product.violation, accept_reward=product.accept_reward,
+                            penalty=product.penalty)

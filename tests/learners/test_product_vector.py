@@ -1,0 +1,134 @@
+"""The numpy-batched product vector env (:mod:`ltlrl.learners.product_vector`) against
+``ProductEnv`` stepped one env at a time."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from ltlrl.envs import GridWorldEnv
+from ltlrl.learners import learn_env
+from ltlrl.learners.product_vector import ProductVectorEnv, product_vector_env
+from ltlrl.product import ProductEnv
+
+MAP = "S.#.\n..#1\n....\n"
+TASK = "F r1 & G !o"
+
+
+def _grid(slip=0.0, violation="terminate", limit=12):
+    env = gym.wrappers.TimeLimit(GridWorldEnv(MAP, slip=slip), limit)
+    return ProductEnv(env, TASK, violation=violation)
+
+
+def _frozen(slippery=False, task="F goal & G !hole", limit=100):
+    env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=slippery,
+                   max_episode_steps=limit)
+    desc = env.unwrapped.desc.astype(str).ravel()
+    lab = [frozenset({"goal"}) if c == "G" else frozenset({"hole"}) if c == "H" else
+           frozenset() for c in desc]
+    return ProductEnv(env, task, lambda o: lab[o])
+
+
+def _reference_steps(make, actions: np.ndarray):
+    """Step ``len(actions[0])`` ProductEnvs one by one, NEXT_STEP autoreset by hand."""
+    n = actions.shape[1]
+    envs = [make() for _ in range(n)]
+    obs = [e.reset(seed=i)[0] for i, e in enumerate(envs)]
+    ended = [False] * n
+    out = []
+    for acts in actions:
+        row = []
+        for i, e in enumerate(envs):
+            if ended[i]:
+                o, info = e.reset()
+                row.append((o[0], o[1], 0.0, False, False, info["violation"]))
+                ended[i] = False
+                continue
+            o, r, te, tr, info = e.step(int(acts[i]))
+            row.append((o[0], o[1], r, te, tr, info["violation"]))
+            ended[i] = te or tr
+        out.append(row)
+    return obs, out
+
+
+@pytest.mark.parametrize("make, event", [
+    (lambda: _grid(), "violation"),
+    (lambda: _grid(violation="penalty"), "violation"),
+    (lambda: _frozen(), "violation"),
+    (lambda: _frozen(task="F goal"), "term"),  # holes end episodes through the env's own
+])
+def test_deterministic_trajectories_equal_productenv(make, event):
+    """Deterministic dynamics: the same actions give the same observations, automaton
+    states, rewards, terminations, truncations and violations, including autoreset steps."""
+    rng = np.random.default_rng(0)
+    actions = rng.integers(4, size=(60, 6))
+    start, ref = _reference_steps(make, actions)
+    v = product_vector_env(make(), 6)
+    assert isinstance(v, ProductVectorEnv)
+    (s, q), _ = v.reset(seed=0)
+    assert [(int(a), int(b)) for a, b in zip(s, q)] == [(o[0], o[1]) for o in start]
+    events = {"term": 0, "trunc": 0, "reward": 0, "violation": 0}
+    for acts, row in zip(actions, ref):
+        (s, q), r, te, tr, info = v.step(acts)
+        got = [(int(s[i]), int(q[i]), float(r[i]), bool(te[i]), bool(tr[i]),
+                bool(info["violation"][i])) for i in range(6)]
+        assert got == [(int(a), int(b), float(c), bool(d), bool(e), bool(f))
+                       for a, b, c, d, e, f in row]
+        events["term"] += int(te.sum())
+        events["trunc"] += int(tr.sum())
+        events["reward"] += int((r != 0).sum())
+        events["violation"] += int(info["violation"].sum())
+    assert events["term"] + events["trunc"] > 6  # episodes did end (and autoreset)
+    assert events[event] > 0
+
+
+def test_slippery_transitions_match_the_model_in_distribution():
+    """From the start cell with action 'right', 40 000 sampled successors: frequencies
+    within 4 standard errors of the model's row."""
+    prod = _grid(slip=0.3)
+    mdp = prod.unwrapped.to_mdp()
+    n = 40_000
+    v = product_vector_env(prod, n)
+    v.reset(seed=3)
+    (s, _), *_ = v.step(np.zeros(n, dtype=np.int64))  # action 0 = right
+    freq = np.bincount(s, minlength=mdp.n_states) / n
+    p = mdp.transitions[mdp.initial * 4 + 0].toarray().ravel()
+    se = np.sqrt(p * (1 - p) / n) + 1e-12
+    assert np.all(np.abs(freq - p) <= 4 * se + 1e-9)
+    assert (p > 0).sum() >= 2  # the row is stochastic
+
+
+def test_not_a_model_or_extra_wrappers_give_none():
+    import ltlrl.envs  # noqa: F401
+
+    from ltlrl.envs import CHAPTER4_TASK
+
+    robot = ProductEnv(gym.make("ltlrl/PointRobot-v0"), CHAPTER4_TASK)
+    assert product_vector_env(robot, 4) is None
+    wrapped = ProductEnv(gym.wrappers.TransformReward(GridWorldEnv(MAP), lambda r: r + 1), TASK)
+    assert product_vector_env(wrapped, 4) is None
+    with pytest.raises(ValueError, match="Expected a ProductEnv over a finite model"):
+        learn_env(lambda: ProductEnv(gym.make("ltlrl/PointRobot-v0"), CHAPTER4_TASK),
+                  episodes=1, vectorization="native")
+
+
+def test_bad_actions_named():
+    v = product_vector_env(_grid(), 3)
+    v.reset(seed=0)
+    with pytest.raises(ValueError, match=r"Expected actions in Discrete\(4\), got 7"):
+        v.step(np.array([0, 7, 1]))
+    with pytest.raises(ValueError, match="Expected 3 actions"):
+        v.step(np.array([0, 1]))
+
+
+def test_learn_env_native_equals_a_vector_env_passed_in_and_learns():
+    """``vectorization="native"`` on a factory is the same run as passing the vector env;
+    the shaped actor-critic learns the deterministic grid through it."""
+    from ltlrl.learners import evaluate_env
+
+    a = learn_env(_grid, episodes=300, vectorization="native", seed=5)
+    b = learn_env(product_vector_env(_grid(), 16), episodes=300, seed=5)
+    np.testing.assert_array_equal(a.history.success_rate, b.history.success_rate)
+    assert a.steps == b.steps
+    assert evaluate_env(_grid(), a.policy, episodes=5) == 1.0
