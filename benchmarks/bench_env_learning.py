@@ -1,7 +1,12 @@
 """Throughput of learning from env.step (issue 11): learn_env on FrozenLake 8x8 and the point
 robot, and the per-step overhead of ProductEnv + DistanceShapingWrapper.
 
-    python benchmarks/bench_env_learning.py
+    python benchmarks/bench_env_learning.py            # everything
+    python benchmarks/bench_env_learning.py native     # the native vector env only
+
+``native``: the numpy-batched ``ProductVectorEnv`` of FrozenLake's ``P`` (random actions, no
+learning) and the tabular actor-critic of ``learn_env`` through it, for 16 / 64 / 256 envs,
+against the loop of ProductEnvs and gymnasium's ``SyncVectorEnv``.
 """
 
 from __future__ import annotations
@@ -49,7 +54,48 @@ def per_step_us(env, n=50_000) -> float:
     return (time.perf_counter() - t) / n * 1e6
 
 
+def native() -> None:
+    import os
+
+    from ltlrl.learners.product_vector import product_vector_env
+
+    print(f"load average {os.getloadavg()}")
+    for n in (16, 64, 256):
+        v = product_vector_env(product(), n)
+        v.reset(seed=0)
+        acts = np.random.default_rng(0).integers(4, size=(2000, n))
+        t = time.perf_counter()
+        for a in acts:
+            v.step(a)
+        print(f"ProductVectorEnv FrozenLake 8x8, {n} envs, random actions: "
+              f"{2000 * n / (time.perf_counter() - t):,.0f} env steps/s")
+    sync = gym.vector.SyncVectorEnv([product] * 16)
+    sync.reset(seed=0)
+    acts = np.random.default_rng(0).integers(4, size=(1000, 16))
+    t = time.perf_counter()
+    for a in acts:
+        sync.step(a)
+    print(f"SyncVectorEnv of 16 ProductEnvs, random actions: "
+          f"{16_000 / (time.perf_counter() - t):,.0f} env steps/s")
+    phi = DistancePotential(product().automaton, dist, gamma=0.99)
+    for n_envs, vec, pot in [(16, "native", None), (16, "native", phi), (64, "native", phi),
+                             (256, "native", phi), (16, "loop", phi), (64, "loop", phi)]:
+        best = 0.0
+        for rep in range(2):
+            res = learn_env(product, episodes=10**9, max_steps=200_000, n_envs=n_envs,
+                            vectorization=vec, potential=pot, seed=rep)
+            best = max(best, res.steps_per_second)
+        print(f"learn_env actor_critic FrozenLake 8x8, {n_envs} envs, {vec}, "
+              f"{'shaped' if pot is not None else 'unshaped'}: {best:,.0f} env steps/s")
+    print(f"load average {os.getloadavg()}")
+
+
 def main() -> None:
+    import sys
+
+    if sys.argv[1:] == ["native"]:
+        native()
+        return
     for rep in range(3):
         b = per_step_us(base())
         p = per_step_us(product())
@@ -66,6 +112,7 @@ def main() -> None:
             best = max(best, res.steps_per_second)
         print(f"learn_env actor_critic FrozenLake 8x8, {n_envs} envs, {vec}, "
               f"{'shaped' if pot is not None else 'unshaped'}: {best:,.0f} env steps/s")
+    native()
     robot = PointRobotEnv()
 
     def make():

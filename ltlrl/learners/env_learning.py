@@ -332,6 +332,18 @@ def _rate(step: float, visits: np.ndarray) -> np.ndarray | float:
     return 1.0 - (1.0 - step) ** visits if step <= 1.0 else step
 
 
+def _group(keys: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(keys, return_inverse=True, return_counts=True)`` for int keys in
+    ``[0, size)``; by counting when ``size`` is small (no sort: cheaper per batch step)."""
+    if size > 8192:
+        return np.unique(keys, return_inverse=True, return_counts=True)
+    counts = np.bincount(keys, minlength=size)
+    uniq = np.flatnonzero(counts)
+    pos = np.empty(size, dtype=np.int64)
+    pos[uniq] = np.arange(uniq.size)
+    return uniq, pos[keys], counts[uniq]
+
+
 def _softmax(x: np.ndarray) -> np.ndarray:
     e = np.exp(x - x.max(axis=1, keepdims=True))
     return e / e.sum(axis=1, keepdims=True)
@@ -547,11 +559,12 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     steps = 0
     t0 = time.perf_counter()
     obs = batch.reset(int(seed))
+    x_next, nxt_prev = None, None
     cur_phi = shaped(*obs) if shaped is not None else None
     try:
         while done_eps < episodes and (max_steps is None or steps < max_steps):
             o, q = obs
-            x = encode(o, q)
+            x = x_next if obs is nxt_prev else encode(o, q)
             if tabular:
                 if algorithm == "q_learning":
                     qz = qtab[x]
@@ -579,14 +592,14 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                 phi2 = np.where(term, 0.0, shaped(o2, q2))
                 learn_r = rew + gamma * phi2 - cur_phi
             x2 = encode(o2, q2)
+            x_next, nxt_prev = x2, nxt  # NEXT_STEP batches return nxt as the next obs
             cont = np.where(term, 0.0, 1.0)
             v = valid
             if tabular:
                 if algorithm == "q_learning":
                     target = learn_r + gamma * cont * qtab[x2].max(axis=1)
                     td = target - qtab[x, act]
-                    keys, inv, cnt = np.unique(x[v] * n_a + act[v], return_inverse=True,
-                                               return_counts=True)
+                    keys, inv, cnt = _group(x[v] * n_a + act[v], S * n_a)
                     mean_td = np.bincount(inv, weights=td[v], minlength=keys.size) / cnt
                     if n_sa is None:
                         qtab.reshape(-1)[keys] += _rate(alpha, cnt) * mean_td
@@ -599,7 +612,7 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     delta = learn_r + gamma * cont * values[x2] - values[x]
                     grad = -pi
                     grad[np.arange(act.size), act] += 1.0
-                    uz, inv, cnt = np.unique(x[v], return_inverse=True, return_counts=True)
+                    uz, inv, cnt = _group(x[v], S)
                     mean_delta = np.bincount(inv, weights=delta[v], minlength=uz.size) / cnt
                     step = np.zeros((uz.size, n_a))
                     np.add.at(step, inv, delta[v, None] * grad[v])
