@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import copy
 import time
+from pathlib import Path
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -428,7 +429,8 @@ def _check_box_obs(x: np.ndarray, space: spaces.Box) -> np.ndarray:
 def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000,
               n_envs: int = 16, gamma: float = 0.99, alpha: float = 0.5, beta: float = 0.5,
               epsilon: float = 0.1, epsilon_final: float | None = None,
-              alpha_decay: float = 0.0, q_init: float = 0.0,
+              alpha_decay: float = 0.0, alpha_final: float | None = None,
+              q_init: float = 0.0,
               potential: Any = None, shaping: str = "reward",
               features: Callable[[np.ndarray], np.ndarray] | str | None = None,
               vectorization: str = "auto", log_every: int | None = None,
@@ -449,6 +451,8 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         alpha_decay: Q-learning: step size ``alpha / (1 + n(z, a)) ** alpha_decay`` with
             ``n(z, a)`` the earlier updates of the pair (0: constant; a value in (0.5, 1]
             is a schedule under which tabular Q-learning converges, Even-Dar & Mansour 2003).
+        alpha_final: Q-learning: decay alpha linearly to this value over the budget (as
+            ``epsilon_final``); ``None``: no such decay.
         q_init: Q-learning: initial Q values (added to a ``shaping="init"`` potential); 1 =
             the accept reward is optimistic and drives exploration (Sutton & Barto Sec. 2.6).
         potential: ``Phi(obs, q)`` (see module doc) or ``None``.
@@ -481,6 +485,8 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     eps_final = (None if epsilon_final is None else
                  _check_number("epsilon_final", epsilon_final, 0.0, 1.0, lo_open=False))
     alpha_decay = _check_number("alpha_decay", alpha_decay, 0.0, 2.0, lo_open=False)
+    a_final = (None if alpha_final is None else
+               _check_number("alpha_final", alpha_final, 0.0, alpha, lo_open=False))
     q_init = _check_number("q_init", q_init, -1e6, 1e6)
     log_every = int(n_envs if log_every is None else log_every)
     rng = np.random.default_rng(seed)
@@ -569,12 +575,16 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                 if algorithm == "q_learning":
                     qz = qtab[x]
                     greedy = np.argmax(qz + 1e-9 * rng.random(qz.shape), axis=1)
-                    eps = epsilon
-                    if eps_final is not None:
+                    eps, alpha_t = epsilon, alpha
+                    if eps_final is not None or a_final is not None:
                         frac = done_eps / episodes
                         if max_steps is not None:
                             frac = max(frac, steps / max_steps)
-                        eps = eps_final + (epsilon - eps_final) * max(0.0, 1.0 - frac)
+                        left = max(0.0, 1.0 - frac)
+                        if eps_final is not None:
+                            eps = eps_final + (epsilon - eps_final) * left
+                        if a_final is not None:
+                            alpha_t = a_final + (alpha - a_final) * left
                     explore = rng.random(x.shape[0]) < eps
                     act = np.where(explore, rng.integers(n_a, size=x.shape[0]), greedy)
                 else:
@@ -602,9 +612,9 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     keys, inv, cnt = _group(x[v] * n_a + act[v], S * n_a)
                     mean_td = np.bincount(inv, weights=td[v], minlength=keys.size) / cnt
                     if n_sa is None:
-                        qtab.reshape(-1)[keys] += _rate(alpha, cnt) * mean_td
+                        qtab.reshape(-1)[keys] += _rate(alpha_t, cnt) * mean_td
                     else:
-                        a_k = alpha / (1.0 + n_sa[keys]) ** alpha_decay
+                        a_k = alpha_t / (1.0 + n_sa[keys]) ** alpha_decay
                         qtab.reshape(-1)[keys] += (1.0 - (1.0 - np.minimum(a_k, 1.0)) ** cnt) \
                             * mean_td
                         n_sa[keys] += cnt
@@ -752,9 +762,10 @@ def compare_env(make: Callable[[], gym.Env], *, potential: Any, runs: int = 5,
         raise ValueError("Expected a potential for the shaped variant, got None")
     folder = None
     if out is not None:
-        from ltlrl.experiments.files import check_output_folder
-
-        folder = check_output_folder(out)
+        # the folder first, before any work; ltlrl.experiments (a higher stage) is not
+        # imported here: `ltlrl compare --env` (env_comparison) checks folders fully
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
     result: dict[str, Any] = {"algorithm": algorithm, "runs": int(runs),
                               "max_steps": max_steps, "variants": {}}
     for name, pot in (("shaped", potential), ("unshaped", None)):
@@ -771,10 +782,17 @@ def compare_env(make: Callable[[], gym.Env], *, potential: Any, runs: int = 5,
             v["steps_per_second"].append(float(res.steps_per_second))
         result["variants"][name] = v
     if folder is not None:
-        from ltlrl.experiments.files import write_text_atomic
+        import os
 
-        write_text_atomic(folder / "results.json", json.dumps(result, indent=1))
-        _plot_curves(result, folder / "learning_curves.png")
+        for name, write in (("results.json", lambda p: p.write_text(json.dumps(result,
+                                                                                indent=1))),
+                            ("learning_curves.png", lambda p: _plot_curves(result, p))):
+            tmp = folder / f".{name}.{os.getpid()}.tmp{Path(name).suffix}"
+            try:
+                write(tmp)
+                os.replace(tmp, folder / name)  # atomic: never a truncated file
+            finally:
+                tmp.unlink(missing_ok=True)
     return result
 
 

@@ -79,3 +79,16 @@ def test_epsilon_decays_to_final():
 def test_bad_schedules_named(kw, match):
     with pytest.raises(ValueError, match=match):
         learn_env(_make(), algorithm="q_learning", episodes=1, **kw)
+
+
+def test_alpha_final():
+    """alpha_final = alpha is exactly the constant-step run (same seed, same samples);
+    alpha_final = 0 changes the table; alpha_final > alpha is an error."""
+    kw = dict(algorithm="q_learning", episodes=300, n_envs=1, alpha=0.3, epsilon=1.0, seed=7)
+    a = learn_env(_make(), **kw)
+    b = learn_env(_make(), alpha_final=0.3, **kw)
+    np.testing.assert_array_equal(a.history.extra["q"], b.history.extra["q"])
+    c = learn_env(_make(), alpha_final=0.0, **kw)
+    assert not np.array_equal(a.history.extra["q"], c.history.extra["q"])
+    with pytest.raises(ValueError, match=r"alpha_final in \[0.0, 0.3\]"):
+        learn_env(_make(), alpha_final=0.5, **{**kw, "episodes": 1})
