@@ -201,6 +201,8 @@ def _model_of(product: Any):
             isinstance(getattr(u, "initial_state_distrib", None), np.ndarray):
         if np.count_nonzero(u.initial_state_distrib) != 1:
             return None
+        for s in range(int(u.observation_space.n)):  # an unknown atom is named here
+            product.label(s)
         try:
             mdp = LabelledMDP.from_gymnasium(u, product.label)
         except ValueError:

@@ -132,3 +132,11 @@ def test_learn_env_native_equals_a_vector_env_passed_in_and_learns():
     np.testing.assert_array_equal(a.history.success_rate, b.history.success_rate)
     assert a.steps == b.steps
     assert evaluate_env(_grid(), a.policy, episodes=5) == 1.0
+
+
+def test_unknown_atom_of_the_labeller_is_named_when_vectorising():
+    env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True)
+    prod = ProductEnv(env, "F goal", lambda o: {"gaol"} if o == 15 else set(),
+                      atoms={"goal", "hole"})
+    with pytest.raises(ValueError, match=r"unknown \['gaol'\] for observation 15"):
+        product_vector_env(prod, 4)
