@@ -78,16 +78,21 @@ def native() -> None:
     print(f"SyncVectorEnv of 16 ProductEnvs, random actions: "
           f"{16_000 / (time.perf_counter() - t):,.0f} env steps/s")
     phi = DistancePotential(product().automaton, dist, gamma=0.99)
-    for n_envs, vec, pot in [(16, "native", None), (16, "native", phi), (64, "native", phi),
-                             (256, "native", phi), (16, "loop", phi), (64, "loop", phi)]:
+    learner_rows([(16, "native", None), (16, "native", phi), (64, "native", phi),
+                  (256, "native", phi), (16, "loop", phi), (64, "loop", phi)], 200_000)
+    print(f"load average {os.getloadavg()}")
+
+
+def learner_rows(rows, budget: int) -> None:
+    """Best of 2 runs of the tabular actor-critic per (n_envs, vectorization, potential)."""
+    for n_envs, vec, pot in rows:
         best = 0.0
         for rep in range(2):
-            res = learn_env(product, episodes=10**9, max_steps=200_000, n_envs=n_envs,
+            res = learn_env(product, episodes=10**9, max_steps=budget, n_envs=n_envs,
                             vectorization=vec, potential=pot, seed=rep)
             best = max(best, res.steps_per_second)
         print(f"learn_env actor_critic FrozenLake 8x8, {n_envs} envs, {vec}, "
               f"{'shaped' if pot is not None else 'unshaped'}: {best:,.0f} env steps/s")
-    print(f"load average {os.getloadavg()}")
 
 
 def main() -> None:
@@ -103,15 +108,8 @@ def main() -> None:
         print(f"FrozenLake 8x8 step: raw {b:.1f} us, ProductEnv {p:.1f} us (+{p - b:.1f}), "
               f"+ DistanceShapingWrapper {s:.1f} us (+{s - b:.1f} over raw)")
     phi = DistancePotential(product().automaton, dist, gamma=0.99)
-    for n_envs, vec, pot in [(16, "loop", None), (16, "loop", phi), (64, "loop", phi),
-                             (16, "sync", phi)]:
-        best = 0.0
-        for rep in range(2):
-            res = learn_env(product, episodes=10**9, max_steps=100_000, n_envs=n_envs,
-                            vectorization=vec, potential=pot, seed=rep)
-            best = max(best, res.steps_per_second)
-        print(f"learn_env actor_critic FrozenLake 8x8, {n_envs} envs, {vec}, "
-              f"{'shaped' if pot is not None else 'unshaped'}: {best:,.0f} env steps/s")
+    learner_rows([(16, "loop", None), (16, "loop", phi), (64, "loop", phi), (16, "sync", phi)],
+                 100_000)
     native()
     robot = PointRobotEnv()
 

@@ -131,20 +131,26 @@ def product_critic(product: Any, gamma: float) -> np.ndarray:
     return critic_init(product, gamma=gamma, method="product")
 
 
+def check_variant_names(names: Sequence[str], allowed: Sequence[str]) -> list[str]:
+    """``list(names)``, or a ``ValueError`` for none, an unknown or a repeated name."""
+    names = list(names)
+    if not names:
+        raise ValueError(f"Expected at least one variant among {list(allowed)}, got none")
+    unknown = [n for n in names if n not in allowed]
+    if unknown:
+        raise ValueError(f"Expected variants among {list(allowed)}, got {unknown}")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"Expected each variant once, got {dup} more than once")
+    return names
+
+
 def make_variants(names: Sequence[str] = DEFAULT_VARIANTS, *, preset: str = "ltlrl") -> list:
     """The :class:`ltlrl.learners.Variant` objects of the named variants of ``preset`` (see the
     module docstring). Raises ``ValueError`` naming an unknown variant or preset."""
     from ltlrl.learners.compare import Variant
 
-    names = list(names)
-    if not names:
-        raise ValueError(f"Expected at least one variant among {list(VARIANTS)}, got none")
-    unknown = [n for n in names if n not in VARIANTS]
-    if unknown:
-        raise ValueError(f"Expected variants among {list(VARIANTS)}, got {unknown}")
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ValueError(f"Expected each variant once, got {dup} more than once")
+    names = check_variant_names(names, VARIANTS)
     if preset not in PRESETS:
         raise ValueError(f"Expected a preset among {list(PRESETS)}, got {preset!r}")
     ac = dict(AC_HYPERPARAMETERS)
@@ -269,6 +275,22 @@ def results_schema(result: Any) -> dict[str, Any]:
     }
 
 
+def write_comparison_files(out: Path, results: dict[str, Any], details: dict[str, Any],
+                           result: Any, *, title: str) -> list[Path]:
+    """Write ``out/results.json``, ``out/details.json`` and ``out/learning_curves.png``
+    (``result.plot``) atomically; returns the paths."""
+    from ltlrl.experiments.files import atomic_path, write_text_atomic
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    p = write_text_atomic(out / "results.json", json.dumps(results, indent=1) + "\n")
+    d = write_text_atomic(out / "details.json", json.dumps(details, indent=1))
+    png = out / "learning_curves.png"
+    with atomic_path(png) as tmp:
+        result.plot(tmp, title=title)
+    return [p, d, png]
+
+
 @dataclass(frozen=True, eq=False)
 class ComparisonRun:
     """The result of :func:`run_comparison`: the comparison, the task setup, written files."""
@@ -335,7 +357,7 @@ def run_comparison(map_source: Any = None, spec: str | None = None, *, runs: int
     from ltlrl.learners.compare import compare
 
     t0 = time.perf_counter()
-    from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
+    from ltlrl.experiments.files import check_output_folder
     from ltlrl.product import max_satisfaction
 
     if out is not None:
@@ -362,16 +384,7 @@ def run_comparison(map_source: Any = None, spec: str | None = None, *, runs: int
                          backend=getattr(setup.automaton, "backend", None))
     files: list[Path] = []
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        p = out / "results.json"
-        write_text_atomic(p, json.dumps(results_schema(result), indent=1) + "\n")
-        files.append(p)
-        d = out / "details.json"
-        write_text_atomic(d, json.dumps(result.to_dict(), indent=1))
-        files.append(d)
-        png = out / "learning_curves.png"
-        with atomic_path(png) as tmp:
-            result.plot(tmp, title=f"{setup.spec}  [violation: {violation}]")
-        files.append(png)
+        files = write_comparison_files(out, results_schema(result), result.to_dict(), result,
+                                       title=f"{setup.spec}  [violation: {violation}]")
     return ComparisonRun(result=result, setup=setup, files=tuple(files),
                          seconds=time.perf_counter() - t0)

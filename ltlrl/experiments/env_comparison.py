@@ -472,21 +472,15 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
         eval_episodes: episodes to estimate each greedy policy's success rate.
         executor: see :func:`ltlrl.experiments.sweep.resolve_executor` (default local pool).
     """
-    from ltlrl.experiments.files import atomic_path, check_output_folder, write_text_atomic
+    from ltlrl.experiments.comparison import check_variant_names, write_comparison_files
+    from ltlrl.experiments.files import check_output_folder
     from ltlrl.experiments.sweep import job_seeds, sweep
     from ltlrl.learners.compare import ComparisonResult, VariantResult
 
     t0 = time.perf_counter()
     if out is not None:
         out = check_output_folder(out)  # before any work
-    names = list(variants)
-    if not names:
-        raise ValueError(f"Expected at least one variant among {list(ENV_VARIANTS)}, got none")
-    unknown = [n for n in names if n not in ENV_VARIANTS]
-    if unknown:
-        raise ValueError(f"Expected variants among {list(ENV_VARIANTS)}, got {unknown}")
-    if len(set(names)) != len(names):
-        raise ValueError(f"Expected each variant once, got {names}")
+    names = check_variant_names(variants, ENV_VARIANTS)
     if features not in FEATURES:
         raise ValueError(f"Expected features among {list(FEATURES)}, got {features!r}")
     for name, v in (("runs", runs), ("iterations", iterations), ("n_envs", n_envs),
@@ -560,22 +554,13 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
                            steps_per_second=sps)
     files: list[Path] = []
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        p = out / "results.json"
-        write_text_atomic(p, json.dumps(env_results_schema(run), indent=1) + "\n")
-        files.append(p)
         details = result.to_dict()
         details.pop("map")
         details.update(env=setup.env_id, env_kwargs=setup.env_kwargs,
                        pmax=setup.pmax, pmax_bounded=setup.pmax_bounded,
                        pmax_source=setup.pmax_source, horizon=setup.horizon,
                        max_steps=max_steps)
-        d = out / "details.json"
-        write_text_atomic(d, json.dumps(details, indent=1))
-        files.append(d)
-        png = out / "learning_curves.png"
-        with atomic_path(png) as tmp:
-            result.plot(tmp, title=f"{setup.env_id}: {setup.spec}")
-        files.append(png)
+        files = write_comparison_files(out, env_results_schema(run), details, result,
+                                       title=f"{setup.env_id}: {setup.spec}")
     return EnvComparisonRun(result=result, setup=setup, files=tuple(files),
                             seconds=time.perf_counter() - t0, steps_per_second=sps)
