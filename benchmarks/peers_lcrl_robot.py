@@ -15,6 +15,9 @@ the robot and the task automaton are restated here in LCRL's own API:
   (accepting), ``o`` -> -1. LCRL's DDPG loop has no step limit of its own (an episode ends
   only in the rejecting sink), so the 200-step limit of ``PointRobot-v0`` is a label
   ``timeout`` that leads to -1.
+* Compatibility shims (LCRL 0.0.9.2 was written for TensorFlow 2 / Keras 2; run it with
+  ``pip install lcrl "tensorflow<2.16"``): ``layers.Input(shape=n)`` with an int, and the
+  legacy Adam (see ``main``).
 * Budget: ``--budget`` env steps; the run is stopped there and the per-automaton-state actors
   are taken from LCRL's training loop; the greedy actor (no exploration noise) is evaluated
   on 100 episodes of 200 steps with the finite-semantics success criterion of ltlrl (reach
@@ -160,6 +163,11 @@ def main() -> None:
         return _input(shape=(shape,) if isinstance(shape, int) else shape, *args, **kw)
 
     keras.layers.Input = _input_tuple
+    # LCRL shares one Adam between the DDPG modules of the automaton states and creates a
+    # module when a new state is first reached; Keras' new optimizers refuse variables they
+    # were not built with ("The optimizer cannot recognize variable dense_39/kernel:0"), the
+    # legacy one (what LCRL was written against) accepts them.
+    tf.keras.optimizers.Adam = tf.keras.optimizers.legacy.Adam
 
     random.seed(a.seed)
     np.random.seed(a.seed)

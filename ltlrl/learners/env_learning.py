@@ -599,7 +599,8 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
             o2, q2 = nxt
             learn_r = rew
             if shaped is not None:
-                phi2 = np.where(term, 0.0, shaped(o2, q2))
+                phi_raw = shaped(o2, q2)
+                phi2 = np.where(term, 0.0, phi_raw)
                 learn_r = rew + gamma * phi2 - cur_phi
             x2 = encode(o2, q2)
             x_next, nxt_prev = x2, nxt  # NEXT_STEP batches return nxt as the next obs
@@ -664,7 +665,7 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     block = []
             if shaped is not None:
                 if isinstance(batch, _GymVector) and not batch.same_step:
-                    cur_phi = shaped(*obs)
+                    cur_phi = phi_raw if obs is nxt else shaped(*obs)
                 else:
                     cur_phi = np.where(ended, shaped(*obs), phi2) if ended.any() else phi2
     finally:
