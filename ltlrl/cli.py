@@ -359,7 +359,8 @@ def _add_compare_env_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-episode-steps", type=int, default=None,
                    help="step limit of an episode (default: the environment's)")
     g.add_argument("--features", choices=["auto", "rbf", "tiles"], default="auto",
-                   help="features of Box observations: rbf (default) or tiles (tile coding)")
+                   help="features of Box observations: tiles (tile coding; auto, the default) "
+                        "or rbf")
     g.add_argument("--n-envs", type=int, default=16, help="batched env copies (default 16)")
     g.add_argument("--eval-episodes", type=int, default=100,
                    help="episodes to estimate each greedy policy's success rate (default 100)")

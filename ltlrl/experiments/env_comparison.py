@@ -30,8 +30,9 @@
    steps; 16 batched copies): ``"shaped"`` is the Sec. 4.4 actor-critic with the reward
    shaped by the :class:`~ltlrl.shaping.DistancePotential` (Eq. 4.33 on the distance),
    ``"unshaped"`` the same learner without it, ``"q-learning"`` (Discrete observations)
-   epsilon-greedy Q-learning; ``Box`` observations use linear function approximation
-   (``features="rbf"`` or ``"tiles"``);
+   epsilon-greedy Q-learning (visit-count step size, epsilon 1 -> 0: the settings measured
+   in benchmarks/RESULTS.md); ``Box`` observations use linear function approximation
+   (``features="tiles"``, the default, or ``"rbf"``);
 4. evaluates each run's greedy policy on ``eval_episodes`` fresh episodes (an *estimate* of its
    success probability: there is no model to evaluate it exactly);
 5. writes, as the map version does (:mod:`ltlrl.experiments.comparison`), through atomic
@@ -321,8 +322,10 @@ def build_env_task(env_id: str, spec: str | None = None, *, labeller: Any = None
 
 
 def _features(kind: str, space: Any, seed: int):
-    """The feature map of a Box space: ``"rbf"`` / ``"auto"``: RBFs with one centre per unit
-    of each bounded axis (at least 8, at most 32); ``"tiles"``: 8 tilings of as many tiles."""
+    """The feature map of a Box space (``None`` for Discrete): ``"rbf"``: RBFs with one centre
+    per unit of each bounded axis plus one (8 to 32 per axis; 4 per axis beyond 3 axes);
+    ``"tiles"`` / ``"auto"``: 8 tilings of one tile per unit (8 to 32 per axis; hashed into
+    4096 features beyond 3 axes)."""
     from gymnasium import spaces
 
     if not isinstance(space, spaces.Box):
@@ -332,26 +335,44 @@ def _features(kind: str, space: Any, seed: int):
     if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
         raise ValueError(f"Expected a Box observation space with finite bounds for "
                          f"features={kind!r}, got {space}")
-    n = np.clip(np.ceil(hi - lo).astype(int) + 1, 8, 32) if lo.size <= 3 else np.full(lo.size, 4)
-    if kind == "tiles":
+    per_unit = np.ceil(hi - lo).astype(int)
+    if kind in ("tiles", "auto"):
         from ltlrl.learners.tiles import TileCoding
 
-        return TileCoding(lo, hi, tiles=tuple(int(k) for k in n), n_tilings=8, seed=seed)
+        tiles = np.clip(per_unit, 8, 32) if lo.size <= 3 else np.full(lo.size, 4)
+        return TileCoding(lo, hi, tiles=tuple(int(k) for k in tiles), n_tilings=8, seed=seed,
+                          size=None if lo.size <= 3 else 4096)
     from ltlrl.learners import RBFFeatures
 
+    n = np.clip(per_unit + 1, 8, 32) if lo.size <= 3 else np.full(lo.size, 4)
     return RBFFeatures(lo, hi, tuple(int(k) for k in n))
 
 
-def _variant_settings(name: str, gamma: float, alpha: float, beta: float, epsilon: float,
-                      n_envs: int, features: str, horizon: int | None) -> dict[str, Any]:
-    algo = "q_learning" if name.startswith("q-learning") else "actor_critic"
-    h: dict[str, Any] = {"gamma": gamma, "n_envs": n_envs, "rollouts": EPISODES_PER_ITERATION,
-                         "horizon": horizon}
-    if algo == "q_learning":
-        h.update(alpha=alpha, epsilon=epsilon)
+def _variant_settings(name: str, gamma: float, alpha: float | None, beta: float | None,
+                      epsilon: float | None, n_envs: int, features: str, box: bool,
+                      horizon: int | None) -> dict[str, Any]:
+    """The learner's keyword arguments of a variant and its recorded hyperparameters.
+
+    Defaults (``None``), measured in benchmarks/RESULTS.md: the actor-critic alpha = beta =
+    1.0 with tile coding (the point robot: 10/10 seeds), 0.5 with RBFs and tabular; Q-learning
+    the visit-count step size ``1 / (1 + n) ** 0.6`` and epsilon 1 -> 0 over the budget
+    (FrozenLake 8x8: 10/10 held-out seeds >= 90% of Pmax)."""
+    q = name.startswith("q-learning")
+    kind = ("tiles" if features == "auto" else features) if box else "tabular"
+    if q:
+        learner: dict[str, Any] = {
+            "gamma": gamma, "alpha": 1.0 if alpha is None else alpha,
+            "alpha_decay": 0.6 if alpha is None else 0.0,
+            "epsilon": 1.0 if epsilon is None else epsilon,
+            "epsilon_final": 0.0 if epsilon is None else None}
     else:
-        h.update(alpha=alpha, beta=beta, features=features)
-    return {"algorithm": algo, "shaped": name in ("shaped", "q-learning-shaped"),
+        lr = 1.0 if kind == "tiles" else 0.5
+        learner = {"gamma": gamma, "alpha": lr if alpha is None else alpha,
+                   "beta": lr if beta is None else beta}
+    h = dict(learner, n_envs=n_envs, rollouts=EPISODES_PER_ITERATION, horizon=horizon,
+             features=kind)
+    return {"algorithm": "q_learning" if q else "actor_critic",
+            "shaped": name in ("shaped", "q-learning-shaped"), "learner": learner,
             "hyperparameters": h}
 
 
@@ -374,10 +395,9 @@ def _env_job(cfg: dict[str, Any]) -> dict[str, Any]:
     feats = _features(cfg["features"], space, cfg["seed"])
     res = learn_env(factory, algorithm=cfg["algorithm"],
                     episodes=cfg["iterations"] * EPISODES_PER_ITERATION,
-                    max_steps=cfg["max_steps"], n_envs=cfg["n_envs"], gamma=cfg["gamma"],
-                    alpha=cfg["alpha"], beta=cfg["beta"], epsilon=cfg["epsilon"],
-                    potential=pot, features=feats, log_every=EPISODES_PER_ITERATION,
-                    seed=cfg["seed"])
+                    max_steps=cfg["max_steps"], n_envs=cfg["n_envs"], potential=pot,
+                    features=feats, log_every=EPISODES_PER_ITERATION, seed=cfg["seed"],
+                    **cfg["learner"])
     ev = factory()
     rate = evaluate_env(ev, res.policy, episodes=cfg["eval_episodes"], seed=cfg["eval_seed"])
     ev.close()
@@ -452,8 +472,9 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
                        max_episode_steps: int | None = None,
                        variants: Sequence[str] = DEFAULT_ENV_VARIANTS, seed: int = 0,
                        out: str | Path | None = "results/compare", n_envs: int = 16,
-                       gamma: float = 0.99, alpha: float = 0.5, beta: float = 0.5,
-                       epsilon: float = 0.1, features: str = "auto", eval_episodes: int = 100,
+                       gamma: float = 0.99, alpha: float | None = None,
+                       beta: float | None = None, epsilon: float | None = None,
+                       features: str = "auto", eval_episodes: int = 100,
                        executor: Any = None, progress: bool = True) -> EnvComparisonRun:
     """Shaped vs unshaped :func:`~ltlrl.learners.learn_env` on a gymnasium environment (the
     library function behind ``ltlrl compare --env``; see the module docstring).
@@ -467,8 +488,10 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
         runs: seeds per variant; iterations: history blocks of 10 episodes per run;
             max_steps: optional cap of env steps per run.
         variants: names among :data:`ENV_VARIANTS`.
-        n_envs, gamma, alpha, beta, epsilon: :func:`learn_env`'s; features: ``"auto"``
-            (= ``"rbf"``) or ``"tiles"`` for Box observations.
+        n_envs, gamma, alpha, beta, epsilon: :func:`learn_env`'s (``None``: the measured
+            defaults of :func:`_variant_settings`: actor-critic alpha = beta = 1.0 with tiles,
+            0.5 otherwise; Q-learning ``alpha_decay=0.6``, epsilon 1 -> 0); features:
+            ``"auto"`` (= ``"tiles"``) or ``"rbf"`` for Box observations.
         eval_episodes: episodes to estimate each greedy policy's success rate.
         executor: see :func:`ltlrl.experiments.sweep.resolve_executor` (default local pool).
     """
@@ -507,16 +530,17 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
     configs = []
     settings = {}
     for name in names:
-        st = _variant_settings(name, float(gamma), float(alpha), float(beta), float(epsilon),
-                               int(n_envs), features, setup.horizon)
+        st = _variant_settings(name, float(gamma), alpha, beta, epsilon, int(n_envs),
+                               features, isinstance(setup.observation_space, spaces.Box),
+                               setup.horizon)
         settings[name] = st
         for r in range(int(runs)):
             configs.append({
                 "factory": setup.factory, "algorithm": st["algorithm"], "shaped": st["shaped"],
                 "distance": dist_ref if st["shaped"] else None,
                 "batched": setup.distance_batched, "gamma": float(gamma),
-                "alpha": float(alpha), "beta": float(beta), "epsilon": float(epsilon),
-                "n_envs": int(n_envs), "features": features, "iterations": int(iterations),
+                "learner": st["learner"], "n_envs": int(n_envs), "features": features,
+                "iterations": int(iterations),
                 "max_steps": max_steps, "eval_episodes": int(eval_episodes),
                 "eval_seed": 10_000 + r, "seed": seeds[r]})
     results = sweep(_env_job, configs, executor=executor, progress=progress,

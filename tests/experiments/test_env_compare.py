@@ -84,6 +84,11 @@ def test_frozenlake_with_user_labeller_matches_the_exact_pmax(tmp_path):
     assert d["horizon"] == 200
     assert set(d["variants"]) == {"shaped", "q-learning"}
     assert "reference: exact" in run.summary()
+    det = json.loads((tmp_path / "details.json").read_text())
+    q = det["variants"]["q-learning"]["description"]["hyperparameters"]
+    assert (q["alpha"], q["alpha_decay"], q["epsilon"], q["epsilon_final"]) == (1.0, 0.6, 1.0,
+                                                                                0.0)
+    assert q["features"] == "tabular"
 
 
 def test_same_seed_same_result():
@@ -107,7 +112,8 @@ def test_point_robot_brings_task_labeller_distance_and_reference(tmp_path):
     assert s.pmax_bounded == pytest.approx(1.0, abs=1e-5)
     d = json.loads((tmp_path / "details.json").read_text())
     assert d["variants"]["shaped"]["steps"][0] <= 400 + 16  # one batch step past the cap
-    assert d["variants"]["shaped"]["description"]["hyperparameters"]["features"] == "tiles"
+    hp = d["variants"]["shaped"]["description"]["hyperparameters"]
+    assert hp["features"] == "tiles" and hp["alpha"] == hp["beta"] == 1.0
 
 
 @pytest.mark.parametrize("argv, match", [
