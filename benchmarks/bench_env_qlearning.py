@@ -4,6 +4,11 @@ seeds (greedy policy, 1000 evaluation episodes each).
 
     python benchmarks/bench_env_qlearning.py tune   [--seeds 0 1 2] [--budget 250000]
     python benchmarks/bench_env_qlearning.py heldout --config NAME [--seeds 100 ... 109]
+    python benchmarks/bench_env_qlearning.py keydoor --config NAME [--seeds 0 1]
+
+``keydoor``: the same Q-learning setting on the key-and-door grid of
+``examples/key_and_door.txt`` (``F(k & F d) & G !o``, slip 0.1, 200 steps), unshaped and
+shaped by the Manhattan distance, greedy policy evaluated on 500 episodes.
 """
 
 from __future__ import annotations
@@ -77,9 +82,46 @@ def run(name: str, seed: int, budget: int, phi) -> dict:
             "seconds": round(time.perf_counter() - t, 1)}
 
 
+def keydoor(a) -> None:
+    from pathlib import Path
+
+    from ltlrl.envs import GridWorldEnv
+
+    text = (Path(__file__).resolve().parents[1] / "examples" / "key_and_door.txt").read_text()
+    task = "F(k & F d) & G !o"
+
+    def make_kd():
+        return ProductEnv(gym.wrappers.TimeLimit(GridWorldEnv(text, slip=0.1), HORIZON), task)
+
+    mdp = make_kd().unwrapped.to_mdp()
+    pmax = max_satisfaction(mdp, task, semantics="finite", horizon=HORIZON).probability
+    print(json.dumps({"task": "keydoor", "pmax_bounded": pmax}), flush=True)
+    pos = np.asarray(mdp.positions)
+    cells = {x: pos[[x in lab for lab in mdp.labels]] for x in mdp.atoms}
+
+    def kd_dist(o, atom):
+        return float(np.abs(cells[atom] - pos[int(o)]).sum(axis=1).min())
+
+    phi = DistancePotential(make_kd().automaton, kd_dist, gamma=0.99)
+    for name in a.config or ["a1_decay0.6_eps1to0"]:
+        cfg = dict(CONFIGS[name])
+        cfg.pop("shaped", False)
+        cfg.setdefault("gamma", 0.99)
+        for shaped in (False, True):
+            for seed in a.seeds or [0, 1]:
+                res = learn_env(make_kd, algorithm="q_learning", episodes=10**9,
+                                max_steps=a.budget, potential=phi if shaped else None,
+                                seed=seed, **cfg)
+                rate = evaluate_env(make_kd(), res.policy, episodes=500, seed=10_000)
+                print(json.dumps({"task": "keydoor", "config": name, "shaped": shaped,
+                                  "seed": seed, "greedy_success": rate,
+                                  "steps_per_second": round(res.steps_per_second)}),
+                      flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=("tune", "heldout"))
+    ap.add_argument("mode", choices=("tune", "heldout", "keydoor"))
     ap.add_argument("--config", nargs="+", default=None)
     ap.add_argument("--seeds", type=int, nargs="+", default=None)
     ap.add_argument("--budget", type=int, default=250_000)
@@ -87,6 +129,9 @@ def main() -> None:
     a = ap.parse_args()
     global VECTORIZATION
     VECTORIZATION = a.vectorization
+    if a.mode == "keydoor":
+        keydoor(a)
+        return
     env = make()
     desc = env.unwrapped.desc.astype(str).ravel()
     mdp = LabelledMDP.from_gymnasium(env.env, lambda o: {"goal"} if desc[o] == "G" else
