@@ -145,35 +145,39 @@ class ProductVectorEnv(gym.vector.VectorEnv):
         a = np.asarray(actions, dtype=np.int64).reshape(-1)
         if a.shape != (self.num_envs,):
             raise ValueError(f"Expected {self.num_envs} actions, got shape {np.shape(actions)}")
-        if ((a < 0) | (a >= self.n_actions)).any():
+        if a.min() < 0 or a.max() >= self.n_actions:
             bad = a[(a < 0) | (a >= self.n_actions)][0]
             raise ValueError(f"Expected actions in Discrete({self.n_actions}), got {bad}")
         reset = self._ended
-        live = ~reset
+        any_reset = bool(reset.any())
         rows = self._s * self.n_actions + a
         pos = np.searchsorted(self._key, rows + self._rng.random(self.num_envs), side="right")
         pos = np.minimum(pos, self._indptr[rows + 1] - 1)
-        s2 = np.where(live, self._cols[pos], self._s)
+        s2 = self._cols[pos]
+        if any_reset:
+            s2 = np.where(reset, self._s, s2)
         q2, violated = self._advance(self._q, s2)
-        reward = np.where(violated & (self.violation == "penalty"), self.penalty, 0.0)
         acc = self._acc[q2]
-        reward = reward + np.where(acc, self.accept_reward, 0.0)
+        reward = acc * self.accept_reward
+        if self.violation == "penalty":
+            reward = reward + violated * self.penalty
         term = self._terminal[s2] | acc | self._rej[q2]
         t2 = self._t + 1
         trunc = (np.zeros(self.num_envs, bool) if self.max_episode_steps is None
                  else t2 >= self.max_episode_steps)
-        self._s = np.where(live, s2, self._s)
-        self._q = np.where(live, q2, self._q)
-        self._t = np.where(live, t2, self._t)
-        reward = np.where(live, reward, 0.0)
-        term &= live
-        trunc &= live
-        violated &= live
-        if reset.any():
+        # new arrays every step (never written in place), so returning them is safe
+        self._s, self._q, self._t = s2, q2, t2
+        if any_reset:  # the copies whose episode ended last step restart (NEXT_STEP)
             idx = np.flatnonzero(reset)
+            reward[idx] = 0.0
+            term[idx] = False
+            trunc[idx] = False
+            self._s, self._q, self._t = s2.copy(), q2.copy(), t2.copy()
             violated[idx] = self._reset_idx(idx)
         self._ended = term | trunc
-        return (self._s.copy(), self._q.copy()), reward, term, trunc, self._info(violated)
+        return ((self._s, self._q), reward, term, trunc,
+                {"automaton_state": self._q, "accepting": self._acc[self._q],
+                 "rejecting": self._rej[self._q], "violation": violated})
 
 
 def _model_of(product: Any):
