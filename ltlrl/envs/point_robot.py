@@ -129,6 +129,29 @@ class PointRobotEnv(gym.Env):
         d = np.sqrt(dx * dx + dy * dy).min(axis=1)
         return float(d[0]) if single else d
 
+    # ---- batched model (read by ltlrl.learners.product_vector: a numpy vector env)
+    @property
+    def cell_labels(self) -> list[frozenset[str]]:
+        """Labels of the unit cells by index ``x * H + y`` (see :meth:`cell_index`)."""
+        return [self._cell_labels[x][y] for x in range(self.width) for y in range(self.height)]
+
+    def cell_index(self, pos: np.ndarray) -> np.ndarray:
+        """``(N,)`` cell indices ``x * H + y`` of positions ``(N, 2)`` (half-open cells, as
+        :meth:`label`)."""
+        p = np.asarray(pos, dtype=np.float64).reshape(-1, 2)
+        x = np.minimum(p[:, 0].astype(np.int64), self.width - 1)
+        y = np.minimum(p[:, 1].astype(np.int64), self.height - 1)
+        return x * self.height + y
+
+    def batch_step(self, pos: np.ndarray, actions: np.ndarray,
+                   rng: np.random.Generator) -> np.ndarray:
+        """The dynamics of :meth:`step` for a batch: positions ``(N, 2)`` and actions ``(N,)``
+        in ``0..3`` -> new positions ``(N, 2)`` (noise from ``rng``)."""
+        move = self.speed * HEADINGS[np.asarray(actions, dtype=np.int64)]
+        if self.noise > 0:
+            move = move + self.noise * rng.standard_normal(move.shape)
+        return np.clip(pos + move, 0.0, self.observation_space.high)
+
     #: ``distance`` takes batches ``(N, 2)`` (read by ``ltlrl compare --env``)
     distance.batched = True  # type: ignore[attr-defined]
 

@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["ProductVectorEnv", "product_vector_env"]
+__all__ = ["ProductVectorEnv", "BatchModelVectorEnv", "product_vector_env"]
 
 _PLAIN_WRAPPERS = ("TimeLimit", "OrderEnforcing", "PassiveEnvChecker")
 
@@ -61,29 +61,10 @@ class ProductVectorEnv(gym.vector.VectorEnv):
                  rejecting: np.ndarray | None = None, terminal: np.ndarray | None = None,
                  violation: str = "terminate", accept_reward: float = 1.0,
                  penalty: float = -5.0) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
-                or num_envs < 1:
-            raise ValueError(f"Expected num_envs a positive int, got {num_envs!r}")
-        if violation not in ("terminate", "penalty"):
-            raise ValueError(f"Expected violation 'terminate' or 'penalty', got {violation!r}")
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not
-                                              isinstance(max_episode_steps, (int, np.integer))
-                                              or max_episode_steps < 1):
-            raise ValueError(f"Expected max_episode_steps None or a positive int, got "
-                             f"{max_episode_steps!r}")
         T = mdp.transitions.tocsr()
         n_s = int(T.shape[1])
         n_a = int(T.shape[0] // n_s)
-        n_q = int(automaton.n_states)
-        self.num_envs = int(num_envs)
-        self.n_states, self.n_actions, self.n_q = n_s, n_a, n_q
-        self.single_observation_space = spaces.Tuple((spaces.Discrete(n_s),
-                                                      spaces.Discrete(n_q)))
-        self.single_action_space = spaces.Discrete(n_a)
-        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space,
-                                                              self.num_envs)
-        self.action_space = gym.vector.utils.batch_space(self.single_action_space,
-                                                         self.num_envs)
+        self.n_states = n_s
         # sampling rows: row r's cumulative probabilities shifted by r (monotone overall)
         T.sort_indices()
         self._indptr = T.indptr.astype(np.int64)
@@ -97,13 +78,42 @@ class ProductVectorEnv(gym.vector.VectorEnv):
                 c[-1] = 1.0
                 cum[r0:r1] = c
         self._key = rows + cum
-        self._delta = np.asarray(automaton.transition_table(list(mdp.labels)), dtype=np.int64)
+        self._setup(automaton, num_envs, spaces.Discrete(n_s), n_a, list(mdp.labels),
+                    np.int64(mdp.initial), max_episode_steps, accepting, rejecting, terminal, violation,
+                    accept_reward, penalty)
+
+    def _setup(self, automaton: Any, num_envs: int, state_space: Any, n_a: int,
+               labels: list, s0: Any, max_episode_steps: int | None,
+               accepting: Any, rejecting: Any, terminal: Any, violation: str,
+               accept_reward: float, penalty: float) -> None:
+        """The automaton, spaces and episode bookkeeping shared by the batched models;
+        ``labels[i]`` is the label of label index ``i`` (:meth:`_label_index`)."""
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
+                or num_envs < 1:
+            raise ValueError(f"Expected num_envs a positive int, got {num_envs!r}")
+        if violation not in ("terminate", "penalty"):
+            raise ValueError(f"Expected violation 'terminate' or 'penalty', got {violation!r}")
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not
+                                              isinstance(max_episode_steps, (int, np.integer))
+                                              or max_episode_steps < 1):
+            raise ValueError(f"Expected max_episode_steps None or a positive int, got "
+                             f"{max_episode_steps!r}")
+        n_q = int(automaton.n_states)
+        self.num_envs = int(num_envs)
+        self.n_actions, self.n_q = n_a, n_q
+        self.single_observation_space = spaces.Tuple((state_space, spaces.Discrete(n_q)))
+        self.single_action_space = spaces.Discrete(n_a)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space,
+                                                              self.num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space,
+                                                         self.num_envs)
+        self._delta = np.asarray(automaton.transition_table(labels), dtype=np.int64)
         self._q0 = int(automaton.initial)
-        self._s0 = int(mdp.initial)
+        self._s0 = s0
         acc = np.zeros(n_q, bool) if accepting is None else np.asarray(accepting, bool)
         rej = np.zeros(n_q, bool) if rejecting is None else np.asarray(rejecting, bool)
         self._acc, self._rej = acc, rej
-        self._terminal = (np.zeros(n_s, bool) if terminal is None
+        self._terminal = (np.zeros(len(labels), bool) if terminal is None
                           else np.asarray(terminal, bool))
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.violation = violation
@@ -111,13 +121,23 @@ class ProductVectorEnv(gym.vector.VectorEnv):
         self.penalty = float(penalty)
         self.automaton = automaton
         self._rng = np.random.default_rng()
-        self._s = np.zeros(self.num_envs, np.int64)
+        self._s = np.repeat(np.asarray(s0)[None], self.num_envs, axis=0)
         self._q = np.zeros(self.num_envs, np.int64)
         self._t = np.zeros(self.num_envs, np.int64)
         self._ended = np.zeros(self.num_envs, bool)
 
-    def _advance(self, q: np.ndarray, s2: np.ndarray):
-        q2 = self._delta[q, s2]
+    def _sample(self, a: np.ndarray) -> np.ndarray:
+        """Next model states of the batch (``self._s``) under actions ``a``."""
+        rows = self._s * self.n_actions + a
+        pos = np.searchsorted(self._key, rows + self._rng.random(self.num_envs), side="right")
+        return self._cols[np.minimum(pos, self._indptr[rows + 1] - 1)]
+
+    def _label_index(self, s: np.ndarray) -> np.ndarray:
+        """Index into the labels (and terminal mask) of states ``s``: the state itself."""
+        return s
+
+    def _advance(self, q: np.ndarray, lab: np.ndarray):
+        q2 = self._delta[q, lab]
         violated = self._rej[q2] & ~self._rej[q]
         if self.violation == "penalty":
             q2 = np.where(violated, q, q2)
@@ -125,7 +145,8 @@ class ProductVectorEnv(gym.vector.VectorEnv):
 
     def _reset_idx(self, idx: np.ndarray) -> np.ndarray:
         self._s[idx] = self._s0
-        q2, violated = self._advance(np.full(idx.size, self._q0), self._s[idx])
+        q2, violated = self._advance(np.full(idx.size, self._q0),
+                                     self._label_index(self._s[idx]))
         self._q[idx] = q2
         self._t[idx] = 0
         self._ended[idx] = False
@@ -150,18 +171,16 @@ class ProductVectorEnv(gym.vector.VectorEnv):
             raise ValueError(f"Expected actions in Discrete({self.n_actions}), got {bad}")
         reset = self._ended
         any_reset = bool(reset.any())
-        rows = self._s * self.n_actions + a
-        pos = np.searchsorted(self._key, rows + self._rng.random(self.num_envs), side="right")
-        pos = np.minimum(pos, self._indptr[rows + 1] - 1)
-        s2 = self._cols[pos]
+        s2 = self._sample(a)
         if any_reset:
-            s2 = np.where(reset, self._s, s2)
-        q2, violated = self._advance(self._q, s2)
+            s2 = np.where(reset.reshape((-1,) + (1,) * (s2.ndim - 1)), self._s, s2)
+        lab = self._label_index(s2)
+        q2, violated = self._advance(self._q, lab)
         acc = self._acc[q2]
         reward = acc * self.accept_reward
         if self.violation == "penalty":
             reward = reward + violated * self.penalty
-        term = self._terminal[s2] | acc | self._rej[q2]
+        term = self._terminal[lab] | acc | self._rej[q2]
         t2 = self._t + 1
         trunc = (np.zeros(self.num_envs, bool) if self.max_episode_steps is None
                  else t2 >= self.max_episode_steps)
@@ -180,6 +199,33 @@ class ProductVectorEnv(gym.vector.VectorEnv):
                  "rejecting": self._rej[self._q], "violation": violated})
 
 
+class BatchModelVectorEnv(ProductVectorEnv):
+    """:class:`ProductVectorEnv` for an environment that steps a batch of its own states: the
+    ``unwrapped`` env has ``batch_step(states (N, ...), actions (N,), rng) -> states``,
+    ``cell_index(states) -> (N,)`` label indices, ``cell_labels`` (the label of each index),
+    ``start`` and a ``Box`` observation space -- ltlrl's point robot. Same episode logic
+    (automaton, rewards, termination, time limit, NEXT_STEP autoreset) as ProductVectorEnv;
+    the noise is drawn for the batch from one generator (seeded by ``reset``), so runs are
+    equal in distribution, not sample by sample, to ProductEnvs stepped one by one (with no
+    noise they are equal step by step)."""
+
+    def __init__(self, model: Any, automaton: Any, num_envs: int, *,
+                 max_episode_steps: int | None = None, accepting: np.ndarray | None = None,
+                 rejecting: np.ndarray | None = None, violation: str = "terminate",
+                 accept_reward: float = 1.0, penalty: float = -5.0) -> None:
+        self.model = model
+        self._setup(automaton, num_envs, model.observation_space,
+                    int(model.action_space.n), list(model.cell_labels),
+                    np.asarray(model.start, dtype=np.float64), max_episode_steps, accepting,
+                    rejecting, None, violation, accept_reward, penalty)
+
+    def _sample(self, a: np.ndarray) -> np.ndarray:
+        return self.model.batch_step(self._s, a, self._rng)
+
+    def _label_index(self, s: np.ndarray) -> np.ndarray:
+        return self.model.cell_index(s)
+
+
 def _model_of(product: Any):
     """(mdp, terminal mask, max_episode_steps) of a ProductEnv's inner stack, or None."""
     from ltlrl.product import LabelledMDP
@@ -196,6 +242,9 @@ def _model_of(product: Any):
             limit = int(inner._max_episode_steps)
         inner = inner.env
     u = inner
+    if all(callable(getattr(u, n, None)) for n in ("batch_step", "cell_index")) and \
+            hasattr(u, "cell_labels") and product.labeller == u.label:
+        return u, "batch", limit
     to_mdp = getattr(u, "to_mdp", None)
     if callable(to_mdp) and type(u).__name__ == "GridWorldEnv" and product.labeller == u.label:
         return u.to_mdp(), None, limit
@@ -232,12 +281,18 @@ def product_vector_env(product: Any, num_envs: int) -> ProductVectorEnv | None:
     if found is None:
         return None
     mdp, terminal, limit = found
+    common = dict(max_episode_steps=limit, accepting=product.accepting_states,
+                  rejecting=product.rejecting_states, violation=product.violation,
+                  accept_reward=product.accept_reward, penalty=product.penalty)
+    if isinstance(terminal, str):  # a batch-stepping model (the point robot)
+        for lab in mdp.cell_labels:
+            if product.atoms is not None and not lab <= product.atoms:
+                raise ValueError(f"Expected the labeller to return atoms among "
+                                 f"{sorted(product.atoms)}, got unknown "
+                                 f"{sorted(lab - product.atoms)}")
+        return BatchModelVectorEnv(mdp, product.automaton, num_envs, **common)
     if terminal is None:
         # a grid: the labels through the ProductEnv's validated labeller
         for s in range(len(mdp.labels)):
             product.label(s)
-    return ProductVectorEnv(mdp, product.automaton, num_envs, max_episode_steps=limit,
-                            accepting=product.accepting_states,
-                            rejecting=product.rejecting_states, terminal=terminal,
-                            violation=product.violation, accept_reward=product.accept_reward,
-                            penalty=product.penalty)
+    return ProductVectorEnv(mdp, product.automaton, num_envs, terminal=terminal, **common)

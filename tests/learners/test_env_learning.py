@@ -207,7 +207,9 @@ def test_example_06_runs_with_a_tiny_budget():
     rows = mod.main(["--task", "robot", "--seeds", "1", "--unshaped-seeds", "1",
                      "--budget", "320", "--eval-episodes", "3"])
     assert [r["shaped"] for r in rows] == [True, False]
-    assert all(r["steps"] == 320 for r in rows)
+    # the cap is reached within one batch step of 16 copies (the robot now runs in the
+    # native batch model, whose NEXT_STEP reset steps are not counted)
+    assert all(320 <= r["steps"] < 320 + 16 for r in rows)
     # the discretised world with noise 0.1 is solvable within 200 steps
     assert rows[0]["pmax_discretised"] == pytest.approx(1.0, abs=1e-5)
 

@@ -99,18 +99,38 @@ def test_slippery_transitions_match_the_model_in_distribution():
     assert (p > 0).sum() >= 2  # the row is stochastic
 
 
+class _Walk(gym.Env):
+    """A black-box env (no model): a 1-D random walk."""
+
+    observation_space = gym.spaces.Box(-10.0, 10.0, shape=(1,), dtype=np.float64)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = np.zeros(1)
+        return self.x.copy(), {}
+
+    def step(self, a):
+        self.x = np.clip(self.x + (1.0 if a else -1.0), -10, 10)
+        return self.x.copy(), 0.0, False, False, {}
+
+
 def test_not_a_model_or_extra_wrappers_give_none():
-    import ltlrl.envs  # noqa: F401
+    def walk():
+        return ProductEnv(gym.wrappers.TimeLimit(_Walk(), 20), "F g",
+                          lambda o: {"g"} if o[0] >= 5 else set())
 
-    from ltlrl.envs import CHAPTER4_TASK
-
-    robot = ProductEnv(gym.make("ltlrl/PointRobot-v0"), CHAPTER4_TASK)
-    assert product_vector_env(robot, 4) is None
+    assert product_vector_env(walk(), 4) is None
     wrapped = ProductEnv(gym.wrappers.TransformReward(GridWorldEnv(MAP), lambda r: r + 1), TASK)
     assert product_vector_env(wrapped, 4) is None
+    # a labeller other than the grid's own goes through ProductEnv.label on every state
+    own = _grid()
+    none = product_vector_env(ProductEnv(own.env, TASK, lambda o: set()), 4)
+    np.testing.assert_array_equal(none._delta, own.automaton.transition_table(
+        [set()] * own.unwrapped.to_mdp().n_states))
     with pytest.raises(ValueError, match="Expected a ProductEnv over a finite model"):
-        learn_env(lambda: ProductEnv(gym.make("ltlrl/PointRobot-v0"), CHAPTER4_TASK),
-                  episodes=1, vectorization="native")
+        learn_env(walk, episodes=1, vectorization="native")
+    assert learn_env(walk, episodes=2, vectorization="auto").steps > 0  # falls back to loop
 
 
 def test_bad_actions_named():
@@ -140,3 +160,46 @@ def test_unknown_atom_of_the_labeller_is_named_when_vectorising():
                       atoms={"goal", "hole"})
     with pytest.raises(ValueError, match=r"unknown \['gaol'\] for observation 15"):
         product_vector_env(prod, 4)
+
+
+def _robot(noise=0.0, limit=40):
+    import ltlrl.envs  # noqa: F401
+    from ltlrl.envs import CHAPTER4_TASK, PointRobotEnv
+
+    env = gym.wrappers.TimeLimit(PointRobotEnv(noise=noise), limit)
+    return ProductEnv(env, CHAPTER4_TASK)
+
+
+def test_point_robot_batch_model_equals_productenv_without_noise():
+    from ltlrl.learners.product_vector import BatchModelVectorEnv
+
+    rng = np.random.default_rng(4)
+    # mostly right / down moves so that episodes reach regions and obstacles
+    actions = rng.choice(4, p=[0.4, 0.1, 0.1, 0.4], size=(80, 5))
+    start, ref = _reference_steps(_robot, actions)
+    v = product_vector_env(_robot(), 5)
+    assert isinstance(v, BatchModelVectorEnv)
+    (s, q), _ = v.reset(seed=0)
+    np.testing.assert_array_equal(s, [o[0] for o in start])
+    ended = 0
+    for acts, row in zip(actions, ref):
+        (s, q), r, te, tr, info = v.step(acts)
+        for i, (o, qq, rr, tte, ttr, vio) in enumerate(row):
+            np.testing.assert_allclose(s[i], o, atol=1e-12)
+            assert (int(q[i]), float(r[i]), bool(te[i]), bool(tr[i]),
+                    bool(info["violation"][i])) == (int(qq), float(rr), bool(tte), bool(ttr),
+                                                    bool(vio))
+        ended += int((te | tr).sum())
+    assert ended > 5
+
+
+def test_point_robot_batch_noise_in_distribution():
+    """One step right from the start, 20 000 copies: displacement mean (1, 0), standard
+    deviation 0.1 per axis (the y axis is not clipped there: 9.5 +- 0.4 stays inside)."""
+    n = 20_000
+    v = product_vector_env(_robot(noise=0.1), n)
+    v.reset(seed=1)
+    (s, _), *_ = v.step(np.zeros(n, dtype=np.int64))
+    d = s - np.array([0.5, 9.5])
+    np.testing.assert_allclose(d.mean(axis=0), [1.0, 0.0], atol=4 * 0.1 / np.sqrt(n))
+    np.testing.assert_allclose(d.std(axis=0), [0.1, 0.1], rtol=0.03)
