@@ -545,14 +545,34 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
             raise ValueError(f"Expected features None, 'rbf', 'tiles' or a callable "
                              f"(N, d) -> (N, k), got {type(features).__name__}")
         shaped = phi_fn
-        k = int(np.asarray(features(np.asarray(obs_space.sample(), dtype=np.float64)
-                                    .reshape(1, -1))).shape[1])
+        # sparse features (TileCoding: ``active`` indices of equal ``value``): the same
+        # linear model computed on the n_tilings active weights instead of a dense product
+        sparse = callable(getattr(features, "active", None)) and hasattr(features, "value") \
+            and hasattr(features, "n_features")
+        if sparse:
+            k = int(features.n_features)
+            f_val = float(features.value)
+        else:
+            k = int(np.asarray(features(np.asarray(obs_space.sample(), dtype=np.float64)
+                                        .reshape(1, -1))).shape[1])
         w = np.zeros((n_q, k))
         wtheta = np.zeros((n_q, k, n_a))
 
         def encode(o, q):
-            f = np.asarray(features(_check_box_obs(o, obs_space)), dtype=np.float64)
-            return f
+            xb = _check_box_obs(o, obs_space)
+            if sparse:
+                return np.asarray(features.active(xb), dtype=np.int64)
+            return np.asarray(features(xb), dtype=np.float64)
+
+        def fa_prefs(x, q):
+            if sparse:
+                return wtheta[q[:, None], x].sum(axis=1) * f_val
+            return np.einsum("nk,nka->na", x, wtheta[q])
+
+        def fa_value(x, q):
+            if sparse:
+                return w[q[:, None], x].sum(axis=1) * f_val
+            return np.einsum("nk,nk->n", x, w[q])
 
     # ---- loop
     records: list[dict[str, float]] = []
@@ -591,7 +611,7 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     pi = _softmax(theta[x])
                     act = _sample(pi, rng)
             else:
-                pi = _softmax(np.einsum("nk,nka->na", x, wtheta[q]))
+                pi = _softmax(fa_prefs(x, q))
                 act = _sample(pi, rng)
             nxt, rew, term, trunc, acc, vio, obs, valid = batch.step(act + a_start)
             n_valid = int(valid.sum())
@@ -630,13 +650,19 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     theta[uz] += alpha * step / cnt[:, None]
                     values[uz] += _rate(beta, cnt) * mean_delta
             else:
-                v1 = np.einsum("nk,nk->n", x2, w[q2])
-                v0 = np.einsum("nk,nk->n", x, w[q])
+                v1 = fa_value(x2, q2)
+                v0 = fa_value(x, q)
                 delta = learn_r + gamma * cont * v1 - v0
                 grad = -pi
                 grad[np.arange(act.size), act] += 1.0
                 dv = np.where(v, delta, 0.0)
-                for qq in np.unique(q[v]):
+                if sparse:
+                    qk = np.broadcast_to(q[:, None], x.shape)
+                    np.add.at(w, (qk, x), np.broadcast_to((beta * f_val) * dv[:, None],
+                                                          x.shape))
+                    np.add.at(wtheta, (qk, x), np.broadcast_to(
+                        ((alpha * f_val) * dv[:, None] * grad)[:, None, :], x.shape + (n_a,)))
+                for qq in (() if sparse else np.unique(q[v])):
                     sel = q == qq
                     xs = x[sel]
                     w[qq] += beta * (dv[sel] @ xs)
@@ -706,8 +732,7 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         extra = {"w": w, "theta": wtheta}
 
         def probs(o, q):
-            f = encode(o, q)
-            return _softmax(np.einsum("nk,nka->na", f, wtheta[q]))
+            return _softmax(fa_prefs(encode(o, q), np.asarray(q, dtype=np.int64)))
 
     history = TrainingHistory.from_records(records, episodes_per_iteration=log_every,
                                            policy=table, value=value, steps=steps, extra=extra)

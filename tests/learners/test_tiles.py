@@ -141,3 +141,33 @@ def test_learn_env_with_tiles_learns_a_continuous_corridor():
     assert res.history.extra["w"].shape == (2, 8 * 9)
     with pytest.raises(ValueError, match="Expected features among"):
         learn_env(make, episodes=1, features="fourier")
+
+
+def test_sparse_tile_path_equals_the_dense_computation():
+    """learn_env computes a TileCoding model on its active indices; the same features given
+    as a plain dense callable give the same run (weights equal to round-off)."""
+    import gymnasium as gym
+
+    import ltlrl.envs  # noqa: F401
+    from ltlrl.envs import CHAPTER4_TASK, PointRobotEnv
+    from ltlrl.learners import learn_env
+    from ltlrl.product import ProductEnv
+    from ltlrl.shaping import DistancePotential
+
+    def make():
+        return ProductEnv(gym.make("ltlrl/PointRobot-v0"), CHAPTER4_TASK)
+
+    phi = DistancePotential(make().automaton, PointRobotEnv().distance, gamma=0.99,
+                            batched=True)
+    tc = TileCoding([0, 0], [15, 10], (15, 10), n_tilings=8, seed=0)
+    kw = dict(episodes=10**9, max_steps=3000, potential=phi, alpha=1.0, beta=1.0, seed=3)
+    sparse = learn_env(make, features=tc, **kw)
+    dense = learn_env(make, features=lambda x: tc(x), **kw)
+    np.testing.assert_allclose(sparse.history.extra["w"], dense.history.extra["w"],
+                               atol=1e-9)
+    np.testing.assert_allclose(sparse.history.extra["theta"], dense.history.extra["theta"],
+                               atol=1e-9)
+    assert np.abs(sparse.history.extra["w"]).max() > 0.01  # it did learn something
+    obs = (np.array([3.2, 4.4]), 0)
+    np.testing.assert_allclose(sparse.policy.probabilities(obs),
+                               dense.policy.probabilities(obs), atol=1e-9)
