@@ -159,8 +159,8 @@ def main() -> None:
     # convert '2' to a shape"); a one-line shim turns it into the tuple it means.
     _input = keras.layers.Input
 
-    def _input_tuple(shape=None, *args, **kw):
-        return _input(shape=(shape,) if isinstance(shape, int) else shape, *args, **kw)
+    def _input_tuple(shape=None, **kw):
+        return _input(shape=(shape,) if isinstance(shape, int) else shape, **kw)
 
     keras.layers.Input = _input_tuple
     # LCRL shares one Adam between the DDPG modules of the automaton states and creates a

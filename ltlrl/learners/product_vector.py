@@ -79,8 +79,8 @@ class ProductVectorEnv(gym.vector.VectorEnv):
                 cum[r0:r1] = c
         self._key = rows + cum
         self._setup(automaton, num_envs, spaces.Discrete(n_s), n_a, list(mdp.labels),
-                    np.int64(mdp.initial), max_episode_steps, accepting, rejecting, terminal, violation,
-                    accept_reward, penalty)
+                    np.int64(mdp.initial), max_episode_steps, accepting, rejecting, terminal,
+                    violation, accept_reward, penalty)
 
     def _setup(self, automaton: Any, num_envs: int, state_space: Any, n_a: int,
                labels: list, s0: Any, max_episode_steps: int | None,
@@ -261,7 +261,7 @@ def _model_of(product: Any):
         except ValueError:
             return None
         terminal = np.zeros(int(u.observation_space.n), bool)
-        for s, acts in P.items():
+        for acts in P.values():
             for outs in acts.values():
                 for p, s2, _, done in outs:
                     if done and p > 0:

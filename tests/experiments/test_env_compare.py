@@ -52,7 +52,8 @@ def test_cli_grid_env_end_to_end(tmp_path, capsys):
     # 2.9 / 2.3 vs 0.2 / 0.0 blocks' worth)
     shaped = np.sum(d["variants"]["shaped"]["success_rate"], axis=1)
     unshaped = np.sum(d["variants"]["unshaped"]["success_rate"], axis=1)
-    assert shaped.min() > 2.0 > 0.5 > unshaped.max()
+    assert shaped.min() > 2.0
+    assert unshaped.max() < 0.5
     det = json.loads((out / "details.json").read_text())
     assert det["pmax_source"].startswith("exact") and det["env"] == "ltlrl/GridWorld-v0"
     sh = det["variants"]["shaped"]
