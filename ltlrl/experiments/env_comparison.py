@@ -50,8 +50,9 @@
      ``pmax`` is the reference optimum (as in the map version), ``pmax_bounded`` the same
      within the episode's step limit ``horizon`` (the summary's reference; ``null`` both
      when unknown);
-     ``final_success_probability`` the greedy policy's estimated success rate; iterations
-     past a ``max_steps`` cap are ``null``;
+     ``final_success_probability`` the greedy policy's estimated success rate;
+     ``iterations`` is the number of blocks recorded (at most the requested ones: fewer when
+     ``max_steps`` ended every run earlier; blocks a run did not reach are ``null``);
    - ``OUT/details.json``: :meth:`ltlrl.learners.compare.ComparisonResult.to_dict` (the map
      version's full schema: violation rates, steps, seconds, the hyperparameters under
      ``description``) plus ``env``, ``pmax_source`` and per variant ``steps_per_second`` and
@@ -544,6 +545,8 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
                 "eval_seed": 10_000 + r, "seed": seeds[r]})
     results = sweep(_env_job, configs, executor=executor, progress=progress,
                     raise_on_error=True, desc="compare --env")
+    # blocks recorded: at most `iterations`; fewer when max_steps ended every run earlier
+    n_blocks = max(1, min(int(iterations), max(len(r["success_rate"]) for r in results)))
     variants_out: dict[str, Any] = {}
     sps: dict[str, list[float]] = {}
     for i, name in enumerate(names):
@@ -556,9 +559,9 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
                 "steps_per_second": [r["steps_per_second"] for r in rows]}
         greedy = np.array([r["greedy_success"] for r in rows])
         variants_out[name] = VariantResult(
-            mean_return=_pad([r["mean_return"] for r in rows], int(iterations)),
-            success_rate=_pad([r["success_rate"] for r in rows], int(iterations)),
-            violation_rate=_pad([r["violation_rate"] for r in rows], int(iterations)),
+            mean_return=_pad([r["mean_return"] for r in rows], n_blocks),
+            success_rate=_pad([r["success_rate"] for r in rows], n_blocks),
+            violation_rate=_pad([r["violation_rate"] for r in rows], n_blocks),
             first_success=[r["first_success"] for r in rows],
             final_success_probability=greedy, final_greedy_success_probability=greedy,
             final_value=None, steps=np.array([r["steps"] for r in rows]),
@@ -568,7 +571,7 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
     known = setup.pmax is not None
     result = ComparisonResult(
         spec=setup.spec, map=None, pmax=setup.pmax if known else 1.0, runs=int(runs),
-        iterations=int(iterations), seed=int(seed), variants=variants_out,
+        iterations=n_blocks, seed=int(seed), variants=variants_out,
         semantics="finite", reward={"accept": 1.0, "violation": "terminate"},
         pmax_bounded=setup.pmax_bounded if known else None,
         horizon=setup.horizon if known else None,
@@ -583,7 +586,11 @@ def run_env_comparison(env_id: str, spec: str | None = None, *, labeller: Any = 
                        pmax=setup.pmax, pmax_bounded=setup.pmax_bounded,
                        pmax_source=setup.pmax_source, horizon=setup.horizon,
                        max_steps=max_steps)
-        files = write_comparison_files(out, env_results_schema(run), details, result,
-                                       title=f"{setup.env_id}: {setup.spec}")
+        import warnings
+
+        with warnings.catch_warnings():  # runs cut short by max_steps leave NaN blocks
+            warnings.simplefilter("ignore", RuntimeWarning)
+            files = write_comparison_files(out, env_results_schema(run), details, result,
+                                           title=f"{setup.env_id}: {setup.spec}")
     return EnvComparisonRun(result=result, setup=setup, files=tuple(files),
                             seconds=time.perf_counter() - t0, steps_per_second=sps)

@@ -159,3 +159,21 @@ def test_resolve_callable():
     assert f is len
     with pytest.raises(ValueError, match="to be callable"):
         resolve_callable("numpy:pi", "--distance")
+
+
+def test_max_steps_cap_trims_the_blocks(tmp_path):
+    """--iterations 500 with --max-steps 600 on the tiny grid: each run stops at ~600 steps
+    (<= 30 steps per episode: >= 20 episodes, 2+ blocks), results.json keeps only the blocks
+    some run reached, padded with null for the others."""
+    run = run_env_comparison("ltlrl/GridWorld-v0", "F r1 & G !o",
+                             env_kwargs={"map": SMALL, "slip": 0.1}, max_episode_steps=30,
+                             runs=2, iterations=500, max_steps=600, eval_episodes=2,
+                             executor="serial", progress=False, out=tmp_path,
+                             variants=("unshaped",))
+    d = json.loads((tmp_path / "results.json").read_text())
+    rows = d["variants"]["unshaped"]["success_rate"]
+    assert 2 <= d["iterations"] < 500 and all(len(r) == d["iterations"] for r in rows)
+    assert all(x is not None for x in rows[0][:2])
+    lengths = [sum(x is not None for x in r) for r in rows]
+    assert max(lengths) == d["iterations"]
+    assert all(600 <= s < 600 + 16 for s in run.result.variants["unshaped"].steps)
