@@ -7,7 +7,10 @@ stepped as a batch of ``n_envs`` copies, either a ``gymnasium.vector`` environme
 step after the end of an episode is a reset step, not a transition, and is not learnt from --
 or ``SAME_STEP``: the last observation is ``info["final_obs"]``) or a factory that
 :func:`learn_env` vectorises itself (``vectorization="loop"``: a plain Python loop over the
-copies, the cheapest form on one core; ``"sync"`` / ``"async"``: gymnasium's).
+copies, the cheapest form on one core for a black-box env; ``"sync"`` / ``"async"``:
+gymnasium's; ``"native"``: when the ProductEnv wraps a finite model -- an ltlrl grid or a
+toy-text ``P`` -- :class:`~ltlrl.learners.product_vector.ProductVectorEnv` steps all copies
+with numpy; ``"auto"``, the default, picks it when it applies, else ``"loop"``).
 
 Algorithms (``algorithm=``):
 
@@ -29,8 +32,10 @@ Algorithms (``algorithm=``):
 State representation: a ``Discrete`` observation ``s`` gives the tabular index
 ``z = s * n_q + q``; a ``Box`` observation goes through linear function approximation (thesis
 Ch. 2: ``V(s, q; w) = w_q . f(s)``, preferences ``theta_q^T f(s)``), with :class:`RBFFeatures`
-by default (Gaussian radial basis functions on a grid over the box, numpy only), one weight
-vector per automaton state ``q``. Q-learning is tabular only.
+by default (Gaussian radial basis functions on a grid over the box, numpy only) or tile coding
+(``features="tiles"``: :class:`~ltlrl.learners.tiles.TileCoding`, ``n_tilings`` offset grids,
+exactly ``n_tilings`` active features per observation), one weight vector per automaton state
+``q``. Q-learning is tabular only.
 
 Shaping: ``potential`` is ``Phi(obs, q)`` -- a :class:`~ltlrl.shaping.DistancePotential`, any
 callable ``(obs, q) -> float``, or (discrete observations) an array ``(n_obs, n_q)``.
@@ -45,6 +50,7 @@ from __future__ import annotations
 
 import copy
 import time
+from pathlib import Path
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -60,7 +66,7 @@ __all__ = ["learn_env", "compare_env", "EnvLearningResult", "EnvPolicy", "RBFFea
 
 #: The algorithms of :func:`learn_env`.
 ENV_ALGORITHMS = ("actor_critic", "q_learning")
-_VECTORIZATION = ("loop", "sync", "async")
+_VECTORIZATION = ("auto", "native", "loop", "sync", "async")
 _SHAPING = ("reward", "init")
 
 
@@ -99,6 +105,29 @@ class RBFFeatures:
         e = np.exp(-0.5 * np.einsum("nkd,nkd->nk", z, z))
         e /= np.maximum(e.sum(axis=1, keepdims=True), 1e-300)
         return np.concatenate([e, np.ones((x.shape[0], 1))], axis=1)
+
+
+#: Names of the built-in feature maps of :func:`learn_env` (``features=``).
+FEATURE_KINDS = ("rbf", "tiles")
+
+
+def _default_features(kind: str | None, obs_space: spaces.Box, seed: int):
+    """``"rbf"`` (default): :class:`RBFFeatures` with 8 centres per dimension; ``"tiles"``:
+    :class:`~ltlrl.learners.tiles.TileCoding` with 8 tiles per dimension and 8 tilings
+    (offsets seeded by ``seed``); both over the space's (finite) bounds."""
+    kind = "rbf" if kind is None else kind
+    if kind not in FEATURE_KINDS:
+        raise ValueError(f"Expected features among {FEATURE_KINDS} or a callable, got {kind!r}")
+    lo = np.asarray(obs_space.low, dtype=np.float64).ravel()
+    hi = np.asarray(obs_space.high, dtype=np.float64).ravel()
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError(f"Expected a callable features= for a Box observation space with "
+                         f"infinite bounds, got features={kind!r} for {obs_space}")
+    if kind == "tiles":
+        from ltlrl.learners.tiles import TileCoding
+
+        return TileCoding(lo, hi, 8, n_tilings=8, seed=seed)
+    return RBFFeatures(lo, hi, 8)
 
 
 # ---------------------------------------------------------------------------- batches
@@ -216,7 +245,21 @@ def _make_batch(env: Any, n_envs: int, vectorization: str):
     else:
         raise ValueError(f"Expected a gymnasium Env, a VectorEnv or an env factory, got "
                          f"{type(env).__name__}")
-    if vectorization == "loop":
+    if vectorization in ("auto", "native"):
+        from ltlrl.learners.product_vector import product_vector_env
+
+        first = envs[0] if envs is not None else factory()
+        native = product_vector_env(first, n_envs) if isinstance(first, gym.Env) else None
+        if native is not None:
+            first.close()
+            return _GymVector(native)
+        if vectorization == "native":
+            raise ValueError("Expected a ProductEnv over a finite model (an ltlrl GridWorldEnv "
+                             "or a toy-text env with unwrapped.P, under TimeLimit only) for "
+                             f"vectorization='native', got {first!r}; use 'loop'")
+        if envs is None:
+            envs = [first] + [factory() for _ in range(n_envs - 1)]
+    if vectorization in ("auto", "native", "loop"):
         if envs is None:
             envs = [factory() for _ in range(n_envs)]
         for e in envs:
@@ -288,6 +331,18 @@ def _rate(step: float, visits: np.ndarray) -> np.ndarray | float:
     ``1 - (1 - step) ** k`` (the exact result of ``k`` sequential steps towards the common
     mean target, as ``ActorCritic(critic_update="sequential")``), or ``step`` when > 1."""
     return 1.0 - (1.0 - step) ** visits if step <= 1.0 else step
+
+
+def _group(keys: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(keys, return_inverse=True, return_counts=True)`` for int keys in
+    ``[0, size)``; by counting when ``size`` is small (no sort: cheaper per batch step)."""
+    if size > 8192:
+        return np.unique(keys, return_inverse=True, return_counts=True)
+    counts = np.bincount(keys, minlength=size)
+    uniq = np.flatnonzero(counts)
+    pos = np.empty(size, dtype=np.int64)
+    pos[uniq] = np.arange(uniq.size)
+    return uniq, pos[keys], counts[uniq]
 
 
 def _softmax(x: np.ndarray) -> np.ndarray:
@@ -373,9 +428,12 @@ def _check_box_obs(x: np.ndarray, space: spaces.Box) -> np.ndarray:
 # ---------------------------------------------------------------------------- learn_env
 def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000,
               n_envs: int = 16, gamma: float = 0.99, alpha: float = 0.5, beta: float = 0.5,
-              epsilon: float = 0.1, potential: Any = None, shaping: str = "reward",
-              features: Callable[[np.ndarray], np.ndarray] | None = None,
-              vectorization: str = "loop", log_every: int | None = None,
+              epsilon: float = 0.1, epsilon_final: float | None = None,
+              alpha_decay: float = 0.0, alpha_final: float | None = None,
+              q_init: float = 0.0,
+              potential: Any = None, shaping: str = "reward",
+              features: Callable[[np.ndarray], np.ndarray] | str | None = None,
+              vectorization: str = "auto", log_every: int | None = None,
               max_steps: int | None = None, seed: int = 0) -> EnvLearningResult:
     """Learn the task of a :class:`~ltlrl.product.ProductEnv` from ``env.step`` (see module doc).
 
@@ -387,11 +445,26 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         n_envs: copies stepped together (ignored for a VectorEnv).
         gamma: discount; alpha: actor (or Q) step size; beta: critic step size; epsilon:
             Q-learning exploration rate.
+        epsilon_final: Q-learning: decay epsilon linearly to this value over the budget (the
+            larger of the fractions of ``max_steps`` and of ``episodes`` used); ``None``: a
+            constant epsilon.
+        alpha_decay: Q-learning: step size ``alpha / (1 + n(z, a)) ** alpha_decay`` with
+            ``n(z, a)`` the earlier updates of the pair (0: constant; a value in (0.5, 1]
+            is a schedule under which tabular Q-learning converges, Even-Dar & Mansour 2003).
+        alpha_final: Q-learning: decay alpha linearly to this value over the budget (as
+            ``epsilon_final``); ``None``: no such decay.
+        q_init: Q-learning: initial Q values (added to a ``shaping="init"`` potential); 1 =
+            the accept reward is optimistic and drives exploration (Sutton & Barto Sec. 2.6).
         potential: ``Phi(obs, q)`` (see module doc) or ``None``.
         shaping: ``"reward"`` (Eq. 4.1) or ``"init"`` (critic initialisation, tabular).
-        features: ``Box`` observations: ``(N, d) -> (N, k)`` features; default
-            :class:`RBFFeatures` with 8 centres per dimension over the space's bounds.
-        vectorization: ``"loop"``, ``"sync"`` or ``"async"`` (for a factory / single env).
+        features: ``Box`` observations: ``(N, d) -> (N, k)`` features (e.g.
+            :class:`RBFFeatures`, :class:`~ltlrl.learners.tiles.TileCoding`), or ``"rbf"``
+            (the default: RBFs with 8 centres per dimension over the space's bounds) or
+            ``"tiles"`` (tile coding, 8 tiles per dimension, 8 tilings seeded by ``seed``).
+        vectorization: for a factory / single env: ``"auto"`` (default: ``"native"`` when
+            it applies, else ``"loop"``), ``"native"`` (a numpy-batched
+            :class:`~ltlrl.learners.product_vector.ProductVectorEnv` of the ProductEnv's
+            model: ltlrl grids, toy-text ``P``), ``"loop"``, ``"sync"`` or ``"async"``.
         log_every: episodes per history entry (default ``n_envs``).
         max_steps: optional cap on the total environment steps.
         seed: seeds the env copies (``seed + i``) and the learner.
@@ -409,6 +482,12 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     alpha = _check_number("alpha", alpha, 0.0, np.inf)
     beta = _check_number("beta", beta, 0.0, np.inf)
     epsilon = _check_number("epsilon", epsilon, 0.0, 1.0, lo_open=False)
+    eps_final = (None if epsilon_final is None else
+                 _check_number("epsilon_final", epsilon_final, 0.0, 1.0, lo_open=False))
+    alpha_decay = _check_number("alpha_decay", alpha_decay, 0.0, 2.0, lo_open=False)
+    a_final = (None if alpha_final is None else
+               _check_number("alpha_final", alpha_final, 0.0, alpha, lo_open=False))
+    q_init = _check_number("q_init", q_init, -1e6, 1e6)
     log_every = int(n_envs if log_every is None else log_every)
     rng = np.random.default_rng(seed)
 
@@ -453,27 +532,47 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         else:
             shaped = phi_fn
         theta = np.zeros((S, n_a))
-        qtab = np.repeat(values[:, None], n_a, axis=1) if algorithm == "q_learning" else None
+        qtab = (np.repeat(values[:, None], n_a, axis=1) + q_init if algorithm == "q_learning"
+                else None)
+        n_sa = np.zeros(S * n_a) if algorithm == "q_learning" and alpha_decay > 0 else None
 
         def encode(o, q):
             return _check_discrete_obs(o, n_s, s_start) * n_q + q
     else:
-        if features is None:
-            lo = np.asarray(obs_space.low, dtype=np.float64).ravel()
-            hi = np.asarray(obs_space.high, dtype=np.float64).ravel()
-            if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-                raise ValueError("Expected features= for a Box observation space with "
-                                 "infinite bounds")
-            features = RBFFeatures(lo, hi, 8)
+        if features is None or isinstance(features, str):
+            features = _default_features(features, obs_space, int(seed))
+        elif not callable(features):
+            raise ValueError(f"Expected features None, 'rbf', 'tiles' or a callable "
+                             f"(N, d) -> (N, k), got {type(features).__name__}")
         shaped = phi_fn
-        k = int(np.asarray(features(np.asarray(obs_space.sample(), dtype=np.float64)
-                                    .reshape(1, -1))).shape[1])
+        # sparse features (TileCoding: ``active`` indices of equal ``value``): the same
+        # linear model computed on the n_tilings active weights instead of a dense product
+        sparse = callable(getattr(features, "active", None)) and hasattr(features, "value") \
+            and hasattr(features, "n_features")
+        if sparse:
+            k = int(features.n_features)
+            f_val = float(features.value)
+        else:
+            k = int(np.asarray(features(np.asarray(obs_space.sample(), dtype=np.float64)
+                                        .reshape(1, -1))).shape[1])
         w = np.zeros((n_q, k))
         wtheta = np.zeros((n_q, k, n_a))
 
         def encode(o, q):
-            f = np.asarray(features(_check_box_obs(o, obs_space)), dtype=np.float64)
-            return f
+            xb = _check_box_obs(o, obs_space)
+            if sparse:
+                return np.asarray(features.active(xb), dtype=np.int64)
+            return np.asarray(features(xb), dtype=np.float64)
+
+        def fa_prefs(x, q):
+            if sparse:
+                return wtheta[q[:, None], x].sum(axis=1) * f_val
+            return np.einsum("nk,nka->na", x, wtheta[q])
+
+        def fa_value(x, q):
+            if sparse:
+                return w[q[:, None], x].sum(axis=1) * f_val
+            return np.einsum("nk,nk->n", x, w[q])
 
     # ---- loop
     records: list[dict[str, float]] = []
@@ -486,22 +585,33 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     steps = 0
     t0 = time.perf_counter()
     obs = batch.reset(int(seed))
+    x_next, nxt_prev = None, None
     cur_phi = shaped(*obs) if shaped is not None else None
     try:
         while done_eps < episodes and (max_steps is None or steps < max_steps):
             o, q = obs
-            x = encode(o, q)
+            x = x_next if obs is nxt_prev else encode(o, q)
             if tabular:
                 if algorithm == "q_learning":
                     qz = qtab[x]
                     greedy = np.argmax(qz + 1e-9 * rng.random(qz.shape), axis=1)
-                    explore = rng.random(x.shape[0]) < epsilon
+                    eps, alpha_t = epsilon, alpha
+                    if eps_final is not None or a_final is not None:
+                        frac = done_eps / episodes
+                        if max_steps is not None:
+                            frac = max(frac, steps / max_steps)
+                        left = max(0.0, 1.0 - frac)
+                        if eps_final is not None:
+                            eps = eps_final + (epsilon - eps_final) * left
+                        if a_final is not None:
+                            alpha_t = a_final + (alpha - a_final) * left
+                    explore = rng.random(x.shape[0]) < eps
                     act = np.where(explore, rng.integers(n_a, size=x.shape[0]), greedy)
                 else:
                     pi = _softmax(theta[x])
                     act = _sample(pi, rng)
             else:
-                pi = _softmax(np.einsum("nk,nka->na", x, wtheta[q]))
+                pi = _softmax(fa_prefs(x, q))
                 act = _sample(pi, rng)
             nxt, rew, term, trunc, acc, vio, obs, valid = batch.step(act + a_start)
             n_valid = int(valid.sum())
@@ -509,37 +619,50 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
             o2, q2 = nxt
             learn_r = rew
             if shaped is not None:
-                phi2 = np.where(term, 0.0, shaped(o2, q2))
+                phi_raw = shaped(o2, q2)
+                phi2 = np.where(term, 0.0, phi_raw)
                 learn_r = rew + gamma * phi2 - cur_phi
             x2 = encode(o2, q2)
+            x_next, nxt_prev = x2, nxt  # NEXT_STEP batches return nxt as the next obs
             cont = np.where(term, 0.0, 1.0)
             v = valid
             if tabular:
                 if algorithm == "q_learning":
                     target = learn_r + gamma * cont * qtab[x2].max(axis=1)
                     td = target - qtab[x, act]
-                    keys, inv, cnt = np.unique(x[v] * n_a + act[v], return_inverse=True,
-                                               return_counts=True)
+                    keys, inv, cnt = _group(x[v] * n_a + act[v], S * n_a)
                     mean_td = np.bincount(inv, weights=td[v], minlength=keys.size) / cnt
-                    qtab.reshape(-1)[keys] += _rate(alpha, cnt) * mean_td
+                    if n_sa is None:
+                        qtab.reshape(-1)[keys] += _rate(alpha_t, cnt) * mean_td
+                    else:
+                        a_k = alpha_t / (1.0 + n_sa[keys]) ** alpha_decay
+                        qtab.reshape(-1)[keys] += (1.0 - (1.0 - np.minimum(a_k, 1.0)) ** cnt) \
+                            * mean_td
+                        n_sa[keys] += cnt
                 else:
                     delta = learn_r + gamma * cont * values[x2] - values[x]
                     grad = -pi
                     grad[np.arange(act.size), act] += 1.0
-                    uz, inv, cnt = np.unique(x[v], return_inverse=True, return_counts=True)
+                    uz, inv, cnt = _group(x[v], S)
                     mean_delta = np.bincount(inv, weights=delta[v], minlength=uz.size) / cnt
                     step = np.zeros((uz.size, n_a))
                     np.add.at(step, inv, delta[v, None] * grad[v])
                     theta[uz] += alpha * step / cnt[:, None]
                     values[uz] += _rate(beta, cnt) * mean_delta
             else:
-                v1 = np.einsum("nk,nk->n", x2, w[q2])
-                v0 = np.einsum("nk,nk->n", x, w[q])
+                v1 = fa_value(x2, q2)
+                v0 = fa_value(x, q)
                 delta = learn_r + gamma * cont * v1 - v0
                 grad = -pi
                 grad[np.arange(act.size), act] += 1.0
                 dv = np.where(v, delta, 0.0)
-                for qq in np.unique(q[v]):
+                if sparse:
+                    qk = np.broadcast_to(q[:, None], x.shape)
+                    np.add.at(w, (qk, x), np.broadcast_to((beta * f_val) * dv[:, None],
+                                                          x.shape))
+                    np.add.at(wtheta, (qk, x), np.broadcast_to(
+                        ((alpha * f_val) * dv[:, None] * grad)[:, None, :], x.shape + (n_a,)))
+                for qq in (() if sparse else np.unique(q[v])):
                     sel = q == qq
                     xs = x[sel]
                     w[qq] += beta * (dv[sel] @ xs)
@@ -568,7 +691,7 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
                     block = []
             if shaped is not None:
                 if isinstance(batch, _GymVector) and not batch.same_step:
-                    cur_phi = shaped(*obs)
+                    cur_phi = phi_raw if obs is nxt else shaped(*obs)
                 else:
                     cur_phi = np.where(ended, shaped(*obs), phi2) if ended.any() else phi2
     finally:
@@ -582,10 +705,13 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
     if tabular:
         if algorithm == "q_learning":
             greedy_a = qtab.argmax(axis=1)
-            table = np.full((S, n_a), epsilon / n_a)
-            table[np.arange(S), greedy_a] += 1.0 - epsilon
+            eps_end = epsilon if eps_final is None else eps_final
+            table = np.full((S, n_a), eps_end / n_a)
+            table[np.arange(S), greedy_a] += 1.0 - eps_end
             value = qtab.max(axis=1)
             extra = {"q": qtab}
+            if n_sa is not None:
+                extra["visits"] = n_sa.reshape(S, n_a)
             probs_table = qtab
         else:
             table = _softmax(theta)
@@ -606,8 +732,7 @@ def learn_env(env: Any, *, algorithm: str = "actor_critic", episodes: int = 1000
         extra = {"w": w, "theta": wtheta}
 
         def probs(o, q):
-            f = encode(o, q)
-            return _softmax(np.einsum("nk,nka->na", f, wtheta[q]))
+            return _softmax(fa_prefs(encode(o, q), np.asarray(q, dtype=np.int64)))
 
     history = TrainingHistory.from_records(records, episodes_per_iteration=log_every,
                                            policy=table, value=value, steps=steps, extra=extra)
@@ -663,9 +788,10 @@ def compare_env(make: Callable[[], gym.Env], *, potential: Any, runs: int = 5,
         raise ValueError("Expected a potential for the shaped variant, got None")
     folder = None
     if out is not None:
-        from ltlrl.experiments.files import check_output_folder
-
-        folder = check_output_folder(out)
+        # the folder first, before any work; ltlrl.experiments (a higher stage) is not
+        # imported here: `ltlrl compare --env` (env_comparison) checks folders fully
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
     result: dict[str, Any] = {"algorithm": algorithm, "runs": int(runs),
                               "max_steps": max_steps, "variants": {}}
     for name, pot in (("shaped", potential), ("unshaped", None)):
@@ -682,10 +808,17 @@ def compare_env(make: Callable[[], gym.Env], *, potential: Any, runs: int = 5,
             v["steps_per_second"].append(float(res.steps_per_second))
         result["variants"][name] = v
     if folder is not None:
-        from ltlrl.experiments.files import write_text_atomic
+        import os
 
-        write_text_atomic(folder / "results.json", json.dumps(result, indent=1))
-        _plot_curves(result, folder / "learning_curves.png")
+        for name, write in (("results.json", lambda p: p.write_text(json.dumps(result,
+                                                                                indent=1))),
+                            ("learning_curves.png", lambda p: _plot_curves(result, p))):
+            tmp = folder / f".{name}.{os.getpid()}.tmp{Path(name).suffix}"
+            try:
+                write(tmp)
+                os.replace(tmp, folder / name)  # atomic: never a truncated file
+            finally:
+                tmp.unlink(missing_ok=True)
     return result
 
 
