@@ -609,9 +609,12 @@ class _Breakpoint:
         return out
 
 
-#: at most this many recurrence / persistence components (the latest-appearance record
-#: that turns their Emerson-Lei acceptance into parity has k! orders)
+#: formerly the limit on recurrence / persistence components; kept for compatibility
 MAX_RECURRENCE = 5
+#: at most this many marks (recurrence / persistence components) whose visits matter in
+#: one strongly connected component of the product (the latest-appearance record that
+#: turns their Emerson-Lei acceptance into parity has k! orders)
+MAX_COLOURS = 16
 #: the parity automaton (before minimisation) may have at most this many states
 MAX_PARITY_STATES = 200_000
 
@@ -637,25 +640,53 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
     n_raw = res.shape[0]
     live = sorted(bps)
     k = len(live)
-    if k > MAX_RECURRENCE:
-        raise UnsupportedFormulaError(
-            f"Expected at most {MAX_RECURRENCE} recurrence / persistence parts (G of a "
-            f"co-safe formula, F of a safe one) for the builtin backend, got {k} in "
-            f"{shorten(str(f))}. Use backend='spot' (pip install \"ltlrl[spot]\").")
     colours = np.zeros(n_raw, dtype=np.int64)
     for j, c in enumerate(live):
         bp = bps[c]
         colours |= np.array([bp.marked(int(r)) for r in res[:, c]], dtype=np.int64) << j
     base = np.where(np.array(cosafe)[None, :], res == true_id, res != false_id)
-    acc = np.empty((1 << k, n_raw), dtype=bool)
-    for t in range(1 << k):
-        status = base.copy()
+    kinds_buchi = np.array([kind[c] == "buchi" for c in live], dtype=bool)
+    # Merge raw states with the same marks, statuses and successors (up to that
+    # equivalence) before the record multiplies them.
+    sinks = np.stack([np.where(res[:, c] == true_id, 1, np.where(res[:, c] == false_id, 2, 0))
+                      for c in live], axis=1)
+    sig = np.concatenate([colours[:, None], base.astype(np.int64), sinks], axis=1)
+    _, first = np.unique(sig, axis=0, return_inverse=True)
+    blocks = _refine(table, first.reshape(-1))
+    if blocks.max() + 1 < n_raw:
+        _, rep = np.unique(blocks, return_index=True)
+        rep = np.sort(rep)  # the block of the initial state 0 first
+        number = np.empty(len(rep), dtype=np.int64)
+        number[blocks[rep]] = np.arange(len(rep))
+        table = number[blocks[table[rep]]]
+        res, colours, base = res[rep], colours[rep], base[rep]
+        n_raw = len(rep)
+
+    def acceptance_table(state: int, cm: int) -> dict[int, bool]:
+        """Whether the structure accepts when the colours seen infinitely often are ``x``,
+        for every ``x`` within ``cm``, in the strongly connected component of ``state``
+        (statuses of the other components are constant there)."""
+        bits = [j for j in range(k) if (cm >> j) & 1]
+        if len(bits) > MAX_COLOURS:
+            raise UnsupportedFormulaError(
+                f"Expected at most {MAX_COLOURS} recurrence / persistence marks in one "
+                f"strongly connected component for the builtin backend, got {len(bits)} "
+                f"for {shorten(str(f))}. Use backend='spot' (pip install \"ltlrl[spot]\").")
+        sub = np.arange(1 << len(bits), dtype=np.int64)
+        xs = np.zeros(len(sub), dtype=np.int64)
+        for i, j in enumerate(bits):
+            xs |= ((sub >> i) & 1) << j
+        status = np.repeat(base[state][None, :], len(sub), axis=0)
         for j, c in enumerate(live):
-            inside = bool((t >> j) & 1)
-            val = inside if kind[c] == "buchi" else not inside
-            col = res[:, c]
-            status[:, c] = np.where(col == true_id, True, np.where(col == false_id, False, val))
-        acc[t] = _evaluate(structure, status) if components else True
+            r = int(res[state, c])
+            if r == true_id or r == false_id:
+                status[:, c] = r == true_id
+            else:
+                inside = ((xs >> j) & 1).astype(bool)
+                status[:, c] = inside if kinds_buchi[j] else ~inside
+        out = _evaluate(structure, status) if components else np.ones(len(sub), bool)
+        return dict(zip(xs.tolist(), out.tolist()))
+
     # A run ends in a strongly connected component of the raw automaton, where the
     # acceptance over the colours seen infinitely often is fixed: per component, a single
     # generalised Rabin pair "Fin(B) & Inf(r_1) & ... & Inf(r_m)" (G F a & G F b & G !o,
@@ -681,8 +712,14 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
         hit = modes.get(lab)
         if hit is None:
             cm, rep_state = int(scc_colours[lab]), int(scc_rep[lab])
-            subs = [x for x in range(cm + 1) if x & ~cm == 0]
-            good = [x for x in subs if acc[x, rep_state]]
+            acc = acceptance_table(rep_state, cm)
+            # colours whose visits never change the verdict here are left out
+            for j in range(k):
+                if (cm >> j) & 1 and all(v == acc[x ^ (1 << j)] for x, v in acc.items()):
+                    cm &= ~(1 << j)
+            acc = {x: v for x, v in acc.items() if x & ~cm == 0}
+            subs = list(acc)
+            good = [x for x in subs if acc[x]]
             if not good:
                 hit = ("pair", (), cm, False)
             else:
@@ -691,12 +728,11 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
                     need &= x
                     union |= x
                 banned = cm & ~union
-                if all(bool(acc[x, rep_state]) == ((x & need) == need and not x & banned)
-                       for x in subs):
+                if all(acc[x] == ((x & need) == need and not x & banned) for x in subs):
                     hit = ("pair", tuple(c for c in range(k) if (need >> c) & 1), banned,
                            True)
                 else:
-                    hit = ("lar", tuple(c for c in range(k) if (cm >> c) & 1))
+                    hit = ("tree", _ZielonkaTree(cm, acc), cm)
             modes[lab] = hit
         return hit
 
@@ -712,16 +748,14 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
                 j += 1
             p = 1 if (cs & banned or not ok) else (2 if j == len(need) else 3)
             return (t, j), p
-        perm = mode[1] if mem is None else mem[0]
-        if not cs & sum(1 << c for c in perm):
-            return (t, (perm, -1)), 2 * len(perm) + (0 if acc[0, t] else 1)
-        h = max(i for i, c in enumerate(perm) if (cs >> c) & 1)
-        perm = tuple([c for c in perm if (cs >> c) & 1] + [c for c in perm if not (cs >> c) & 1])
-        t_set = 0
-        for c in perm[:h + 1]:
-            t_set |= 1 << c
-        return (t, (perm, h)), 2 * (len(perm) - h - 1) + (0 if acc[t_set, t] else 1)
+        _, tree, cm = mode
+        return tree.enter(t, cs & cm, mem)
 
+    scc_list = scc.tolist()
+    unique_rows = []
+    for row in table:
+        u, inv = np.unique(row, return_inverse=True)
+        unique_rows.append((u.tolist(), inv.reshape(-1)))
     start, p0 = enter(0, None)
     index = {start: 0}
     states = [start]
@@ -730,17 +764,17 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
     i = 0
     while i < len(states):
         s, mem = states[i]
-        uniq, inverse = np.unique(table[s], return_inverse=True)
+        uniq, inverse = unique_rows[s]
         ids = np.empty(len(uniq), dtype=np.int64)
-        for j, t in enumerate(uniq.tolist()):
-            key, p = enter(t, mem if scc[t] == scc[s] else None)
+        for j, t in enumerate(uniq):
+            key, p = enter(t, mem if scc_list[t] == scc_list[s] else None)
             q = index.get(key)
             if q is None:
                 q = index[key] = len(states)
                 states.append(key)
                 prios.append(p)
             ids[j] = q
-        rows.append(ids[inverse.reshape(-1)])
+        rows.append(ids[inverse])
         i += 1
         if len(states) > MAX_PARITY_STATES:
             raise UnsupportedFormulaError(
@@ -748,7 +782,7 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
                 f"backend, got more for {shorten(str(f))}. Use backend='spot' (pip install "
                 f"\"ltlrl[spot]\").")
     lar = np.stack(rows)
-    prio = np.array(prios, dtype=np.int64)
+    prio = _reduce_parity(lar, np.array(prios, dtype=np.int64))
     # States on no cycle are visited at most once: their priority does not matter. Give
     # them that of their successor on the empty letter (so that more states merge).
     n_lar = len(states)
@@ -792,7 +826,7 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
             for c, r in enumerate(res[s].tolist()):
                 if r >= 0:
                     parts.append(prog.formula_of(r))
-                elif kind[c] == "buchi":
+                elif kind[c] == "buchi" or isinstance(bps[c], _AfterMonitor):
                     parts.append(bps[c].formula(r))
                 else:
                     parts.append(nnf(Not(bps[c].formula(r)), False))
@@ -817,6 +851,125 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
     return Automaton._from_backend(initial=0, atoms=order, acceptance="parity",
                                    node_attrs=node_attrs, table=final_table,
                                    edge_factory=edge_factory, formula=f, backend="builtin")
+
+
+class _ZielonkaTree:
+    """The Zielonka tree of an Emerson-Lei condition (``acc``: colour set -> accepted, for
+    the subsets of ``cm``) and the parity automaton it gives (Casares, Colcombet and
+    Fijalkow 2021: the memory is a leaf, the priority the depth of the node the letter
+    stays in, which is optimal among such conversions).
+
+    A node is a colour set ``C``; its children are the maximal ``D`` within ``C`` with
+    ``acc(D) != acc(C)``. Reading a state with colours ``cs`` from the leaf ``l``: ``n`` is
+    the deepest ancestor of ``l`` whose set contains ``cs``; the priority is ``depth(n)``
+    (plus one if the root rejects: min even), and the memory moves to the leftmost leaf of
+    the child of ``n`` after the one containing ``l`` (cyclically), or stays at ``l`` if
+    ``n`` is ``l``. The least depth seen infinitely often is that of the deepest node
+    containing the colours seen infinitely often, ``T``, whose acceptance is ``acc(T)``.
+    """
+
+    def __init__(self, cm: int, acc: dict[int, bool]) -> None:
+        self.label: list[int] = []
+        self.children: list[list[int]] = []
+        self.parent: list[int] = []
+        self.depth: list[int] = []
+        self.root_acc = acc[cm]
+        stack = [(cm, -1)]
+        while stack:
+            c, par = stack.pop()
+            node = len(self.label)
+            self.label.append(c)
+            self.children.append([])
+            self.parent.append(par)
+            self.depth.append(0 if par < 0 else self.depth[par] + 1)
+            if par >= 0:
+                self.children[par].append(node)
+            flip = [d for d in acc if d & ~c == 0 and d != c and acc[d] != acc[c]]
+            flip.sort(key=lambda d: -d.bit_count())
+            maximal: list[int] = []
+            for d in flip:
+                if not any(d & ~m == 0 for m in maximal):
+                    maximal.append(d)
+            for d in reversed(maximal):  # pushed in reverse: children in order
+                stack.append((d, node))
+        self.leaf_of = [self._leftmost(n) for n in range(len(self.label))]
+
+    def _leftmost(self, n: int) -> int:
+        while self.children[n]:
+            n = self.children[n][0]
+        return n
+
+    def enter(self, t: int, cs: int, mem) -> tuple[tuple, int]:
+        """The state ``(t, (leaf, node))`` entered from memory ``mem`` (``None``: from
+        another component) on colours ``cs``, and its priority."""
+        leaf = self.leaf_of[0] if mem is None else mem[0]
+        n, below = leaf, -1
+        while self.label[n] & cs != cs:
+            n, below = self.parent[n], n
+        if below >= 0:
+            kids = self.children[n]
+            leaf = self.leaf_of[kids[(kids.index(below) + 1) % len(kids)]]
+        return (t, (leaf, n)), self.depth[n] + (0 if self.root_acc else 1)
+
+
+def _reduce_parity(table: np.ndarray, prio: np.ndarray) -> np.ndarray:
+    """Priorities (parity min even) with the same accepting cycles and as few distinct
+    values as the graph allows (Carton and Maceiras 1999), so that Moore minimisation
+    merges more states. In each strongly connected component, the states of the least
+    priority ``m`` get the largest value of ``m``'s parity not above what the rest of the
+    component (recursively, without them) gets; the least priority of every cycle keeps
+    its parity. States on no cycle keep theirs."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    new = prio.copy()
+    top = 2 * int(prio.max(initial=0)) + 4
+    n = len(prio)
+    src = np.repeat(np.arange(n), table.shape[1])
+    dst = table.reshape(-1)
+    # frames (nodes, fill): fill is None at the top, else (members, m) of the component
+    # whose states of priority m the frame's value goes to; children follow parents
+    work: list = [(np.arange(n), None)]
+    order: list = []
+    while work:
+        nodes, fill = work.pop()
+        inside = np.zeros(n, dtype=bool)
+        inside[nodes] = True
+        keep = inside[src] & inside[dst]
+        pos = np.full(n, -1, dtype=np.int64)
+        pos[nodes] = np.arange(len(nodes))
+        adj = csr_matrix((np.ones(int(keep.sum()), dtype=np.int8),
+                          (pos[src[keep]], pos[dst[keep]])), shape=(len(nodes), len(nodes)))
+        _, lab = connected_components(adj, directed=True, connection="strong")
+        size = np.bincount(lab)
+        loop = np.zeros(len(size), dtype=bool)
+        coo = adj.tocoo()
+        loop[lab[coo.row[coo.row == coo.col]]] = True
+        cyclic = (size > 1) | loop
+        order.append((nodes, lab, cyclic, fill))
+        for c in np.flatnonzero(cyclic):
+            members = nodes[lab == c]
+            m = int(prio[members].min())
+            work.append((members[prio[members] != m], (members, m)))
+    for nodes, lab, cyclic, fill in reversed(order):
+        inner = [int(new[nodes[lab == c]].min()) for c in np.flatnonzero(cyclic)]
+        if fill is None:
+            continue
+        members, m = fill
+        k = min(inner, default=top)
+        val = k if k % 2 == m % 2 else k - 1
+        trivial = nodes[~cyclic[lab]] if len(nodes) else nodes
+        new[members[prio[members] == m]] = val
+        new[trivial] = val
+    # runs of values of one parity merge (the least value of a cycle keeps its parity)
+    values = np.unique(new)
+    compact = {}
+    level = int(values[0]) % 2 if len(values) else 0
+    for v in values.tolist():
+        if v % 2 != level % 2:
+            level += 1
+        compact[v] = level
+    return np.array([compact[v] for v in new.tolist()], dtype=np.int64)
 
 
 # ---------------------------------------------------------------------- lifting
@@ -966,6 +1119,354 @@ def _omega_supported(c: Formula) -> bool:
     return ((c.op == "G" and c.args[0].is_cosafe())
             or (c.op == "F" and c.args[0].is_safety()) or _triggered(c) is not None
             or _excused(c) is not None or _released(c) is not None)
+
+
+# ---------------------------------------------------------------------- master theorem
+def _fold(op: str, args: list[Formula]) -> Formula:
+    """``op(args)`` with the constant laws of LTL over infinite words (``G true = true``,
+    ``a U false = false``, ``F F a = F a``, ...)."""
+    if op in ("&", "|"):
+        return _mk(op, args)
+    if op == "X":
+        a = args[0]
+        return a if a.op in ("true", "false") else Formula("X", (a,))
+    if op in ("F", "G"):
+        a = args[0]
+        return a if a.op in ("true", "false") or a.op == op else Formula(op, (a,))
+    a, b = args
+    if op == "U":  # b | (a & X(a U b))
+        if b.op in ("true", "false") or a.op == "false":
+            return b
+        return _fold("F", [b]) if a.op == "true" else Formula("U", (a, b))
+    if op == "W":
+        if b.op == "true" or a.op == "true":
+            return TRUE
+        if a.op == "false":
+            return b
+        return _fold("G", [a]) if b.op == "false" else Formula("W", (a, b))
+    if op == "R":  # b & (a | X(a R b))
+        if b.op in ("true", "false") or a.op == "true":
+            return b
+        return _fold("G", [b]) if a.op == "false" else Formula("R", (a, b))
+    # M: b & (a | X[!](a M b))
+    if b.op == "false" or a.op == "false":
+        return FALSE
+    if a.op == "true":
+        return b
+    return _fold("F", [a]) if b.op == "true" else Formula("M", (a, b))
+
+
+_MU_OPS = ("F", "U", "M")
+_NU_OPS = ("G", "R", "W")
+
+
+def _nu_of(g: Formula, xs: frozenset, memo: dict) -> Formula:
+    """``g[X]_nu`` (Esparza, Kretinsky, Sickert 2020): the mu-subformulas in ``X`` (assumed
+    to hold infinitely often) by their weak versions (``F a -> true``, ``U -> W``, ``M ->
+    R``), the others by ``false``: a syntactically safe formula."""
+    hit = memo.get(g)
+    if hit is None:
+        op = g.op
+        if not g.args or op == "!":
+            hit = g
+        elif op in _MU_OPS and g not in xs:
+            hit = FALSE
+        else:
+            args = [_nu_of(a, xs, memo) for a in g.args]
+            weak = {"F": None, "U": "W", "M": "R"}.get(op, op)
+            hit = TRUE if weak is None else _fold(weak, args)
+        memo[g] = hit
+    return hit
+
+
+def _mu_of(g: Formula, ys: frozenset, memo: dict) -> Formula:
+    """``g[Y]_mu``: the nu-subformulas in ``Y`` (assumed to hold from some point on) by
+    ``true``, the others by their strong versions (``G a -> false``, ``W -> U``, ``R ->
+    M``): a syntactically co-safe formula."""
+    hit = memo.get(g)
+    if hit is None:
+        op = g.op
+        if not g.args or op == "!":
+            hit = g
+        elif op in _NU_OPS and g in ys:
+            hit = TRUE
+        else:
+            args = [_mu_of(a, ys, memo) for a in g.args]
+            strong = {"G": None, "W": "U", "R": "M"}.get(op, op)
+            hit = FALSE if strong is None else _fold(strong, args)
+        memo[g] = hit
+    return hit
+
+
+def _scoped(g: Formula) -> tuple[list[Formula], list[Formula]]:
+    """The mu-subformulas of ``g`` in the scope of a nu-operator and the nu-subformulas in
+    the scope of a mu-operator (only they can matter in the Master Theorem: a
+    mu-subformula outside every ``G``/``R``/``W`` is unrolled finitely often, a
+    nu-subformula outside every ``F``/``U``/``M`` appears in no ``psi[Y]_mu``)."""
+    mus: dict[Formula, None] = {}
+    nus: dict[Formula, None] = {}
+    seen: set[tuple[Formula, bool, bool]] = set()
+    stack = [(g, False, False)]
+    while stack:
+        h, under_nu, under_mu = stack.pop()
+        if (h, under_nu, under_mu) in seen:
+            continue
+        seen.add((h, under_nu, under_mu))
+        if h.op in _MU_OPS and under_nu:
+            mus[h] = None
+        if h.op in _NU_OPS and under_mu:
+            nus[h] = None
+        for a in h.args:
+            stack.append((a, under_nu or h.op in _NU_OPS, under_mu or h.op in _MU_OPS))
+    return list(mus), list(nus)
+
+
+def _goal(m: Formula) -> Formula:
+    """For a mu-formula: ``G F m == G F goal`` (``F a``: ``a``; ``a U b``: ``b``; ``a M b``:
+    ``a & b``)."""
+    return m.args[0] if m.op == "F" else m.args[1] if m.op == "U" else _mk("&", list(m.args))
+
+
+def _core(n: Formula) -> Formula:
+    """For a nu-formula: ``F G n == F G core`` (``G a``: ``a``; ``a R b``: ``b``; ``a W b``:
+    ``a | b``)."""
+    return n.args[0] if n.op == "G" else n.args[1] if n.op == "R" else _mk("|", list(n.args))
+
+
+def _gf_implies(a: Formula, b: Formula, depth: int = 0) -> bool:
+    """Syntactic sufficient check of ``G F a -> G F b``."""
+    if a == b or b == TRUE:
+        return True
+    if depth > 12:
+        return False
+    d = depth + 1
+    if b.op == "|" and any(_gf_implies(a, x, d) for x in b.args):
+        return True
+    if b.op in ("X", "F", "U") and _gf_implies(a, b.args[-1], d):
+        return True
+    if a.op == "&":
+        return any(_gf_implies(x, b, d) for x in a.args)
+    if a.op == "X" or a.op in _MU_OPS:
+        return _gf_implies(a.args[0] if a.op == "X" else _goal(a), b, d)
+    return False
+
+
+def _fg_implies(a: Formula, b: Formula, depth: int = 0) -> bool:
+    """Syntactic sufficient check of ``F G a -> F G b``."""
+    if a == b or b == TRUE:
+        return True
+    if depth > 12:
+        return False
+    d = depth + 1
+    if b.op == "&":
+        return all(_fg_implies(a, x, d) for x in b.args)
+    if b.op == "|" and any(_fg_implies(a, x, d) for x in b.args):
+        return True
+    if b.op == "X" or b.op in _NU_OPS:
+        if _fg_implies(a, b.args[0] if b.op == "X" else _core(b), d):
+            return True
+    if a.op == "&":
+        return any(_fg_implies(x, b, d) for x in a.args)
+    if a.op == "X" or a.op in _NU_OPS:
+        return _fg_implies(a.args[0] if a.op == "X" else _core(a), b, d)
+    return False
+
+
+def _gf(a: Formula) -> Formula:
+    """``G F a`` simplified: ``G F(b U c) = G F c``, ``G F(b M c) = G F(b & c)``, ``G F X b =
+    G F F b = G F b``, constants."""
+    while a.op in ("X", "F", "U", "M"):
+        a = _goal(a) if a.op in _MU_OPS else a.args[0]
+    return a if a.op in ("true", "false") else Formula("G", (Formula("F", (a,)),))
+
+
+def _fg(a: Formula) -> Formula:
+    """``F G a`` simplified: ``F G(b R c) = F G c``, ``F G(b W c) = F G(b | c)``, ``F G X b
+    = F G G b = F G b``, ``F G(b & c) = F G b & F G c``, constants."""
+    while a.op in ("X", "G", "R", "W"):
+        a = _core(a) if a.op in _NU_OPS else a.args[0]
+    if a.op == "&":
+        return _mk("&", [_fg(x) for x in a.args])
+    return a if a.op in ("true", "false") else Formula("F", (Formula("G", (a,)),))
+
+
+#: at most this many mu / nu subformulas in scope (2**n pairs (X, Y)) for one component
+MAX_MASTER = 10
+
+
+def _master(c: Formula, placeholders: dict) -> Formula:
+    """``c`` (negation normal form, infinite words) as the disjunction of the Master
+    Theorem (Esparza, Kretinsky, Sickert, J. ACM 2020, Thm. 5.7?): ``w |= c`` iff for some
+    ``X`` (mu-subformulas) and ``Y`` (nu-subformulas) (1) ``w_i |= af(c, w_0..i)[X]_nu``
+    for some ``i``, (2) ``G F psi[Y]_mu`` for ``psi`` in ``X`` and (3) ``F G psi[X]_nu`` for
+    ``psi`` in ``Y``. (2) and (3) are recurrence / persistence components; (1) is a
+    placeholder atom, registered in ``placeholders`` as ``(c, X)``, that becomes an
+    :class:`_AfterMonitor`. Pairs whose conditions are implied by another pair's are left
+    out (``X`` smaller and conditions a superset: (1) is monotone in ``X``)."""
+    mus, nus = _scoped(c)
+    if len(mus) + len(nus) > MAX_MASTER:
+        raise UnsupportedFormulaError(
+            f"Expected at most {MAX_MASTER} F/U/M subformulas under G/R/W and G/R/W "
+            f"subformulas under F/U/M together in one part for the builtin backend, got "
+            f"{len(mus) + len(nus)} in {_shown(c)}. Use backend='spot' (pip install "
+            f"\"ltlrl[spot]\").")
+    # The exact sets (X = the mu-subformulas true infinitely often, Y = the nu-subformulas
+    # true from some point on) satisfy the conditions; they are closed under the
+    # implications G F psi -> G F psi' and F G psi -> F G psi' (and F G psi -> G F psi'),
+    # so only closed sets are tried.
+    gf_next = [[j for j, m in enumerate(mus) if j != i and _gf_implies(mi, m)]
+               for i, mi in enumerate(mus)]
+    fg_next = [[j for j, n in enumerate(nus) if j != i and _fg_implies(ni, n)]
+               for i, ni in enumerate(nus)]
+    fg_gf = [[j for j, m in enumerate(mus) if _gf_implies(_core(ni), m)]
+             for ni in nus]
+    def implied(c1: Formula, c2: Formula) -> bool:  # c1 -> c2 (both G F or F G)
+        if c1 == c2:
+            return True
+        if c1.op == c2.op == "G":
+            return _gf_implies(c1.args[0].args[0], c2.args[0].args[0])
+        if c1.op == c2.op == "F":
+            return _fg_implies(c1.args[0].args[0], c2.args[0].args[0])
+        return False
+
+    pairs: list[tuple[frozenset, frozenset]] = []
+    for xb in range(1 << len(mus)):
+        if any((xb >> i) & 1 and any(not (xb >> j) & 1 for j in gf_next[i])
+               for i in range(len(mus))):
+            continue
+        xs = frozenset(m for j, m in enumerate(mus) if (xb >> j) & 1)
+        nu_memo: dict = {}
+        for yb in range(1 << len(nus)):
+            if any((yb >> i) & 1 and (any(not (yb >> j) & 1 for j in fg_next[i])
+                                      or any(not (xb >> j) & 1 for j in fg_gf[i]))
+                   for i in range(len(nus))):
+                continue
+            ys = frozenset(n for j, n in enumerate(nus) if (yb >> j) & 1)
+            mu_memo: dict = {}
+            conds = []
+            for psi in xs:
+                conds.append(_gf(_mu_of(psi, ys, mu_memo)))
+            for psi in ys:
+                fg = _fg(_nu_of(psi, xs, nu_memo))
+                conds.extend(fg.args if fg.op == "&" else [fg])
+            if any(x == FALSE for x in conds):
+                continue
+            conds = [x for x in dict.fromkeys(conds) if x != TRUE]
+            # a condition implied by another one of the pair is left out
+            conds = [x for i, x in enumerate(conds)
+                     if not any(j != i and implied(y, x) and (not implied(x, y) or j < i)
+                                for j, y in enumerate(conds))]
+            pairs.append((xs, frozenset(conds)))
+
+    def weaker(a: tuple, b: tuple) -> bool:  # pair b implies pair a
+        return a[0] >= b[0] and all(any(implied(y, x) for y in b[1]) for x in a[1])
+
+    kept: list[tuple[frozenset, frozenset]] = []
+    for i, pr in enumerate(pairs):
+        if not any(j != i and weaker(other, pr) and (not weaker(pr, other) or j < i)
+                   for j, other in enumerate(pairs)):
+            kept.append(pr)
+    disjuncts = []
+    for xs, cs in kept:
+        key = (c, xs)
+        hold = placeholders.get(key)
+        if hold is None:
+            hold = Formula._make("ap", (), f"\x00af{len(placeholders)}")
+            placeholders[key] = hold
+        disjuncts.append(_mk("&", [hold] + sorted(cs, key=str)))
+    return _mk("|", disjuncts)
+
+
+class _AfterMonitor:
+    """Deterministic co-Büchi automaton of condition (1) of the Master Theorem, "``w_i |=
+    af(c, w_0..i)[X]_nu`` for some ``i``" (see :func:`_master`).
+
+    A state is ``(a, s)``: ``a`` the residual of ``c`` (the after-function), ``s`` the
+    residual of the safety check of ``af(c, w_0..j)[X]_nu`` started at the last reset
+    ``j``. When ``s`` becomes ``false`` the check failed (the condition is false at ``j``)
+    and restarts on the current residual: the state is *marked*. ``[X]_nu`` commutes with
+    progression up to implication (``af(g[X]_nu, u) -> af(g, u)[X]_nu``), so once the
+    condition holds at ``i`` it holds at every later position: the condition holds iff
+    finitely many checks fail (co-Büchi, exact). ``a = true`` or ``s = true``: the condition
+    holds for ever (the ``true`` sink); ``a = false``: it never will (the ``false`` sink).
+    """
+
+    def __init__(self, prog: _Progression, c: Formula, xs: frozenset) -> None:
+        self.prog = prog
+        self.c = c
+        self.xs = xs
+        self.nu_memo: dict = {}
+        self.res_nu: dict[int, int] = {}
+        self.states: list[tuple[int, int, bool]] = []
+        self.index: dict[tuple[int, int, bool], int] = {}
+        self.cache: dict[int, np.ndarray] = {}
+
+    def nu(self, r: int) -> int:
+        """Residual id of ``r[X]_nu``."""
+        hit = self.res_nu.get(r)
+        if hit is None:
+            prog = self.prog
+            out = _FALSE_DNF
+            for clause in prog.res[r]:
+                acc = _TRUE_DNF
+                cl = clause
+                while cl and acc:
+                    low = cl & -cl
+                    node = _nu_of(prog.obls[low.bit_length() - 1][0], self.xs, self.nu_memo)
+                    if node == FALSE:
+                        acc = _FALSE_DNF
+                    elif node != TRUE:
+                        acc = _and(acc, frozenset((prog.obligation(node, True),)))
+                    cl ^= low
+                out = _or(out, acc)
+            hit = self.res_nu[r] = prog.residual_id(out)
+        return hit
+
+    def start(self, true_id: int, false_id: int, dead: int) -> None:
+        self.true_id, self.false_id = true_id, false_id
+        a = self.prog.residual_id(frozenset((self.prog.obligation(self.c, True),)))
+        self.initial = self._state(a, self.nu(a), False)
+
+    def _state(self, a: int, s: int, flag: bool) -> int:
+        if a == self.true_id or s == self.true_id:
+            return self.true_id
+        if a == self.false_id:
+            return self.false_id
+        key = (a, s, flag)
+        i = self.index.get(key)
+        if i is None:
+            i = -1 - len(self.states)
+            self.index[key] = i
+            self.states.append(key)
+        return i
+
+    def marked(self, sid: int) -> bool:
+        return sid < 0 and self.states[-1 - sid][2]
+
+    def successors(self, sid: int, gather) -> np.ndarray:
+        hit = self.cache.get(sid)
+        if hit is not None:
+            return hit
+        prog = self.prog
+        a, s, _ = self.states[-1 - sid]
+        pa, ta = prog.table(a)
+        ps, ts = prog.table(s)
+        pairs, inverse = np.unique(np.stack([ta[gather(pa)], ts[gather(ps)]], axis=1),
+                                   axis=0, return_inverse=True)
+        ids = np.empty(len(pairs), dtype=np.int64)
+        for j, (a2, s2) in enumerate(pairs.tolist()):
+            if s2 == self.false_id and a2 != self.false_id:
+                ids[j] = self._state(a2, self.nu(a2), True)
+            else:
+                ids[j] = self._state(a2, s2, False)
+        out = ids[inverse.reshape(-1)]
+        self.cache[sid] = out
+        return out
+
+    def formula(self, sid: int) -> Formula:
+        """The after-function part ``a`` (the pairs of :func:`_master` together have the
+        language of ``a``)."""
+        return self.prog.formula_of(self.states[-1 - sid][0])
 
 
 # ---------------------------------------------------------------------- structure
@@ -1219,6 +1720,7 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
             f"{len(order)} in {shorten(str(f))}. Use backend='spot' (pip install "
             f"\"ltlrl[spot]\").")
     g, sources = _nnf(f, finite)
+    placeholders: dict[tuple[Formula, frozenset], Formula] = {}  # Master Theorem (1)
     comps: dict[Formula, int] = {}
     structure = _decompose(g, comps)
     components = list(comps)
@@ -1228,6 +1730,12 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
         structure2 = _decompose(lifted, comps2)
         if all(map(_omega_supported, comps2)):
             g, comps, structure, components = lifted, comps2, structure2, list(comps2)
+        else:  # the Master Theorem for the parts outside the fragments
+            parts = [c if _omega_supported(c) else _master(c, placeholders)
+                     for c in comps2]
+            comps = {}
+            structure = _decompose(_substitute(structure2, parts), comps)
+            components = list(comps)
     cosafe = [c.is_cosafe() for c in components]
     prog = _Progression(order, finite)
     prog.sources = sources
@@ -1236,8 +1744,13 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
     # complement of the Büchi component of G !psi); see _Breakpoint.
     kind = ["res"] * len(components)
     bps: dict[int, _Breakpoint] = {}
+    monitors = {hold: key for key, hold in placeholders.items()}
     if not finite:
         for k, c in enumerate(components):
+            if c in monitors:
+                kind[k] = "cobuchi"
+                bps[k] = _AfterMonitor(prog, *monitors[c])
+                continue
             if c.is_cosafe() or c.is_safety():
                 continue
             inner, delay = c, 0
@@ -1311,7 +1824,7 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
             keys = [(int(u),) for u in uniq]
         else:
             uniq, inverse = np.unique(succ.T, axis=0, return_inverse=True)
-            keys = [tuple(int(x) for x in row) for row in uniq]
+            keys = list(map(tuple, uniq.tolist()))
         ids = np.empty(len(keys), dtype=np.int64)
         for j, key in enumerate(keys):
             key = canon(key)

@@ -92,7 +92,15 @@ def spot_equivalent(aut: Automaton, spot_formula) -> bool:
     ours = spot.automaton(aut.to_hoa())
     # spot.translate simplifies the formula object it is given *in place* (for infinite
     # words), so hand it a copy: the caller may still need the formula as written.
-    return spot.are_equivalent(ours, spot.translate(spot.formula(str(spot_formula))))
+    f = spot.formula(str(spot_formula))
+    if not ours.is_deterministic():
+        return spot.are_equivalent(ours, spot.translate(f))
+    # L(ours) = L(f) iff ours meets no word of !f and its complement (the dual of a
+    # deterministic automaton, cheap) none of f: no complementation of Spot's automata
+    # (spot.are_equivalent complements both sides, slow for large parity automata)
+    return (not ours.intersects(spot.translate(spot.formula.Not(f)))
+            and not spot.dualize(ours).intersects(
+                spot.translate(spot.formula(str(spot_formula)))))
 
 
 def spot_finite_equivalent(aut: Automaton, spot_formula) -> bool:

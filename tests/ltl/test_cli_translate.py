@@ -43,7 +43,8 @@ def test_bad_formula_prints_caret_and_exits_2(capsys):
 
 
 def test_unsupported_formula_exits_2(capsys):
-    assert main(["translate", "F a U G b", "--backend", "builtin"]) == 2
+    spec = "G(a -> b U (c U (b U (c U (b U (c U (b U (c U (b U (c U (b U G c)))))))))))"
+    assert main(["translate", spec, "--backend", "builtin"]) == 2
     assert "backend='spot'" in capsys.readouterr().err
 
 

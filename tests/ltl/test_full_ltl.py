@@ -38,28 +38,18 @@ EXCUSED = ["G((a & !b & F b) -> (!c U b))", "G(F a | G b)", "G(a -> (F b | G c))
 RELEASED = ["a U (b & G c)", "!a U G !(b & c)", "a R F b", "a R (b | F c)",
             "F a -> (!a U (a & (!b W (b W G !b))))", "X(a U G b) & G F c"]
 
-#: Spot's pattern families (spot.gen) that the builtin backend translates, with the
-#: patterns (1-based) it refuses (parts that are neither co-safe, safe, G of co-safe nor
-#: F of safe, G(p | G co-safe), G(co-safe | G p), p R co-safe, or their duals, even after
-#: lifting,
-#: e.g. F a U G b);
+#: formulas outside the fragments above, translated by the Master Theorem (Esparza,
+#: Kretinsky, Sickert 2020): Boolean structure over "eventually af[X]_nu" monitors and
+#: G F / F G components
+MASTER = ["F a U G b", "(a U F G b) U c", "a U (b R F G c)", "(a & X b) R X(c R a)",
+          "G(a -> X(!b W (b & F c)))", "G(a -> (b U (G c | G o)))",
+          "G(a -> (!b U (b U (c R !b))))", "!a | ((b & X(!c U o)) R !c)"]
+
+#: Spot's pattern families (spot.gen), all translated by the builtin backend;
 #: LTL_LILY_PATTERNS 21, a co-safe | safe formula over 8 atoms that takes ~30 s, is left
 #: out
-REFUSED = {
-    "LTL_DAC_PATTERNS": {15, 30, 33, 37, 38, 39, 40, 41, 42, 43, 44, 45, 50, 55},
-    "LTL_EH_PATTERNS": {12},
-    "LTL_HKRSS_PATTERNS": {39},
-    "LTL_P_PATTERNS": {7},
-    "LTL_SB_PATTERNS": {5, 20},
-    "LTL_SEJK_PATTERNS": set(),
-    "LTL_LILY_PATTERNS": {18},
-}
-
-#: translated, but Spot's equivalence check of our 730 states takes ~3.5 s (equivalent:
-#: benchmarks/bench_patterns.py checks it); LTL_LILY_PATTERNS 14, the same shape with two
-#: strong-fairness pairs instead of three, is checked here
-SLOW_CHECK = {("LTL_LILY_PATTERNS", 17)}
-
+FAMILIES = ["LTL_DAC_PATTERNS", "LTL_EH_PATTERNS", "LTL_HKRSS_PATTERNS", "LTL_P_PATTERNS",
+            "LTL_SB_PATTERNS", "LTL_SEJK_PATTERNS", "LTL_LILY_PATTERNS"]
 
 @pytest.fixture(scope="module")
 def spot():
@@ -67,11 +57,12 @@ def spot():
 
 
 @pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
-                                  + RELEASED)
+                                  + RELEASED + MASTER)
 def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
     aut = translate(spec, backend="builtin")
     # (G a) U b lifts to b | (G a & F b): co-safe and safe parts only, a weak Büchi automaton
-    assert aut.acceptance == ("buchi" if spec in ("(G a) U b", "(F a) R b") else "parity")
+    assert aut.acceptance == ("buchi" if spec in ("(G a) U b", "(F a) R b", "(a & X b) R X(c R a)")
+                              else "parity")
     assert aut.backend == "builtin"
     assert spot_equivalent(aut, spot.formula(spec)), spec
     sp = spot.automaton(aut.to_hoa())
@@ -102,32 +93,21 @@ def test_gf_by_hand():
     assert fg.priority(fg.run([{"a"}] * 3 + [set()])[-1]) % 2 == 1
 
 
-@pytest.mark.parametrize("family", sorted(REFUSED))
-def test_spot_patterns_equivalent_or_refused(spot, family):
+@pytest.mark.parametrize("family", FAMILIES)
+def test_spot_patterns_equivalent(spot, family):
     import spot.gen as sg
 
-    refused = set()
     for i, sf in enumerate(sg.ltl_patterns(getattr(sg, family)), start=1):
         if family == "LTL_LILY_PATTERNS" and i == 21:
             continue
-        try:
-            aut = translate(str(sf), backend="builtin")
-        except UnsupportedFormulaError:
-            refused.add(i)
-            continue
-        if (family, i) in SLOW_CHECK:
-            assert aut.acceptance == "parity"
-            continue
+        aut = translate(str(sf), backend="builtin")
         assert spot_equivalent(aut, sf), (family, i, str(sf))
-    assert refused == REFUSED[family]
 
 
 def test_dwyer_patterns_translate_within_a_second(spot):
     import spot.gen as sg
 
     for i, sf in enumerate(sg.ltl_patterns(sg.LTL_DAC_PATTERNS), start=1):
-        if i in REFUSED["LTL_DAC_PATTERNS"]:
-            continue
         start = time.perf_counter()
         translate(str(sf), backend="builtin")
         assert time.perf_counter() - start < 1.0, (i, str(sf))
@@ -147,7 +127,7 @@ def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
 
 
 @pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
-                                  + RELEASED)
+                                  + RELEASED + MASTER)
 def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
     rng = np.random.default_rng(sum(map(ord, spec)))
     ours = translate(spec, backend="builtin")
@@ -192,25 +172,25 @@ def test_patrolling_task_by_hand():
         pytest.approx(1.0)
 
 
-def test_still_refused_outside_the_fragment():
-    for spec in ["(a U F G b) U c", "G((a & !b) -> ((b -> (!a U c)) W a))", "F a U G b",
-                 "a U (b R F G c)"]:
-        with pytest.raises(UnsupportedFormulaError, match="backend='spot'"):
-            translate(spec, backend="builtin")
+#: more than MAX_MASTER (10) F/U/M under G/R/W and G/R/W under F/U/M in one part
+TOO_MANY = "G(a -> b U (c U (b U (c U (b U (c U (b U (c U (b U (c U (b U G c)))))))))))"
 
 
-def test_random_formulas_equivalent_or_refused(spot):
-    """Seeded random LTL (spot.randltl, 3 atoms, all operators): whatever the builtin
-    backend translates is language-equivalent to Spot (at this seed 249 of 400 are
-    translated; the rest refused)."""
+def test_refused_beyond_the_master_theorem_limit():
+    with pytest.raises(UnsupportedFormulaError, match="at most 10 F/U/M") as info:
+        translate(TOO_MANY, backend="builtin")
+    assert "backend='spot'" in str(info.value)
+    assert translate(TOO_MANY, semantics="finite", backend="builtin").acceptance == "finite"
+
+
+def test_random_formulas_equivalent(spot):
+    """Seeded random LTL (spot.randltl, 3 atoms, all operators): the builtin backend
+    translates every one, language-equivalent to Spot."""
     done = 0
     for i, sf in enumerate(spot.randltl(["a", "b", "c"], seed=5, tree_size=(5, 22))):
         if i == 400:
             break
-        try:
-            aut = translate(str(sf), backend="builtin")
-        except UnsupportedFormulaError:
-            continue
+        aut = translate(str(sf), backend="builtin")
         assert spot_equivalent(aut, sf), str(sf)
         done += 1
-    assert done >= 200
+    assert done == 400

@@ -197,15 +197,25 @@ def test_builtin_residuals_are_the_languages_of_their_states(spot):
             assert spot.are_equivalent(a, spot.translate(str(res))), (spec, q, str(res))
 
 
-def test_builtin_refuses_outside_fragment_and_names_it():
-    for spec in ["(a U F G b) U c", "a U (b R F G c)",
-                 "G((a & !b) -> ((b -> (!a U c)) W a))", "F a U G b"]:
-        with pytest.raises(UnsupportedFormulaError) as info:
-            translate(spec, backend="builtin")
-        msg = str(info.value)
-        assert "co-safe" in msg and "safe" in msg and "backend='spot'" in msg
-        # ... but every LTLf formula is fine
-        assert translate(spec, semantics="finite", backend="builtin").acceptance == "finite"
+def test_builtin_refuses_beyond_the_master_theorem_limit_and_names_it():
+    # formulas outside the co-safe / safe / recurrence / persistence fragments translate
+    # by the Master Theorem (tests/ltl/test_full_ltl.py); beyond its limit of 10 F/U/M
+    # under G/R/W (2**n guesses) the builtin backend refuses and says why
+    spec = "G(a -> b U (c U (b U (c U (b U (c U (b U (c U (b U (c U (b U G c)))))))))))"
+    with pytest.raises(UnsupportedFormulaError) as info:
+        translate(spec, backend="builtin")
+    msg = str(info.value)
+    assert "at most 10" in msg and "G(!a | b U c U" in msg and "backend='spot'" in msg
+    # ... but every LTLf formula is fine
+    assert translate(spec, semantics="finite", backend="builtin").acceptance == "finite"
+
+
+def test_builtin_translates_the_formulas_it_refused_before():
+    for spec in ["(a U F G b) U c", "a U (b R F G c)", "F a U G b"]:
+        assert translate(spec, backend="builtin").acceptance == "parity"
+    # (a & !b) -> (... W a) holds at once: G of it is true
+    aut = translate("G((a & !b) -> ((b -> (!a U c)) W a))", backend="builtin")
+    assert aut.n_states == 1 and aut.accepting_sinks() == {0}
 
 
 def test_bad_options():
