@@ -60,12 +60,14 @@ from .formula import FALSE, TRUE, Formula, Not
 
 __all__ = ["translate_builtin", "nnf", "FRAGMENT", "MAX_CLAUSES"]
 
-FRAGMENT = ("over infinite words: positive Boolean combinations (after negation normal "
-            "form, with X pushed through & and |) of syntactically co-safe formulas "
-            "(X, F, U, M), syntactically safe formulas (X, G, R, W), G of a co-safe "
-            "formula, F of a safe one, G(p | G co-safe), G(co-safe | G p) and p R co-safe "
-            "with p propositional and their duals, also after lifting G F / F G parts to the "
-            "Boolean structure, e.g. 'F(a & F b) & G !c', 'G F a & G(b -> F c) | F G !d'; "
+FRAGMENT = ("over infinite words: every formula, within limits (positive Boolean "
+            "combinations, after negation normal form with X pushed through & and |, of "
+            "syntactically co-safe formulas (X, F, U, M), syntactically safe formulas (X, "
+            "G, R, W), G of a co-safe formula, F of a safe one, G(p | G co-safe), "
+            "G(co-safe | G p) and p R co-safe with p propositional and their duals, also "
+            "after lifting G F / F G parts to the Boolean structure, e.g. 'F(a & F b) & "
+            "G !c', 'G F a & G(b -> F c) | F G !d'; every other part by the Master "
+            "Theorem); "
             "over finite traces (semantics='finite'): every LTLf formula")
 
 
@@ -782,7 +784,6 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
                 f"backend, got more for {shorten(str(f))}. Use backend='spot' (pip install "
                 f"\"ltlrl[spot]\").")
     lar = np.stack(rows)
-    prio = _reduce_parity(lar, np.array(prios, dtype=np.int64))
     # States on no cycle are visited at most once: their priority does not matter. Give
     # them that of their successor on the empty letter (so that more states merge).
     n_lar = len(states)
@@ -792,14 +793,25 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
     _, lab = connected_components(adj, directed=True, connection="strong")
     size = np.bincount(lab)
     transient = (size[lab] == 1) & ~(lar == np.arange(n_lar)[:, None]).any(axis=1)
-    for _ in range(min(n_lar, 64)):
-        new_prio = np.where(transient, prio[lar[:, 0]], prio)
-        if np.array_equal(new_prio, prio):
-            break
-        prio = new_prio
-    # Normalise: the least priority becomes 0 or 1 (same parity).
-    prio -= prio.min() - prio.min() % 2
-    blocks = _refine(lar, prio)
+
+    def settle(prio: np.ndarray) -> np.ndarray:
+        for _ in range(min(n_lar, 64)):
+            new_prio = np.where(transient, prio[lar[:, 0]], prio)
+            if np.array_equal(new_prio, prio):
+                break
+            prio = new_prio
+        # Normalise: the least priority becomes 0 or 1 (same parity).
+        return prio - (prio.min() - prio.min() % 2)
+
+    # Moore minimisation with the record's priorities and with the reduced ones (either
+    # may merge more): the smaller quotient is kept
+    raw_prio = np.array(prios, dtype=np.int64)
+    best = None
+    for prio in (settle(raw_prio), settle(_reduce_parity(lar, raw_prio))):
+        blocks = _refine(lar, prio)
+        if best is None or blocks.max() < best[0].max():
+            best = (blocks, prio)
+    blocks, prio = best
     n_blocks = int(blocks.max()) + 1
     rep = np.full(n_blocks, -1, dtype=np.int64)
     for q in range(len(states)):
