@@ -441,7 +441,24 @@ class _Progression:
 
 
 # ---------------------------------------------------------------------- recurrence
-class _Breakpoint:
+class _MarkedStates:
+    """States of a deterministic component with marks (:class:`_Breakpoint`,
+    :class:`_AfterMonitor`): tuples whose third entry is the mark, numbered ``-1, -2, ...``
+    so that they never collide with residual ids (the ``true`` / ``false`` sinks)."""
+
+    def _intern(self, key: tuple) -> int:
+        i = self.index.get(key)
+        if i is None:
+            i = -1 - len(self.states)
+            self.index[key] = i
+            self.states.append(key)
+        return i
+
+    def marked(self, sid: int) -> bool:
+        return sid < 0 and self.states[-1 - sid][2]
+
+
+class _Breakpoint(_MarkedStates):
     """Deterministic Büchi automaton of ``G psi`` for a co-safe ``psi`` (breakpoint
     construction over canonical residuals).
 
@@ -507,16 +524,7 @@ class _Breakpoint:
         return hit
 
     def state_id(self, o: int, n: int, flag: bool, wait: int = 0, q: int | None = None) -> int:
-        key = (o, n, flag, wait, self.true_id if q is None else q)
-        i = self.index.get(key)
-        if i is None:
-            i = -1 - len(self.states)
-            self.index[key] = i
-            self.states.append(key)
-        return i
-
-    def marked(self, sid: int) -> bool:
-        return sid < 0 and self.states[-1 - sid][2]
+        return self._intern((o, n, flag, wait, self.true_id if q is None else q))
 
     def successors(self, sid: int, gather) -> np.ndarray:
         """Successor ids of state ``sid`` (< 0) for every valuation mask."""
@@ -1176,36 +1184,32 @@ def _nu_of(g: Formula, xs: frozenset, memo: dict) -> Formula:
     """``g[X]_nu`` (Esparza, Kretinsky, Sickert 2020): the mu-subformulas in ``X`` (assumed
     to hold infinitely often) by their weak versions (``F a -> true``, ``U -> W``, ``M ->
     R``), the others by ``false``: a syntactically safe formula."""
-    hit = memo.get(g)
-    if hit is None:
-        op = g.op
-        if not g.args or op == "!":
-            hit = g
-        elif op in _MU_OPS and g not in xs:
-            hit = FALSE
-        else:
-            args = [_nu_of(a, xs, memo) for a in g.args]
-            weak = {"F": None, "U": "W", "M": "R"}.get(op, op)
-            hit = TRUE if weak is None else _fold(weak, args)
-        memo[g] = hit
-    return hit
+    return _guessed(g, xs, True, memo)
 
 
 def _mu_of(g: Formula, ys: frozenset, memo: dict) -> Formula:
     """``g[Y]_mu``: the nu-subformulas in ``Y`` (assumed to hold from some point on) by
     ``true``, the others by their strong versions (``G a -> false``, ``W -> U``, ``R ->
     M``): a syntactically co-safe formula."""
+    return _guessed(g, ys, False, memo)
+
+
+def _guessed(g: Formula, chosen: frozenset, to_nu: bool, memo: dict) -> Formula:
+    """``g[chosen]_nu`` (``to_nu``) or ``g[chosen]_mu``, memoised in ``memo``."""
     hit = memo.get(g)
     if hit is None:
         op = g.op
+        ops, swap = ((_MU_OPS, {"U": "W", "M": "R"}) if to_nu
+                     else (_NU_OPS, {"W": "U", "R": "M"}))
         if not g.args or op == "!":
             hit = g
-        elif op in _NU_OPS and g in ys:
-            hit = TRUE
+        elif op in ops and (g in chosen) != to_nu:  # nu: not guessed; mu: guessed
+            hit = FALSE if to_nu else TRUE
+        elif op in ops and op in ("F", "G"):  # F a -> true (nu), G a -> false (mu)
+            hit = TRUE if to_nu else FALSE
         else:
-            args = [_mu_of(a, ys, memo) for a in g.args]
-            strong = {"G": None, "W": "U", "R": "M"}.get(op, op)
-            hit = FALSE if strong is None else _fold(strong, args)
+            args = [_guessed(a, chosen, to_nu, memo) for a in g.args]
+            hit = _fold(swap.get(op, op) if op in ops else op, args)
         memo[g] = hit
     return hit
 
@@ -1389,7 +1393,7 @@ def _master(c: Formula, placeholders: dict) -> Formula:
     return _mk("|", disjuncts)
 
 
-class _AfterMonitor:
+class _AfterMonitor(_MarkedStates):
     """Deterministic co-Büchi automaton of condition (1) of the Master Theorem, "``w_i |=
     af(c, w_0..i)[X]_nu`` for some ``i``" (see :func:`_master`).
 
@@ -1444,16 +1448,7 @@ class _AfterMonitor:
             return self.true_id
         if a == self.false_id:
             return self.false_id
-        key = (a, s, flag)
-        i = self.index.get(key)
-        if i is None:
-            i = -1 - len(self.states)
-            self.index[key] = i
-            self.states.append(key)
-        return i
-
-    def marked(self, sid: int) -> bool:
-        return sid < 0 and self.states[-1 - sid][2]
+        return self._intern((a, s, flag))
 
     def successors(self, sid: int, gather) -> np.ndarray:
         hit = self.cache.get(sid)

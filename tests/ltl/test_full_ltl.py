@@ -194,3 +194,42 @@ def test_random_formulas_equivalent(spot):
         assert spot_equivalent(aut, sf), str(sf)
         done += 1
     assert done == 400
+
+
+def test_master_theorem_and_zielonka_tree_sizes(spot):
+    """States of formerly refused patterns and of the Zielonka-tree conversion (Lily 17
+    had 730 states with the latest-appearance record), against Spot's."""
+    import spot.gen as sg
+
+    dac = list(sg.ltl_patterns(sg.LTL_DAC_PATTERNS))
+    lily = list(sg.ltl_patterns(sg.LTL_LILY_PATTERNS))
+    assert translate(str(dac[14]), backend="builtin").n_states == 7  # Dwyer 15, as Spot
+    assert translate(str(dac[43]), backend="builtin").n_states <= 35  # Dwyer 44 (Spot: 27)
+    assert translate(str(lily[16]), backend="builtin").n_states <= 19  # Lily 17 (Spot: 38)
+
+
+def test_spot_can_be_blocked_for_a_whole_session():
+    """LTLRL_BLOCK_SPOT=1 (tests/conftest.py) makes `import spot` and `import spot.gen`
+    fail; translate(backend='auto') then uses the builtin backend on full LTL."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import tests.conftest\n"
+            "for m in ('spot', 'spot.gen'):\n"
+            "    try:\n"
+            "        __import__(m)\n"
+            "    except ImportError:\n"
+            "        pass\n"
+            "    else:\n"
+            "        raise SystemExit(m + ' imported')\n"
+            "from ltlrl.ltl import translate\n"
+            "aut = translate('F a U G b')\n"
+            "print(aut.backend, aut.acceptance)\n")
+    env = dict(os.environ, LTLRL_BLOCK_SPOT="1")
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["builtin", "parity"]
