@@ -20,7 +20,7 @@ class _BlockSpot(MetaPathFinder):
     def find_spec(self, fullname, path=None, target=None):
         if fullname == "spot" or fullname.startswith("spot.") or fullname == "buddy":
             raise ModuleNotFoundError(f"No module named {fullname!r} (blocked: LTLRL_BLOCK_SPOT=1)")
-        return None
+        # anything else: None, the next finder decides
 
 
 if os.environ.get("LTLRL_BLOCK_SPOT", "") not in ("", "0"):

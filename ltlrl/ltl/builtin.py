@@ -1278,9 +1278,9 @@ def _fg_implies(a: Formula, b: Formula, depth: int = 0) -> bool:
         return all(_fg_implies(a, x, d) for x in b.args)
     if b.op == "|" and any(_fg_implies(a, x, d) for x in b.args):
         return True
-    if b.op == "X" or b.op in _NU_OPS:
-        if _fg_implies(a, b.args[0] if b.op == "X" else _core(b), d):
-            return True
+    if (b.op == "X" or b.op in _NU_OPS) and _fg_implies(
+            a, b.args[0] if b.op == "X" else _core(b), d):
+        return True
     if a.op == "&":
         return any(_fg_implies(x, b, d) for x in a.args)
     if a.op == "X" or a.op in _NU_OPS:

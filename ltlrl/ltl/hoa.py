@@ -123,67 +123,99 @@ def read_hoa(text: str, *, complete: bool = True, atoms=(), formula: Formula | N
 
     ``atoms`` are added to the automaton's atoms, ``formula`` (else the ``name:`` header
     when it parses) is recorded, ``finite=True`` forces finite acceptance."""
-    from .automaton import MAX_DENSE_ATOMS, Automaton, parity_min_even_acceptance
+    from .automaton import Automaton
 
     if not isinstance(text, str):
         raise TypeError(f"Expected HOA text as str, got {type(text).__name__}")
     p = _HOAParser(text)
+    head = _read_header(p)
+    kind = _acceptance_kind(head)
+    aps = [ap(a) for a in head["ap_names"]]
+    marks, edges = _read_body(p, aps)
+    n_states = _check_states(head["n_states"], marks, edges)
+    attrs = _state_attrs(kind, marks, n_states, head["n_sets"])
+    if complete:
+        _complete_with_sink(kind, head["ap_names"], edges, attrs, n_states)
+    g = nx.MultiDiGraph()
+    for q in range(len(attrs)):
+        g.add_node(q, **attrs[q])
+    for q in range(len(attrs)):
+        for guard, v in edges[q]:
+            g.add_edge(q, v, guard=guard)
+    finite = finite or head["finite"]
+    acceptance = "parity" if kind == "parity" else ("finite" if finite else "buchi")
+    if formula is None and head["name"] is not None:
+        try:
+            from .parser import parse
+
+            formula = parse(head["name"])
+        except ValueError:
+            formula = None
+    return Automaton(g, initial=head["start"][0], atoms=set(head["ap_names"]) | set(atoms),
+                     acceptance=acceptance, formula=formula, backend=backend)
+
+
+def _read_header(p: _HOAParser) -> dict:
+    """The header up to ``--BODY--``: states, start, AP names, acceptance, name."""
     p.expect("header", "HOA:")
     version = p.take()
     if version[1] != "v1":
         raise ValueError(f"Expected HOA version v1, got {version[1]!r}")
-    n_states = None
-    start: list[int] = []
-    ap_names: list[str] = []
-    acc_text = None
-    n_sets = None
-    finite_header = False
-    name = None
-    while True:
-        t = p.peek()
-        if t[0] == "sep":
-            break
+    head: dict = {"n_states": None, "start": [], "ap_names": [], "acc_text": None,
+                  "n_sets": None, "finite": False, "name": None}
+    while p.peek()[0] != "sep":
         h = p.expect("header")[1]
         values = []
         while p.peek()[0] not in ("header", "sep", "eof"):
             values.append(p.take())
         if h == "States:":
-            n_states = int(values[0][1])
+            head["n_states"] = int(values[0][1])
         elif h == "Start:":
             if len(values) != 1:
                 raise ValueError(f"Expected one initial state, got {' '.join(v[1] for v in values)!r}")
-            start.append(int(values[0][1]))
+            head["start"].append(int(values[0][1]))
         elif h == "AP:":
-            ap_names = [_unquote(v[1]) for v in values[1:]]
-            if len(ap_names) != int(values[0][1]):
-                raise ValueError(f"Expected {values[0][1]} AP names, got {len(ap_names)}")
+            head["ap_names"] = [_unquote(v[1]) for v in values[1:]]
+            if len(head["ap_names"]) != int(values[0][1]):
+                raise ValueError(f"Expected {values[0][1]} AP names, got "
+                                 f"{len(head['ap_names'])}")
         elif h == "Acceptance:":
-            n_sets = int(values[0][1])
-            acc_text = "".join(v[1] for v in values[1:])
+            head["n_sets"] = int(values[0][1])
+            head["acc_text"] = "".join(v[1] for v in values[1:])
         elif h == "ltlrl-acceptance:":
-            finite_header = bool(values) and values[0][1] == "finite"
+            head["finite"] = bool(values) and values[0][1] == "finite"
         elif h == "name:" and values:
-            name = _unquote(values[0][1])
+            head["name"] = _unquote(values[0][1])
         elif h == "Alias:":
             raise ValueError("Expected no Alias: header (aliases are not supported)")
     p.expect("sep", "--BODY--")
-    if len(start) != 1:
-        raise ValueError(f"Expected exactly one Start: state, got {len(start)}")
-    if acc_text is None:
+    if len(head["start"]) != 1:
+        raise ValueError(f"Expected exactly one Start: state, got {len(head['start'])}")
+    if head["acc_text"] is None:
         raise ValueError("Expected an Acceptance: header, got none")
+    return head
+
+
+def _acceptance_kind(head: dict) -> str:
+    """``"all"`` (``t``), ``"none"`` (``f``), ``"buchi"`` or ``"parity"`` (min even)."""
+    from .automaton import parity_min_even_acceptance
+
+    acc_text, n_sets = head["acc_text"], head["n_sets"]
     if acc_text == "t":
-        kind = "all"
-    elif acc_text == "f":
-        kind = "none"
-    elif acc_text == "Inf(0)":
-        kind = "buchi"
-    elif acc_text == parity_min_even_acceptance(n_sets).replace(" ", ""):
-        kind = "parity"
-    else:
-        raise ValueError(f"Expected Büchi (Inf(0)), t, f or parity min even acceptance, got "
-                         f"{n_sets} {acc_text}")
-    aps = [ap(a) for a in ap_names]
-    g = nx.MultiDiGraph()
+        return "all"
+    if acc_text == "f":
+        return "none"
+    if acc_text == "Inf(0)":
+        return "buchi"
+    if acc_text == parity_min_even_acceptance(n_sets).replace(" ", ""):
+        return "parity"
+    raise ValueError(f"Expected Büchi (Inf(0)), t, f or parity min even acceptance, got "
+                     f"{n_sets} {acc_text}")
+
+
+def _read_body(p: _HOAParser, aps: list[Formula]
+               ) -> tuple[dict[int, list[int]], dict[int, list[tuple[Formula, int]]]]:
+    """The states up to ``--END--``: acceptance marks and labelled edges per state."""
     marks: dict[int, list[int]] = {}
     edges: dict[int, list[tuple[Formula, int]]] = {}
     while p.peek()[1] == "State:":
@@ -215,6 +247,12 @@ def read_hoa(text: str, *, complete: bool = True, atoms=(), formula: Formula | N
             else:
                 break
     p.expect("sep", "--END--")
+    return marks, edges
+
+
+def _check_states(n_states: int | None, marks: dict, edges: dict) -> int:
+    """The number of states (``States:``, else from the body), every state and target in
+    range; fills states without edges or marks."""
     if n_states is None:
         n_states = (max(edges) + 1) if edges else 0
     if n_states == 0:
@@ -230,6 +268,10 @@ def read_hoa(text: str, *, complete: bool = True, atoms=(), formula: Formula | N
             if not 0 <= v < n_states:
                 raise ValueError(f"Expected a target state in 0..{n_states - 1}, got {v} "
                                  f"(state {q})")
+    return n_states
+
+
+def _state_attrs(kind: str, marks: dict, n_states: int, n_sets: int) -> dict[int, dict]:
     attrs: dict[int, dict] = {}
     for q in range(n_states):
         m = marks[q]
@@ -241,36 +283,26 @@ def read_hoa(text: str, *, complete: bool = True, atoms=(), formula: Formula | N
             attrs[q] = {"accepting": 0 in m}
         else:
             attrs[q] = {"accepting": kind == "all"}
-    # Complete with a rejecting sink when labels are missing.
-    sink = None
-    if complete and len(aps) <= MAX_DENSE_ATOMS:
-        order = tuple(sorted(ap_names))
-        masks = np.arange(1 << len(order), dtype=np.int64)
-        for q in range(n_states):
-            covered = np.zeros(len(masks), dtype=bool)
-            for guard, _ in edges[q]:
-                covered |= guard.evaluate_masks(order, masks)
-            if not covered.all():
-                if sink is None:
-                    sink = n_states
-                    attrs[sink] = ({"priority": 1} if kind == "parity" else {"accepting": False})
-                    edges[sink] = [(TRUE, sink)]
-                missing = guard_from_truth(order, ~covered)
-                edges[q].append((missing, sink))
-    total = n_states + (1 if sink is not None else 0)
-    for q in range(total):
-        g.add_node(q, **attrs[q])
-    for q in range(total):
-        for guard, v in edges[q]:
-            g.add_edge(q, v, guard=guard)
-    finite = finite or finite_header
-    acceptance = "parity" if kind == "parity" else ("finite" if finite else "buchi")
-    if formula is None and name is not None:
-        try:
-            from .parser import parse
+    return attrs
 
-            formula = parse(name)
-        except ValueError:
-            formula = None
-    return Automaton(g, initial=start[0], atoms=set(ap_names) | set(atoms),
-                     acceptance=acceptance, formula=formula, backend=backend)
+
+def _complete_with_sink(kind: str, ap_names: list[str], edges: dict, attrs: dict,
+                        n_states: int) -> None:
+    """Send the letters no edge covers to a new rejecting sink (in place)."""
+    from .automaton import MAX_DENSE_ATOMS
+
+    if len(ap_names) > MAX_DENSE_ATOMS:
+        return
+    sink = None
+    order = tuple(sorted(ap_names))
+    masks = np.arange(1 << len(order), dtype=np.int64)
+    for q in range(n_states):
+        covered = np.zeros(len(masks), dtype=bool)
+        for guard, _ in edges[q]:
+            covered |= guard.evaluate_masks(order, masks)
+        if not covered.all():
+            if sink is None:
+                sink = n_states
+                attrs[sink] = ({"priority": 1} if kind == "parity" else {"accepting": False})
+                edges[sink] = [(TRUE, sink)]
+            edges[q].append((guard_from_truth(order, ~covered), sink))
