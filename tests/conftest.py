@@ -38,8 +38,8 @@ if os.environ.get("LTLRL_BLOCK_SPOT", "") not in ("", "0"):
 # ``import stormpy`` fails. The import is tried for every marked test (a cached module makes it
 # cheap), so a Spot blocked on purpose (above) is seen as missing too.
 _OPTIONAL_TOOLS = {
-    "requires_spot": ("spot", "needs Spot (the LTL-to-automaton library: conda install -c "
-                              "conda-forge spot)"),
+    "requires_spot": ("spot", "needs Spot (the LTL-to-automaton library: pip install "
+                              "'ltlrl[spot]', Linux x86_64)"),
     "requires_storm": ("stormpy", "needs Storm's Python bindings (pip install stormpy)"),
 }
 

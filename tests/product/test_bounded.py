@@ -18,9 +18,6 @@ from ltlrl.product.reachability import (action_dtype, evaluate_bounded_reachabil
 from ltlrl.product.satisfaction import solve_product
 
 
-#: Büchi and parity automata come from Spot (the built-in translator makes finite ones).
-requires_spot = pytest.mark.requires_spot
-
 SEMANTICS = ("finite", "infinite")
 
 
@@ -121,7 +118,6 @@ def test_satisfied_at_step_zero_and_unreachable_states():
             assert np.all(sat.time_policy == 0)
 
 
-@requires_spot
 @pytest.mark.parametrize("spec,semantics", [("F(a & F b)", "infinite"),
                                             ("!c U (a & X b)", "infinite"),
                                             ("F(a & F b) & G !c", "finite"),
@@ -168,7 +164,6 @@ def test_frozenlake_converges_slowly_to_the_unbounded_value():
     assert values[-1] == pytest.approx(unbounded, abs=1e-13)
 
 
-@requires_spot
 @pytest.mark.parametrize("spec,semantics", [("F(a & F b)", "infinite"),
                                             ("a U b", "infinite"),
                                             ("F(a & F b) & G !c", "finite"),
@@ -259,8 +254,8 @@ def test_numpy_integer_horizons_are_accepted():
 
 
 @pytest.mark.parametrize("spec", ["G !g", "F g & G !o", "!o W g",
-                                  pytest.param("G F g", marks=requires_spot),
-                                  pytest.param("F G g", marks=requires_spot)])
+                                  "G F g",
+                                  "F G g"])
 def test_infinite_words_tasks_that_are_not_cosafe_are_refused(spec):
     P = np.zeros((2, 1, 2))
     P[0, 0, 1] = P[1, 0, 1] = 1.0

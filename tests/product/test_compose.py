@@ -12,7 +12,6 @@ from ltlrl.product import LabelledMDP, ProductMDP, compose
 
 
 #: Büchi/parity automata need Spot (the builtin backend covers co-safe, safety and LTLf).
-requires_spot = pytest.mark.requires_spot
 
 
 def random_mdp(rng, n_states, n_actions, atoms="ab", p_label=0.35):
@@ -86,8 +85,7 @@ def check_against_reference(prod: ProductMDP, mdp, aut, violation):
 
 @pytest.mark.parametrize("method", ["full", "frontier"])
 @pytest.mark.parametrize("formula,semantics", [
-    ("F(a & F b)", "infinite"), pytest.param("G F a", "infinite", marks=requires_spot),
-    pytest.param("F G a", "infinite", marks=requires_spot),
+    ("F(a & F b)", "infinite"), ("G F a", "infinite"), ("F G a", "infinite"),
     ("a U b", "infinite"), ("G(a -> X !a)", "infinite"), ("F(a & F b) & G !c", "finite"),
     ("G a", "finite"), ("X[!] b", "finite"),
 ])

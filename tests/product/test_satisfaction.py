@@ -11,7 +11,6 @@ from ltlrl.product.satisfaction import Satisfaction, solve_product, winning_stat
 
 
 #: Büchi/parity automata need Spot (the builtin backend covers co-safe, safety and LTLf).
-requires_spot = pytest.mark.requires_spot
 
 
 def mdp_from(transitions, labels, initial=0):
@@ -55,7 +54,6 @@ def test_retrying_reaches_the_goal_surely():
         assert sat.semantics == semantics
 
 
-@requires_spot
 def test_fractional_value_between_two_risky_actions():
     # s0 {}: a0 -> s1 {a} (absorbing) 0.5 / s2 {} (absorbing) 0.5
     #        a1 -> s3 {a} (absorbing) 0.2 / s2 0.3 / s0 0.5   (value 0.2 / 0.5 = 0.4)
@@ -72,7 +70,6 @@ def test_fractional_value_between_two_risky_actions():
     assert sat.probability == pytest.approx(0.4, abs=1e-12)
 
 
-@requires_spot
 def test_buchi_needs_the_right_action_inside_the_end_component():
     """{s0, s1} is one end component (s0 loops with a0, goes to s1 with a1; s1 returns).
     ``G F a`` has probability 1, but the action a0 of the component never visits ``a``:
@@ -89,7 +86,6 @@ def test_buchi_needs_the_right_action_inside_the_end_component():
     assert np.all((prod.mdp_state[visits[:, 20:]] == 1).sum(axis=1) >= 5)
 
 
-@requires_spot
 def test_parity_end_component_analysis():
     """``F G a`` (parity): states s0 {a} and s1 {} form an end component; only the
     sub-component {s0} with its self-loop a1 stays in ``a``."""
@@ -117,7 +113,6 @@ def test_finite_and_infinite_readings_differ():
     assert evaluate_policy(fin.product, fin.policy)[fin.product.initial] == pytest.approx(1.0)
 
 
-@requires_spot
 def test_random_policies_never_beat_the_optimum():
     rng = np.random.default_rng(4)
     for spec in ("F(a & F b)", "G F a", "F G a", "G(a -> F b)"):
@@ -151,7 +146,6 @@ def test_arguments_are_checked():
 from hypothesis import given, settings, strategies as st  # noqa: E402
 
 
-@requires_spot
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n_states=st.integers(1, 7), n_actions=st.integers(1, 3),
        spec=st.sampled_from(["F(a & F b)", "G F a", "F G a", "G(a -> F b)", "a U b", "G !b"]))

@@ -83,11 +83,19 @@ def test_recurrent_targets_are_accepting_states_on_cycles():
                             (TASK, "finite"), ("F a", "finite")]:
         aut = translate(spec, semantics=semantics)
         acc = {q for q, a in aut.graph.nodes(data="accepting") if a}
+        cycles = list(nx.simple_cycles(aut.graph))
         if semantics == "finite":
             assert recurrent_targets(aut) == acc
-        else:
-            on_cycle = {q for q in acc if any(q in c for c in nx.simple_cycles(aut.graph))}
+        elif aut.acceptance == "buchi":  # Spot
+            on_cycle = {q for q in acc if any(q in c for c in cycles)}
             assert recurrent_targets(aut) == on_cycle
+        else:  # the builtin translator's parity (min even): an even state on a cycle of
+            # states of priority >= its own
+            prio = dict(aut.graph.nodes(data="priority"))
+            good = {q for q in aut.graph if prio[q] % 2 == 0
+                    and any(q in c and min(prio[x] for x in c) >= prio[q] for c in cycles)}
+            assert recurrent_targets(aut) == good
+            assert good
 
 
 @pytest.mark.parametrize("semantics", ["finite", "infinite"])
@@ -155,7 +163,8 @@ def test_safety_keeps_out_of_the_bad_letter():
 @pytest.mark.parametrize("spec", ["G F a", "G F a & G F b", "G(a -> F b)", "G F a & G !o"])
 def test_buchi(spec):
     aut = translate(spec, semantics="infinite")
-    assert aut.acceptance == "buchi"
+    # Spot gives a (state-based) Buchi automaton, the builtin translator a parity one
+    assert aut.acceptance == ("buchi" if aut.backend == "spot" else "parity")
     sub = check_sound_and_complete(aut)
     assert all(sub[q] for q in sub)  # every live state has somewhere to go
 
