@@ -821,20 +821,7 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
             best = (blocks, prio)
     blocks, prio = best
     n_blocks = int(blocks.max()) + 1
-    rep = np.full(n_blocks, -1, dtype=np.int64)
-    for q in range(len(states)):
-        if rep[blocks[q]] < 0:
-            rep[blocks[q]] = q
-    quotient = blocks[lar[rep]]
-    number = {int(blocks[0]): 0}
-    queue = [int(blocks[0])]
-    while queue:
-        b = queue.pop(0)
-        for t in dict.fromkeys(quotient[b].tolist()):
-            if t not in number:
-                number[t] = len(number)
-                queue.append(t)
-    renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
+    rep, quotient, renum = _block_numbering(blocks, lar)
     final_table = np.empty((n_blocks, lar.shape[1]), dtype=np.int64)
     node_attrs: list[dict] = [{} for _ in range(n_blocks)]
     residual_memo: dict[int, Formula] = {}
@@ -1609,6 +1596,33 @@ def _tree_size(f: Formula, cap: int, memo: dict | None = None) -> int:
 
 
 # ---------------------------------------------------------------------- minimisation
+def _block_numbering(blocks: np.ndarray, table: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Representatives, quotient table and BFS numbering of the blocks of a partition.
+
+    ``blocks`` ``(n,)`` block id of every raw state, ``table`` ``(n, n_masks)`` raw successor
+    of every state and letter. Returns ``rep`` ``(n_blocks,)`` (the smallest raw state of each
+    block represents it), ``quotient`` ``(n_blocks, n_masks)`` successor blocks, and ``renum``
+    ``(n_blocks,)`` the block numbers in BFS order from the block of raw state 0 (a
+    deterministic numbering)."""
+    n_blocks = int(blocks.max()) + 1
+    rep = np.full(n_blocks, -1, dtype=np.int64)
+    for s in range(len(blocks)):
+        if rep[blocks[s]] < 0:
+            rep[blocks[s]] = s
+    quotient = blocks[table[rep]]
+    number = {int(blocks[0]): 0}
+    queue = [int(blocks[0])]
+    while queue:
+        b = queue.pop(0)
+        for t in dict.fromkeys(quotient[b].tolist()):
+            if t not in number:
+                number[t] = len(number)
+                queue.append(t)
+    renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
+    return rep, quotient, renum
+
+
 def _refine(table: np.ndarray, blocks: np.ndarray) -> np.ndarray:
     """Moore partition refinement: coarsest partition refining ``blocks`` that is
     compatible with ``table`` (n_states, n_letters)."""
@@ -1861,20 +1875,7 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
     blocks = _refine(table, final.astype(np.int64))
     # Number the blocks in BFS order from the initial block (deterministic numbering).
     n_blocks = int(blocks.max()) + 1
-    rep = np.full(n_blocks, -1, dtype=np.int64)
-    for s in range(len(states)):  # smallest raw state of each block represents it
-        if rep[blocks[s]] < 0:
-            rep[blocks[s]] = s
-    quotient = blocks[table[rep]]  # (n_blocks, n_masks) in block ids
-    number = {int(blocks[0]): 0}
-    queue = [int(blocks[0])]
-    while queue:
-        b = queue.pop(0)
-        for t in dict.fromkeys(quotient[b].tolist()):
-            if t not in number:
-                number[t] = len(number)
-                queue.append(t)
-    renum = np.array([number[b] for b in range(n_blocks)], dtype=np.int64)
+    rep, quotient, renum = _block_numbering(blocks, table)
     order_blocks = sorted(range(n_blocks), key=lambda x: renum[x])
 
     size_memo: dict[int, int] = {}

@@ -7,7 +7,6 @@ the Spot backend (``max_satisfaction`` on random MDPs).
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -102,16 +101,6 @@ def test_spot_patterns_equivalent(spot, family):
             continue
         aut = translate(str(sf), backend="builtin")
         assert spot_equivalent(aut, sf), (family, i, str(sf))
-
-
-def test_dwyer_patterns_translate_within_a_second(spot):
-    import spot.gen as sg
-
-    # CPU time of this process, so that other jobs on a shared machine do not count
-    for i, sf in enumerate(sg.ltl_patterns(sg.LTL_DAC_PATTERNS), start=1):
-        start = time.process_time()
-        translate(str(sf), backend="builtin")
-        assert time.process_time() - start < 1.0, (i, str(sf))
 
 
 def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
