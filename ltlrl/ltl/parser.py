@@ -273,6 +273,17 @@ def _read_bracket(text: str, op: str, start: int, j: int) -> tuple[_Token, int]:
     return _Token(op + "n", source, start, (lo, hi, strong)), j
 
 
+def _symbol_token(text: str, i: int, spelling: str, kind: str) -> _Token:
+    """The token of the operator symbol ``spelling`` at ``text[i]`` (kind from
+    ``_SYMBOLS``); SERE/PSL operators are refused there."""
+    if kind == "psl":
+        raise LTLSyntaxError(f"Expected an LTL formula, got the SERE/PSL operator "
+                             f"{spelling!r} (ltlrl reads LTL only)", text, i)
+    if kind in ("post0", "post1"):
+        return _Token("post", spelling, i, kind == "post1")
+    return _Token(kind, spelling, i)
+
+
 def _tokenize_infix(text: str) -> list[_Token]:
     toks: list[_Token] = []
     append = toks.append
@@ -299,13 +310,9 @@ def _tokenize_infix(text: str) -> list[_Token]:
             else:
                 raise LTLSyntaxError(f"Expected an atom, an operator or a parenthesis, got "
                                      f"{c!r}", text, i)
-            if kind == "psl":
-                raise LTLSyntaxError(f"Expected an LTL formula, got the SERE/PSL operator "
-                                     f"{spelling!r} (ltlrl reads LTL only)", text, i)
-            if kind in ("post0", "post1"):
-                append(_Token("post", spelling, i, kind == "post1"))
-            else:
-                append(_Token(kind, spelling, i))
+            tok = _symbol_token(text, i, spelling, kind)
+            append(tok)
+            if tok.kind != "post":
                 after = kind == ")"
             i += len(spelling)
             continue
@@ -374,13 +381,9 @@ def _tokenize_infix(text: str) -> list[_Token]:
                                      text, i)
             raise LTLSyntaxError(f"Expected an atom, an operator or a parenthesis, got {c!r}",
                                  text, i)
-        if kind == "psl":
-            raise LTLSyntaxError(f"Expected an LTL formula, got the SERE/PSL operator "
-                                 f"{spelling!r} (ltlrl reads LTL only)", text, i)
-        if kind in ("post0", "post1"):
-            append(_Token("post", spelling, i, kind == "post1"))
-        else:
-            append(_Token(kind, spelling, i))
+        tok = _symbol_token(text, i, spelling, kind)
+        append(tok)
+        if tok.kind != "post":
             after = kind == ")"
         i += len(spelling)
     append(_Token("end", "", n))
