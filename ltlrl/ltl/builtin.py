@@ -847,13 +847,7 @@ def _omega_automaton(f: Formula, order: tuple[str, ...], structure: _Node,
         r = f if s == 0 else residual_of(s)
         node_attrs[renum[b]] = {"priority": int(prio[q]), "residual": r}
 
-    def edge_factory() -> list[list[tuple[Formula, int]]]:
-        out = []
-        for q in range(n_blocks):
-            row = final_table[q]
-            out.append([(guard_from_truth(order, row == t), int(t))
-                        for t in dict.fromkeys(row.tolist())])
-        return out
+    edge_factory = _edge_factory(order, final_table)
 
     return Automaton._from_backend(initial=0, atoms=order, acceptance="parity",
                                    node_attrs=node_attrs, table=final_table,
@@ -1596,6 +1590,19 @@ def _tree_size(f: Formula, cap: int, memo: dict | None = None) -> int:
 
 
 # ---------------------------------------------------------------------- minimisation
+def _edge_factory(order: tuple[str, ...], table: np.ndarray):
+    """The lazy edge builder of an automaton with successor ``table`` ``(n, 2**len(order))``:
+    per state, one ``(guard, successor)`` per distinct successor."""
+    def edge_factory() -> list[list[tuple[Formula, int]]]:
+        out = []
+        for row in table:
+            out.append([(guard_from_truth(order, row == t), int(t))
+                        for t in dict.fromkeys(row.tolist())])
+        return out
+
+    return edge_factory
+
+
 def _block_numbering(blocks: np.ndarray, table: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Representatives, quotient table and BFS numbering of the blocks of a partition.
@@ -1912,13 +1919,7 @@ def _translate_builtin(f: Formula, semantics: str) -> Automaton:
     for b in order_blocks:
         final_table[renum[b]] = renum[quotient[b]]
 
-    def edge_factory() -> list[list[tuple[Formula, int]]]:
-        out = []
-        for q in range(n_blocks):
-            row = final_table[q]
-            out.append([(guard_from_truth(order, row == t), int(t))
-                        for t in dict.fromkeys(row.tolist())])
-        return out
+    edge_factory = _edge_factory(order, final_table)
 
     acceptance = "finite" if finite else "buchi"
     return Automaton._from_backend(initial=0, atoms=order, acceptance=acceptance,
