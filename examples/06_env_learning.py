@@ -34,6 +34,10 @@ from ltlrl.product import LabelledMDP, ProductEnv, max_satisfaction
 from ltlrl.shaping import DistancePotential
 
 HORIZON = 200
+#: Tabular learners' settings: Q-learning with a visit-count step size and epsilon 1 -> 0 over the
+#: budget (chosen on FrozenLake seeds 0-2; docs/env_learning.md, benchmarks/RESULTS.md).
+SETTINGS = {"actor_critic": {},
+            "q_learning": {"alpha": 1.0, "alpha_decay": 0.6, "epsilon": 1.0, "epsilon_final": 0.0}}
 
 
 def robot(args) -> list[dict]:
@@ -92,7 +96,7 @@ def frozenlake(args) -> list[dict]:
             for seed in range(args.seeds):
                 res = learn_env(make, algorithm=algorithm, episodes=10**9,
                                 max_steps=args.budget, potential=phi if shaped else None,
-                                gamma=0.99, seed=seed)
+                                gamma=0.99, seed=seed, **SETTINGS[algorithm])
                 rate = evaluate_env(make(), res.policy, episodes=5 * args.eval_episodes,
                                     seed=10_000)
                 row = {"task": "frozenlake8x8", "algorithm": algorithm, "shaped": shaped,
@@ -134,7 +138,7 @@ def keydoor(args) -> list[dict]:
             for seed in range(args.seeds):
                 res = learn_env(make, algorithm=algorithm, episodes=10**9,
                                 max_steps=args.budget, potential=phi if shaped else None,
-                                gamma=0.99, seed=seed)
+                                gamma=0.99, seed=seed, **SETTINGS[algorithm])
                 rate = evaluate_env(make(), res.policy, episodes=5 * args.eval_episodes,
                                     seed=10_000)
                 row = {"task": "keydoor", "algorithm": algorithm, "shaped": shaped,
