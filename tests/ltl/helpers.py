@@ -84,6 +84,19 @@ def dfa_counterexample(a: Automaton, b: Automaton):
     return None
 
 
+def assert_residuals_are_state_languages(aut: Automaton, spec: str) -> None:
+    """Every state's ``residual`` formula has, by Spot, the language of the automaton started
+    in that state (infinite words; ``aut`` imported through its HOA)."""
+    import spot
+
+    hoa = aut.to_hoa()
+    for q in range(aut.n_states):
+        a = spot.automaton(hoa)
+        a.set_init_state(q)
+        res = aut.residual(q)
+        assert spot.are_equivalent(a, spot.translate(str(res))), (spec, q, str(res))
+
+
 def spot_equivalent(aut: Automaton, spot_formula) -> bool:
     """Language equivalence (infinite words) of ``aut`` with Spot's automaton of
     ``spot_formula``, importing ``aut`` through its HOA."""

@@ -7,7 +7,6 @@ the Spot backend (``max_satisfaction`` on random MDPs).
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
@@ -15,7 +14,8 @@ from ltlrl.ltl import UnsupportedFormulaError, translate
 from ltlrl.product import LabelledMDP, compose, evaluate_policy, max_satisfaction
 from ltlrl.product.satisfaction import solve_product
 
-from .helpers import spot_equivalent
+from ..product.helpers import random_mdp
+from .helpers import assert_residuals_are_state_languages, spot_equivalent
 
 BUCHI = ["G F a", "G(a -> F b)", "G F a & G F b", "G F a | G F b", "G F a & G F b & G !o",
          "G(a -> X F b) & G F b", "G(a -> F(b & F a))", "G(a -> (b U a)) & F b"]
@@ -70,13 +70,7 @@ def test_recurrence_and_persistence_equivalent_to_spot(spot, spec):
 
 def test_residuals_are_the_languages_of_their_states(spot):
     for spec in ["G(a -> F b) & F c", "F G a | G F b", "G F a & G !b"]:
-        aut = translate(spec, backend="builtin")
-        hoa = aut.to_hoa()
-        for q in range(aut.n_states):
-            a = spot.automaton(hoa)
-            a.set_init_state(q)
-            res = aut.residual(q)
-            assert spot.are_equivalent(a, spot.translate(str(res))), (spec, q, str(res))
+        assert_residuals_are_state_languages(translate(spec, backend="builtin"), spec)
 
 
 def test_gf_by_hand():
@@ -103,19 +97,6 @@ def test_spot_patterns_equivalent(spot, family):
         assert spot_equivalent(aut, sf), (family, i, str(sf))
 
 
-def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
-               atoms: str = "abco", p_label: float = 0.35) -> LabelledMDP:
-    """A random MDP: every (s, a) has 1-3 successors with Dirichlet probabilities."""
-    P = np.zeros((n_states, n_actions, n_states))
-    for s in range(n_states):
-        for a in range(n_actions):
-            k = int(rng.integers(1, min(3, n_states) + 1))
-            succ = rng.choice(n_states, k, replace=False)
-            P[s, a, succ] = rng.dirichlet(np.ones(k))
-    labels = [{x for x in atoms if rng.random() < p_label} for _ in range(n_states)]
-    return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
-
-
 @pytest.mark.parametrize("spec", BUCHI + PARITY + LIFTED + TRIGGERED + EXCUSED
                                   + RELEASED + MASTER)
 def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
@@ -123,7 +104,7 @@ def test_max_satisfaction_builtin_equals_spot_backend(spot, spec):
     ours = translate(spec, backend="builtin")
     theirs = translate(spec, backend="spot")
     for _ in range(10):
-        mdp = random_mdp(rng, int(rng.integers(2, 9)), int(rng.integers(1, 4)))
+        mdp = random_mdp(rng, int(rng.integers(2, 9)), int(rng.integers(1, 4)), atoms="abco")
         a = solve_product(compose(mdp, ours))
         b = solve_product(compose(mdp, theirs))
         assert a.probability == pytest.approx(b.probability, abs=1e-9), (spec, mdp)
@@ -140,7 +121,7 @@ def test_max_satisfaction_builtin_matches_storm(spec):
 
     rng = np.random.default_rng(sum(map(ord, spec)) + 3)
     for _ in range(8):
-        mdp = random_mdp(rng, int(rng.integers(2, 8)), int(rng.integers(1, 4)))
+        mdp = random_mdp(rng, int(rng.integers(2, 8)), int(rng.integers(1, 4)), atoms="abco")
         sat = max_satisfaction(mdp, spec, backend="builtin")
         assert sat.probability == pytest.approx(storm_pmax(mdp, spec), abs=1e-6), (spec, mdp)
 

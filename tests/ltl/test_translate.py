@@ -16,8 +16,8 @@ import pytest
 from ltlrl.ltl import (BackendNotAvailableError, UnsupportedFormulaError, parse,
                        translate)
 
-from .helpers import (THESIS_TASK, dfa_counterexample, spot_equivalent,
-                      spot_finite_equivalent)
+from .helpers import (THESIS_TASK, assert_residuals_are_state_languages, dfa_counterexample,
+                      spot_equivalent, spot_finite_equivalent)
 
 N_RANDOM = 100  # per family: co-safe, safety, conjunctions (300 fragment formulas)
 N_RANDOM_FINITE = 120
@@ -187,13 +187,7 @@ def test_finite_next_is_weak_and_strong_next_is_strong():
 
 def test_builtin_residuals_are_the_languages_of_their_states(spot):
     for spec in [THESIS_TASK, "a U b & G c", "(F a | G b) & X X c", "a W (b & X c)"]:
-        aut = translate(spec, backend="builtin")
-        hoa = aut.to_hoa()
-        for q in range(aut.n_states):
-            a = spot.automaton(hoa)
-            a.set_init_state(q)
-            res = aut.residual(q)
-            assert spot.are_equivalent(a, spot.translate(str(res))), (spec, q, str(res))
+        assert_residuals_are_state_languages(translate(spec, backend="builtin"), spec)
 
 
 def test_builtin_refuses_beyond_the_master_theorem_limit_and_names_it():

@@ -10,18 +10,10 @@ import pytest
 from ltlrl.ltl import translate
 from ltlrl.product import LabelledMDP, ProductMDP, compose
 
+from .helpers import random_mdp
+
 
 #: Büchi/parity automata need Spot (the builtin backend covers co-safe, safety and LTLf).
-
-
-def random_mdp(rng, n_states, n_actions, atoms="ab", p_label=0.35):
-    P = np.zeros((n_states, n_actions, n_states))
-    for s in range(n_states):
-        for a in range(n_actions):
-            k = int(rng.integers(1, min(3, n_states) + 1))
-            P[s, a, rng.choice(n_states, k, replace=False)] = rng.dirichlet(np.ones(k))
-    labels = [{x for x in atoms if rng.random() < p_label} for _ in range(n_states)]
-    return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
 
 
 def reference_product(mdp, aut, violation="sink"):

@@ -32,6 +32,8 @@ from ltlrl.product.satisfaction import _priorities, solve_product  # noqa: E402
 from ltlrl.product.storm import (product_to_stormpy, storm_formula, storm_pmax,  # noqa: E402
                                  storm_probability, to_stormpy, to_stormpy_dtmc)
 
+from .helpers import random_mdp  # noqa: E402
+
 TOL = 1e-6
 
 COSAFE = ["F(a & F b)", "a U b", "!b U (a & X b)", "F a | F b", "(F a) & X !b"]
@@ -42,19 +44,6 @@ PARITY = ["F G a", "F G a | G F b", "F G !a & G F b", "G F a -> G F b"]
 THESIS_LTL = "(F(r1 & F r3) | F(r2 & F r3)) & G !o"
 THESIS_COSAFE = ("(!o U (r1 & !o & (!o U (r3 & !o)))) | "
                  "(!o U (r2 & !o & (!o U (r3 & !o))))")
-
-
-def random_mdp(rng: np.random.Generator, n_states: int, n_actions: int,
-               atoms: str = "ab", p_label: float = 0.35) -> LabelledMDP:
-    """A random MDP: every (s, a) has 1-3 successors with Dirichlet probabilities."""
-    P = np.zeros((n_states, n_actions, n_states))
-    for s in range(n_states):
-        for a in range(n_actions):
-            k = int(rng.integers(1, min(3, n_states) + 1))
-            succ = rng.choice(n_states, k, replace=False)
-            P[s, a, succ] = rng.dirichlet(np.ones(k))
-    labels = [{x for x in atoms if rng.random() < p_label} for _ in range(n_states)]
-    return LabelledMDP.from_dense(P, labels, int(rng.integers(n_states)), atoms=set(atoms))
 
 
 def storm_policy_value(sat) -> float:
