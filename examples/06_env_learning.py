@@ -68,6 +68,28 @@ def robot(args) -> list[dict]:
     return out
 
 
+def tabular_runs(name: str, make, phi: DistancePotential, pmax: float, args) -> list[dict]:
+    """The tabular learners (actor-critic, Q-learning), shaped by ``phi`` and unshaped, on the
+    environment ``make()`` for ``args.seeds`` seeds each; one JSON line per run."""
+    out = []
+    for algorithm in ("actor_critic", "q_learning"):
+        for shaped in (True, False):
+            for seed in range(args.seeds):
+                res = learn_env(make, algorithm=algorithm, episodes=10**9,
+                                max_steps=args.budget, potential=phi if shaped else None,
+                                gamma=0.99, seed=seed, **SETTINGS[algorithm])
+                rate = evaluate_env(make(), res.policy, episodes=5 * args.eval_episodes,
+                                    seed=10_000)
+                row = {"task": name, "algorithm": algorithm, "shaped": shaped,
+                       "seed": seed, "steps": res.steps,
+                       "steps_per_second": round(res.steps_per_second),
+                       "greedy_success": rate, "pmax_bounded": pmax,
+                       "reached_90pct": rate >= 0.9 * pmax}
+                print(json.dumps(row), flush=True)
+                out.append(row)
+    return out
+
+
 def frozenlake(args) -> list[dict]:
     task = "F goal & G !hole"
 
@@ -90,23 +112,7 @@ def frozenlake(args) -> list[dict]:
         return float(abs(7 - r) + abs(7 - c)) if atom == "goal" else 0.0
 
     phi = DistancePotential(env.automaton, dist, gamma=0.99)
-    out = []
-    for algorithm in ("actor_critic", "q_learning"):
-        for shaped in (True, False):
-            for seed in range(args.seeds):
-                res = learn_env(make, algorithm=algorithm, episodes=10**9,
-                                max_steps=args.budget, potential=phi if shaped else None,
-                                gamma=0.99, seed=seed, **SETTINGS[algorithm])
-                rate = evaluate_env(make(), res.policy, episodes=5 * args.eval_episodes,
-                                    seed=10_000)
-                row = {"task": "frozenlake8x8", "algorithm": algorithm, "shaped": shaped,
-                       "seed": seed, "steps": res.steps,
-                       "steps_per_second": round(res.steps_per_second),
-                       "greedy_success": rate, "pmax_bounded": pmax,
-                       "reached_90pct": rate >= 0.9 * pmax}
-                print(json.dumps(row), flush=True)
-                out.append(row)
-    return out
+    return tabular_runs("frozenlake8x8", make, phi, pmax, args)
 
 
 def keydoor(args) -> list[dict]:
@@ -132,23 +138,7 @@ def keydoor(args) -> list[dict]:
         return float(np.abs(cells[atom] - pos[int(o)]).sum(axis=1).min())
 
     phi = DistancePotential(make().automaton, dist, gamma=0.99)
-    out = []
-    for algorithm in ("actor_critic", "q_learning"):
-        for shaped in (True, False):
-            for seed in range(args.seeds):
-                res = learn_env(make, algorithm=algorithm, episodes=10**9,
-                                max_steps=args.budget, potential=phi if shaped else None,
-                                gamma=0.99, seed=seed, **SETTINGS[algorithm])
-                rate = evaluate_env(make(), res.policy, episodes=5 * args.eval_episodes,
-                                    seed=10_000)
-                row = {"task": "keydoor", "algorithm": algorithm, "shaped": shaped,
-                       "seed": seed, "steps": res.steps,
-                       "steps_per_second": round(res.steps_per_second),
-                       "greedy_success": rate, "pmax_bounded": pmax,
-                       "reached_90pct": rate >= 0.9 * pmax}
-                print(json.dumps(row), flush=True)
-                out.append(row)
-    return out
+    return tabular_runs("keydoor", make, phi, pmax, args)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
