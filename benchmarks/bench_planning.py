@@ -54,6 +54,14 @@ def scaled_world(n: int, slip: float = 0.1) -> GridWorld:
     a second wall at three quarters with a gap; ``r3`` in the bottom-right corner."""
     if n == 15:
         return chapter4_world(slip=slip)
+    return GridWorld(n, n, labels=scaled_labels(n), start=(0, 0), slip=slip)
+
+
+def scaled_labels(n: int, regions: tuple[str, str, str] = ("r1", "r2", "r3")
+                  ) -> dict[tuple[int, int], set[str]]:
+    """The cell labels of :func:`scaled_world` (``n != 15``), its three regions named
+    ``regions``."""
+    r1, r2, r3 = regions
     k = max(2, n // 10)
     labels = {}
     for x in range(n):
@@ -63,10 +71,10 @@ def scaled_world(n: int, slip: float = 0.1) -> GridWorld:
             labels[(x, 3 * n // 4)] = {"o"}
     for dx in range(k):
         for dy in range(k):
-            labels[(1 + dx, n // 2 + dy)] = {"r1"}
-            labels[(n - 2 - k + dx, n // 2 + dy)] = {"r2"}
-            labels[(n - 1 - dx, n - 1 - dy)] = {"r3"}
-    return GridWorld(n, n, labels=labels, start=(0, 0), slip=slip)
+            labels[(1 + dx, n // 2 + dy)] = {r1}
+            labels[(n - 2 - k + dx, n // 2 + dy)] = {r2}
+            labels[(n - 1 - dx, n - 1 - dy)] = {r3}
+    return labels
 
 
 def run_ours(mdp, spec, semantics):

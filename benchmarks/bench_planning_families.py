@@ -36,6 +36,8 @@ import time
 
 import numpy as np
 
+from bench_planning import scaled_labels
+
 from ltlrl.envs.families import generate_map
 from ltlrl.envs.gridworld import GridWorld
 from ltlrl.ltl import translate
@@ -58,19 +60,7 @@ TASKS = {
 
 def scaled(n: int, slip: float = 0.1) -> GridWorld:
     """``bench_planning.scaled_world(n)`` with the atoms ``r1 r2 r3`` named ``a b c``."""
-    k = max(2, n // 10)
-    labels = {}
-    for x in range(n):
-        if not n // 3 <= x < n // 3 + k:
-            labels[(x, n // 4)] = {"o"}
-        if not 2 * n // 3 <= x < 2 * n // 3 + k:
-            labels[(x, 3 * n // 4)] = {"o"}
-    for dx in range(k):
-        for dy in range(k):
-            labels[(1 + dx, n // 2 + dy)] = {"a"}
-            labels[(n - 2 - k + dx, n // 2 + dy)] = {"b"}
-            labels[(n - 1 - dx, n - 1 - dy)] = {"c"}
-    return GridWorld(n, n, labels=labels, start=(0, 0), slip=slip)
+    return GridWorld(n, n, labels=scaled_labels(n, ("a", "b", "c")), start=(0, 0), slip=slip)
 
 
 FAMILIES = {
