@@ -56,6 +56,8 @@ import scipy.sparse.linalg as spla
 
 from scipy.sparse.csgraph import connected_components
 
+from ltlrl._compiled import available as compiled_available
+
 from .graph import SparseGraph, attractor, gather_rows, prob1_max
 
 __all__ = ["ReachabilityResult", "max_reachability", "evaluate_reachability",
@@ -88,6 +90,16 @@ MPI_STOP_FRACTION = 0.001
 #: ... and at most this many sweeps in all (on a 240 000-state batch 50 rounds of 245 sweeps
 #: cost 15 factorisations).
 MPI_TOTAL_SWEEPS = 5000
+#: Compiled warm-up (numba installed, :func:`_warm_up_compiled`): Gauss-Seidel sweeps until one
+#: switches nothing and changes no value by more than this. (Chosen on the seed-0 maps at
+#: 100x100: looser stops -- 1e-7 to 1e-4, with switches only for gains above 1e-9 to 1e-5 --
+#: leave near-ties on the plateaus of values ~1 to the exact loop: 3 -> 38 factorisations on
+#: rooms 100x100 thesis, 2.9x the time over 18 cells; no sweep limit by switch stability helped.)
+GS_STOP_CHANGE = 1e-10
+#: ... switching an action only for a gain above this.
+GS_SWITCH_TOLERANCE = IMPROVEMENT_TOLERANCE
+#: ... or after this many sweeps in a row that switch nothing.
+GS_STABLE_SWEEPS = 10
 #: A policy whose expected number of steps in a batch exceeds this is treated as numerically
 #: improper (its linear system as singular): a sweep-chosen policy like that is replaced by
 #: the plain policy-iteration step.
@@ -345,6 +357,26 @@ def _evaluate(B: _Batch, pol: np.ndarray):
     return np.clip(x, 0.0, 1.0), t, lu, system, b
 
 
+def _warm_up_compiled(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
+                      values: np.ndarray, local_order: np.ndarray) -> np.ndarray:
+    """:func:`_warm_up` by compiled Gauss-Seidel sweeps on the MDP's own rows
+    (:func:`~ltlrl.product._reach_kernels.gauss_seidel_mpi`; the same invariant: the policy
+    stays proper, ``x <= T_sigma x``): the states ``batch[local_order]`` are visited nearest
+    to the target first, so one sweep carries the values across the batch; stops when a sweep
+    switches nothing and changes no value by more than ``GS_STOP_CHANGE``, or after
+    ``MPI_TOTAL_SWEEPS / A`` sweeps (about the work of ``MPI_TOTAL_SWEEPS`` policy sweeps).
+    Returns the batch's new actions ``(m,)``."""
+    from ._reach_kernels import gauss_seidel_mpi
+
+    T, A = graph.T, graph.n_actions
+    pol = policy.astype(np.int64)
+    x = values.copy()
+    x[batch] = 0.0
+    gauss_seidel_mpi(T.indptr, T.indices, T.data, A, batch[local_order], pol, x,
+                     IMPROVEMENT_TOLERANCE, GS_STOP_CHANGE, max(1, MPI_TOTAL_SWEEPS // A))
+    return pol[batch].astype(policy.dtype)
+
+
 def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
     """Cheap rounds before the first factorisation (monotone modified policy iteration).
 
@@ -412,8 +444,8 @@ def _switch(q: np.ndarray, pol: np.ndarray, tq: np.ndarray, tol: float,
 
 
 def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
-                 values: np.ndarray, local: np.ndarray, max_iter: int
-                 ) -> tuple[int, int, float]:
+                 values: np.ndarray, local: np.ndarray, max_iter: int,
+                 order_key: np.ndarray | None = None) -> tuple[int, int, float]:
     """Optimistic policy iteration on one batch (see the module docstring); writes the
     batch's entries of ``values`` and ``policy``. Returns ``(steps, factorisations,
     error_bound)``."""
@@ -421,8 +453,15 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     m, idx = B.m, B.idx
     pol = policy[batch].copy()
     small = m <= SMALL_BATCH
+    # compiled kernels (numba): Gauss-Seidel sweeps in order of distance to the target
+    local_order = None
+    if order_key is not None and not small and compiled_available():
+        local_order = np.argsort(order_key[batch], kind="stable").astype(np.int64)
     if MPI_ROUNDS and not small:
-        pol = _warm_up(B, pol)
+        if local_order is not None:
+            pol = _warm_up_compiled(graph, batch, policy, values, local_order)
+        else:
+            pol = _warm_up(B, pol)
     steps = factorisations = 0
     sweeps = 0 if small else None
     force_plain = was_plain = False
@@ -450,8 +489,15 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
         ev = None
         if not force_plain and sweeps > 0:
             y = x.copy()
-            for _ in range(sweeps):
-                np.maximum(y, B.bellman(y), out=y)
+            if local_order is not None:
+                from ._reach_kernels import gauss_seidel_bellman
+
+                Ti = B.Ti
+                gauss_seidel_bellman(Ti.indptr, Ti.indices, Ti.data, B.c, B.A, local_order,
+                                     y, sweeps)
+            else:
+                for _ in range(sweeps):
+                    np.maximum(y, B.bellman(y), out=y)
             # only where the sweeps raised the value or a plain step switches: a switch among
             # states the sweeps left alone is a near-tie
             qy = B.q(y)
@@ -518,7 +564,7 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
     target = np.asarray(target, dtype=bool)
     if target.shape != (S,):
         raise ValueError(f"Expected a target mask of shape ({S},), got {target.shape}")
-    positive, _, _ = attractor(graph, target, witness=False)
+    positive, _, distance = attractor(graph, target, witness=False)
     prob1, reach_action = prob1_max(graph, target, positive=positive)
     prob0 = ~positive
     maybe = positive & ~prob1
@@ -540,7 +586,8 @@ def max_reachability(graph: SparseGraph, target: np.ndarray, *, max_iter: int = 
         local[maybe_states] = -1
         for batch in batches:
             local[batch] = np.arange(batch.size)
-            steps, n_lu, err = _solve_batch(graph, batch, policy, values, local, max_iter)
+            steps, n_lu, err = _solve_batch(graph, batch, policy, values, local, max_iter,
+                                            distance)
             local[batch] = -1
             iterations = max(iterations, steps)
             factorisations += n_lu
