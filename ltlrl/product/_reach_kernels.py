@@ -16,8 +16,8 @@ __all__ = ["gauss_seidel_mpi"]
 @kernel
 def gauss_seidel_mpi(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
                      n_actions: int, order: np.ndarray, policy: np.ndarray, x: np.ndarray,
-                     switch_tol: float, stop_change: float, max_sweeps: int
-                     ) -> tuple[int, int]:
+                     switch_tol: float, stop_change: float, max_sweeps: int,
+                     full_every: int = 1) -> tuple[int, int]:
     """Monotone modified policy iteration by Gauss-Seidel sweeps over the states ``order``
     (``(k,)``), in place on ``policy`` (``(S,)`` int) and ``x`` (``(S,)`` float64: the final
     values outside ``order``, ``0`` on it); ``indptr, indices, data``: the MDP's CSR
@@ -36,10 +36,22 @@ def gauss_seidel_mpi(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
     """
     switches = 0
     sweeps = 0
-    for _ in range(max_sweeps):
+    for sweep in range(max_sweeps):
         sweeps += 1
         change = 0.0
         switched = 0
+        full = sweep % full_every == full_every - 1
+        if not full:
+            # a policy sweep: only the current action's row
+            for k in range(order.shape[0]):
+                s = order[k]
+                r = s * n_actions + policy[s]
+                q = 0.0
+                for e in range(indptr[r], indptr[r + 1]):
+                    q += data[e] * x[indices[e]]
+                if q > x[s]:
+                    x[s] = q
+            continue
         for k in range(order.shape[0]):
             s = order[k]
             cur = policy[s]

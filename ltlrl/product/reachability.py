@@ -96,6 +96,11 @@ MPI_TOTAL_SWEEPS = 5000
 #: leave near-ties on the plateaus of values ~1 to the exact loop: 3 -> 38 factorisations on
 #: rooms 100x100 thesis, 2.9x the time over 18 cells; no sweep limit by switch stability helped.)
 GS_STOP_CHANGE = 1e-10
+#: ... every ``GS_FULL_EVERY``-th sweep a full one (all actions, switches, the stop test), the
+#: others policy sweeps (the current action's row only: 1/A of the work); at most
+#: ``GS_MAX_SWEEPS`` sweeps.
+GS_FULL_EVERY = 4
+GS_MAX_SWEEPS = 5000
 #: ... switching an action only for a gain above this.
 GS_SWITCH_TOLERANCE = IMPROVEMENT_TOLERANCE
 #: ... or after this many sweeps in a row that switch nothing.
@@ -369,11 +374,12 @@ def _warm_up_compiled(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     from ._reach_kernels import gauss_seidel_mpi
 
     T, A = graph.T, graph.n_actions
-    pol = policy.astype(np.int64)
-    x = values.copy()
-    x[batch] = 0.0
-    gauss_seidel_mpi(T.indptr, T.indices, T.data, A, batch[local_order], pol, x,
-                     IMPROVEMENT_TOLERANCE, GS_STOP_CHANGE, max(1, MPI_TOTAL_SWEEPS // A))
+    # in place on the solver's arrays (no copy per batch): the batch's entries of ``values``
+    # (still 0) and ``policy`` are overwritten when the batch is solved
+    pol = policy if policy.dtype == np.int64 else policy.astype(np.int64)
+    values[batch] = 0.0
+    gauss_seidel_mpi(T.indptr, T.indices, T.data, A, batch[local_order], pol, values,
+                     IMPROVEMENT_TOLERANCE, GS_STOP_CHANGE, GS_MAX_SWEEPS, GS_FULL_EVERY)
     return pol[batch].astype(policy.dtype)
 
 
