@@ -94,15 +94,16 @@ def case_graph(kind, size, A, seed):
 
 @requires_kernels
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0]}-{c[1]}-{c[3]}")
-@pytest.mark.parametrize("max_sweeps", [1, 5, 1000])
-def test_warm_up_keeps_policy_proper_and_below_pmax(case, max_sweeps):
+@pytest.mark.parametrize("max_sweeps,full_every", [(1, 1), (5, 1), (1000, 1), (7, 4),
+                                                  (1000, 4)])
+def test_warm_up_keeps_policy_proper_and_below_pmax(case, max_sweeps, full_every):
     graph, target = case_graph(*case)
     maybe, policy, x, order, prob1 = warm_up_case(graph, target)
     assert maybe.size > 100
     ref = R.max_reachability(graph, target)
     sweeps, switches = gauss_seidel_mpi(graph.T.indptr, graph.T.indices, graph.T.data,
                                         graph.n_actions, order, policy, x, 1e-12, 1e-10,
-                                        max_sweeps)
+                                        max_sweeps, full_every)
     assert 1 <= sweeps <= max_sweeps
     # x <= T_sigma x (the invariant), x <= Pmax, and the policy is proper: its exact values
     # are at least x
