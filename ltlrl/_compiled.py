@@ -7,6 +7,12 @@ policy or build the same arrays, the exact solves decide). Nothing here is impor
 ``import ltlrl``: numba (~0.4 s to import) is loaded the first time a kernel runs.
 
 - :func:`available` -- numba importable and not switched off by ``LTLRL_NO_NUMBA=1``;
+- :func:`use` -- whether a problem of a given size should take the compiled path: numba
+  installed and at least :data:`MIN_ENTRIES` stored entries. Numba costs about 1.3 s once per
+  process (``import numba`` ~0.5 s, then ~0.75 s of start-up at the first call of any cached
+  kernel, measured on this project's machine) and ~10 s once per install (compiling into the
+  cache), so small problems -- the PRISM examples, most tests, ``ltlrl plan`` on a small map
+  -- stay on the numpy paths and never import it;
 - :func:`kernel` -- a decorator: the function is compiled (``numba.njit(cache=True)``: compiled
   once per machine, loaded from ``__pycache__`` afterwards) on its first call. Callers check
   :func:`available` first; a kernel called without numba raises ``RuntimeError``.
@@ -18,9 +24,15 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["available", "kernel"]
+__all__ = ["available", "use", "kernel", "MIN_ENTRIES"]
 
 _STATE: dict[str, Any] = {}
+
+#: Problems (matrices) with fewer stored entries than this run on the numpy paths: below it the
+#: compiled kernels save less than numba's one-off start-up (a 100x100 grid's product has
+#: ~480 000 entries, its reach-avoid quotient ~160 000: compiled; a 50x50 grid's quotient
+#: ~40 000: numpy).
+MIN_ENTRIES = 100_000
 
 
 def available() -> bool:
@@ -36,6 +48,13 @@ def available() -> bool:
             else:
                 _STATE["ok"] = True
     return bool(_STATE["ok"])
+
+
+def use(entries: int) -> bool:
+    """True if a problem with ``entries`` stored entries should take the compiled path:
+    ``entries >= MIN_ENTRIES`` and :func:`available` (checked in that order, so a small
+    problem never imports numba)."""
+    return entries >= MIN_ENTRIES and available()
 
 
 class _Kernel:

@@ -345,7 +345,7 @@ def compose(mdp: LabelledMDP, automaton: Any, *, violation: str = "sink") -> Pro
     s0 = int(mdp.initial)
     k0 = (s0 * Q + int(delta[q_init, s0])) * V + int(viol[q_init, s0])
     full_size = int(T.nnz) * Q * V
-    if _compiled.available():
+    if _compiled.use(full_size):
         keys, P, mdp_state, qv, sorted_keys, sorted_ids = _reachable_compiled(
             T, A, S, Q, V, delta, viol, k0, full=full_size <= FULL_PRODUCT_LIMIT)
         aut_state = qv >> 1 if V == 2 else qv

@@ -56,7 +56,7 @@ import scipy.sparse.linalg as spla
 
 from scipy.sparse.csgraph import connected_components
 
-from ltlrl._compiled import available as compiled_available
+from ltlrl._compiled import use as use_compiled
 
 from .graph import SparseGraph, attractor, gather_rows, prob1_max
 
@@ -461,7 +461,7 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     small = m <= SMALL_BATCH
     # compiled kernels (numba): Gauss-Seidel sweeps in order of distance to the target
     local_order = None
-    if order_key is not None and not small and compiled_available():
+    if order_key is not None and not small and use_compiled(graph.T.nnz):
         local_order = np.argsort(order_key[batch], kind="stable").astype(np.int64)
     if MPI_ROUNDS and not small:
         if local_order is not None:

@@ -28,8 +28,9 @@ _ARRAYS = ("mdp_state", "automaton_state", "accepting", "rejecting", "violating"
 
 @pytest.fixture(autouse=True)
 def _numba_on(monkeypatch):
-    """Every test starts with the compiled path on."""
+    """Every test starts with the compiled path on, for products of any size."""
     monkeypatch.setitem(_compiled._STATE, "ok", True)
+    monkeypatch.setattr(_compiled, "MIN_ENTRIES", 0)
 
 
 def build_both(monkeypatch, mdp, aut, violation):

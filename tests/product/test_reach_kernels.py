@@ -24,6 +24,12 @@ requires_kernels = pytest.mark.skipif(
     "off by LTLRL_NO_NUMBA")
 
 
+@pytest.fixture(autouse=True)
+def _any_size(monkeypatch):
+    """The compiled path for problems of any size (not only ``>= MIN_ENTRIES`` entries)."""
+    monkeypatch.setattr(_compiled, "MIN_ENTRIES", 0)
+
+
 def random_graph(rng: np.random.Generator, S: int, A: int, k: int = 3,
                  p_trap: float = 0.3) -> tuple[SparseGraph, np.ndarray]:
     """A random sparse MDP (1..k successors per choice, local moves so that values vary
@@ -160,3 +166,13 @@ def test_kernel_without_numba_names_the_extra(monkeypatch):
     k = _compiled.kernel(lambda x: x)
     with pytest.raises(RuntimeError, match=r"ltlrl\[fast\]"):
         k(1)
+
+
+def test_small_problems_stay_on_numpy(monkeypatch):
+    """Below ``MIN_ENTRIES`` stored entries :func:`ltlrl._compiled.use` says no without asking
+    whether numba is there (so a small problem never imports it)."""
+    monkeypatch.setattr(_compiled, "MIN_ENTRIES", 1000)
+    monkeypatch.setitem(_compiled._STATE, "ok", True)
+    assert _compiled.use(1000) and not _compiled.use(999)
+    monkeypatch.setitem(_compiled._STATE, "ok", False)
+    assert not _compiled.use(10**9)
