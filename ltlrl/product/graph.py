@@ -24,6 +24,13 @@ and no Python loop runs per transition:
 - :func:`transition_graph` / :func:`hop_distances` -- the state graph ``(S, S)`` of an MDP and
   the number of moves from every state to a target set on paths that avoid a blocked set
   (a multi-source BFS), used by the shaping heuristics.
+
+With numba (:func:`ltlrl._compiled.available`) :func:`attractor`, :func:`closed_subset`,
+:func:`maximal_end_components` (all but its SCC step), :func:`quotient`, :func:`gather_rows`
+and :meth:`SparseGraph.rows_inside` run as compiled loops
+(:mod:`ltlrl.product._graph_kernels`) that return exactly the arrays of the numpy code (the
+same witnesses and tie rules, the same sums in the same order); ``LTLRL_NO_NUMBA=1`` or no
+numba: the numpy code.
 """
 
 from __future__ import annotations
@@ -35,6 +42,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+from ltlrl import _compiled
 
 if TYPE_CHECKING:
     from ltlrl.product.contract import MDPLike
@@ -54,6 +63,15 @@ __all__ = [
     "transition_graph",
     "hop_distances",
 ]
+
+
+_NONE = np.zeros(0, dtype=bool)
+
+
+def _compiled_csr(T: sp.csr_matrix) -> bool:
+    """Use the compiled kernels on ``T``: numba available and float64 data (the kernels'
+    sums are float64 sums)."""
+    return T.data.dtype == np.float64 and _compiled.available()
 
 
 def mask_choices(T: sp.spmatrix, n_actions: int, enabled: np.ndarray | None
@@ -94,6 +112,9 @@ def gather_rows(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.nd
     into ``rows`` that entry ``pos[k]`` belongs to. Entries come row by row, in ``rows`` order.
     """
     rows = np.asarray(rows, dtype=np.int64)
+    if _compiled.available():
+        from ltlrl.product._graph_kernels import gather_rows_kernel
+        return gather_rows_kernel(indptr, rows)
     starts = indptr[rows].astype(np.int64)
     lens = indptr[rows + 1].astype(np.int64) - starts
     total = int(lens.sum())
@@ -157,6 +178,10 @@ class SparseGraph:
 
     def rows_inside(self, inside: np.ndarray) -> np.ndarray:
         """Bool mask ``(S*A,)``: choices all of whose successors lie in ``inside``."""
+        if _compiled.available():
+            from ltlrl.product._graph_kernels import rows_inside_kernel
+            return rows_inside_kernel(self.T.indptr, self.T.indices,
+                                      np.asarray(inside, dtype=bool))
         outside = ~inside[self.T.indices]
         bad = np.bincount(self.entry_row[outside], minlength=self.n_rows) > 0
         return ~bad
@@ -192,8 +217,11 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
     allowed choices, from a virtual node linked to every target state), distances from the
     search tree by pointer jumping, witnesses by one pass over the stored entries: no Python
     loop per search layer (deep, small models -- a chain of 100 levels -- cost ~ one layer).
-    Larger graphs: one numpy pass per layer (:func:`_attractor_layers`).
+    Larger graphs: one numpy pass per layer (:func:`_attractor_layers`). With numba both run
+    as compiled loops (the same results).
     """
+    if _compiled_csr(graph.T):
+        return _attractor_compiled(graph, target, allowed, states, greedy, witness)
     if graph.T.nnz > ATTRACTOR_LAYERS_NNZ:
         return _attractor_layers(graph, target, allowed, states, greedy)
     S, A = graph.n_states, graph.n_actions
@@ -275,6 +303,32 @@ def attractor(graph: SparseGraph, target: np.ndarray, *, allowed: np.ndarray | N
     return reach, action, distance
 
 
+def _attractor_compiled(graph: SparseGraph, target: np.ndarray, allowed: np.ndarray | None,
+                        states: np.ndarray | None, greedy: bool, witness: bool
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`attractor` by the compiled kernels: the search-tree branch's results up to
+    ``ATTRACTOR_LAYERS_NNZ`` entries, :func:`_attractor_layers`' above (their witnesses
+    differ; each is reproduced exactly)."""
+    from ltlrl.product import _graph_kernels as gk
+
+    S, A = graph.n_states, graph.n_actions
+    T, rev = graph.T, graph.rev
+    target = np.asarray(target, dtype=bool)
+    al = _NONE if allowed is None else np.asarray(allowed, dtype=bool)
+    st = _NONE if states is None else np.asarray(states, dtype=bool)
+    if T.nnz > ATTRACTOR_LAYERS_NNZ:
+        return gk.attractor_layers(rev.indptr, rev.indices, T.indptr, T.indices, T.data, A,
+                                   target, al, allowed is not None, st, states is not None,
+                                   greedy)
+    reach, distance = gk.attractor_bfs(rev.indptr, rev.indices, A, target, al,
+                                       allowed is not None, st, states is not None)
+    if not witness or S == 0:
+        return reach, np.full(S, -1, dtype=np.int64), distance
+    action = gk.attractor_witness(T.indptr, T.indices, T.data, A, distance, al,
+                                  allowed is not None, greedy)
+    return reach, action, distance
+
+
 def _attractor_layers(graph: SparseGraph, target: np.ndarray, allowed: np.ndarray | None,
                       states: np.ndarray | None, greedy: bool
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -345,6 +399,14 @@ def closed_subset(graph: SparseGraph, states: np.ndarray, keep: np.ndarray | Non
     ``return_rows``: also return the surviving choices (bool ``(S*A,)``: allowed, of a state
     in ``W``, all successors in ``W``)."""
     S, A = graph.n_states, graph.n_actions
+    if _compiled.available():
+        from ltlrl.product._graph_kernels import closed_subset_kernel
+        W, rows = closed_subset_kernel(
+            graph.T.indptr, graph.T.indices, graph.rev.indptr, graph.rev.indices, A,
+            np.asarray(states, dtype=bool),
+            np.zeros(S, dtype=bool) if keep is None else np.asarray(keep, dtype=bool),
+            _NONE if allowed is None else np.asarray(allowed, dtype=bool), allowed is not None)
+        return (W, rows) if return_rows else W
     W = np.asarray(states, dtype=bool).copy()
     keep = np.zeros(S, dtype=bool) if keep is None else np.asarray(keep, dtype=bool)
     W |= keep
@@ -426,6 +488,8 @@ def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
     rows_ok = np.repeat(alive, A)
     if allowed is not None:
         rows_ok &= np.asarray(allowed, dtype=bool)
+    if _compiled.available():
+        return _mecs_compiled(graph, alive, rows_ok)
     src_of_entry = graph.entry_row // A
     dst_of_entry = T.indices.astype(np.int64)
     while True:
@@ -442,6 +506,33 @@ def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
         rows_ok &= ~bad_rows
         new_alive = alive & (np.bincount(np.flatnonzero(rows_ok) // A, minlength=S) > 0)
         if not bad_rows.any() and np.array_equal(new_alive, alive):
+            break
+        alive = new_alive
+        rows_ok &= np.repeat(alive, A)
+    mec = np.full(S, -1, dtype=np.int64)
+    if alive.any():
+        _, relabel = np.unique(scc[alive], return_inverse=True)
+        mec[alive] = relabel
+    return mec, rows_ok
+
+
+def _mecs_compiled(graph: SparseGraph, alive: np.ndarray, rows_ok: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`maximal_end_components`' loop with compiled steps (scipy's SCCs on the same
+    CSR structure, so the same labels)."""
+    from ltlrl.product._graph_kernels import mec_graph_kernel, mec_prune_kernel
+
+    S, A = graph.n_states, graph.n_actions
+    T = graph.T
+    while True:
+        alive, rows_ok = closed_subset(graph, alive, allowed=rows_ok, return_rows=True)
+        indptr, indices = mec_graph_kernel(T.indptr, T.indices, A, rows_ok, S)
+        G = sp.csr_matrix((np.ones(indices.size, dtype=np.int8), indices, indptr),
+                          shape=(S, S))
+        _, scc = connected_components(G, directed=True, connection="strong")
+        rows_ok, new_alive, any_bad = mec_prune_kernel(T.indptr, T.indices, A, rows_ok, alive,
+                                                       scc)
+        if not any_bad and np.array_equal(new_alive, alive):
             break
         alive = new_alive
         rows_ok &= np.repeat(alive, A)
@@ -502,6 +593,17 @@ def quotient(T: sp.spmatrix, n_actions: int, keep: np.ndarray, goal: np.ndarray,
         en = np.asarray(enabled, dtype=bool)[states]
         first = en.argmax(axis=1)
         src = (states[:, None] * A + np.where(en, acts[None, :], first[:, None])).ravel()
+    if _compiled_csr(T) and T.has_canonical_format and _short_rows(T.indptr, src):
+        from ltlrl.product._graph_kernels import quotient_kernel
+        indptr, indices, data = quotient_kernel(T.indptr, T.indices, T.data,
+                                                src.astype(np.int64), local, n, A)
+        shape = ((n + 2) * A, n + 2)
+        # the index dtype scipy gives the numpy path's matrix (entries before summing)
+        n_in = int(T.indptr[src + 1].sum() - T.indptr[src].sum()) + 2 * A
+        idx = np.int32 if max(shape[0], shape[1], n_in) <= np.iinfo(np.int32).max else np.int64
+        Q = sp.csr_matrix((data, indices.astype(idx), indptr.astype(idx)), shape=shape)
+        Q.has_canonical_format = True
+        return Q, states
     pos, owner = gather_rows(T.indptr, src)
     rows = np.concatenate([owner, np.arange(n * A, (n + 2) * A)])
     cols = np.concatenate([local[T.indices[pos]], np.repeat([n, n + 1], A)])
@@ -509,6 +611,13 @@ def quotient(T: sp.spmatrix, n_actions: int, keep: np.ndarray, goal: np.ndarray,
     Q = sp.csr_matrix((vals, (rows, cols)), shape=((n + 2) * A, n + 2))
     Q.sum_duplicates()
     return Q, states
+
+
+def _short_rows(indptr: np.ndarray, rows: np.ndarray) -> bool:
+    """All ``rows`` hold at most 16 entries: scipy's ``sum_duplicates`` then sorts each row
+    stably (``std::sort`` is an insertion sort up to 16 elements), so duplicates are summed
+    in entry order -- the order :func:`quotient`'s kernel sums them in."""
+    return bool(rows.size == 0 or np.max(indptr[rows + 1] - indptr[rows]) <= 16)
 
 
 def transition_graph(mdp: MDPLike) -> sp.csr_matrix:
