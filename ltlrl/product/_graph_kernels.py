@@ -21,7 +21,7 @@ from ltlrl._compiled import kernel
 
 __all__ = ["attractor_bfs", "attractor_witness", "attractor_layers", "closed_subset_kernel",
            "rows_inside_kernel", "gather_rows_kernel", "positions_kernel", "mec_graph_kernel",
-           "mec_prune_kernel", "quotient_kernel"]
+           "mec_prune_kernel", "quotient_kernel", "transpose_kernel"]
 
 
 @kernel
@@ -392,8 +392,16 @@ def mec_graph_kernel(T_ptr, T_idx, A, rows_ok, S):
                     mark[t] = s
                     indices[k] = t
                     k += 1
-        if k - start > 1:
+        if k - start > 32:
             indices[start:k] = np.sort(indices[start:k])
+        else:
+            for i in range(start + 1, k):   # insertion sort (short rows)
+                x = indices[i]
+                j = i - 1
+                while j >= start and indices[j] > x:
+                    indices[j + 1] = indices[j]
+                    j -= 1
+                indices[j + 1] = x
         indptr[s + 1] = k
     return indptr, indices[:k].copy()
 
@@ -429,14 +437,23 @@ def mec_prune_kernel(T_ptr, T_idx, A, rows_ok, alive, scc):
 def quotient_kernel(T_ptr, T_idx, T_data, src, local, n, A):
     """``graph.quotient``'s matrix: row ``i`` from source row ``src[i]``, kept successors in
     order, then the goal mass (column ``n``) and the other mass (column ``n + 1``) summed in
-    entry order; then ``2A`` absorbing rows. Returns ``(indptr, indices, data)``."""
+    entry order; then ``2A`` absorbing rows. Returns ``(ok, indptr, indices, data)`` (int32
+    indices); ``ok`` false (and empty arrays) if a source row is unsorted, holds a duplicate
+    or more than 16 entries (then scipy's summation order is not entry order: the caller
+    takes the numpy path)."""
     n_rows = src.size + 2 * A
     total = 2 * A
     for i in range(src.size):
         r = src[i]
+        if T_ptr[r + 1] - T_ptr[r] > 16:
+            return False, np.zeros(1, np.int32), np.zeros(0, np.int32), np.zeros(0, np.float64)
+        for p in range(T_ptr[r] + 1, T_ptr[r + 1]):
+            if T_idx[p] <= T_idx[p - 1]:
+                return (False, np.zeros(1, np.int32), np.zeros(0, np.int32),
+                        np.zeros(0, np.float64))
         total += T_ptr[r + 1] - T_ptr[r]
-    indptr = np.zeros(n_rows + 1, np.int64)
-    indices = np.empty(total, np.int64)
+    indptr = np.zeros(n_rows + 1, np.int32)
+    indices = np.empty(total, np.int32)
     data = np.empty(total, np.float64)
     k = 0
     for i in range(src.size):
@@ -478,4 +495,28 @@ def quotient_kernel(T_ptr, T_idx, T_data, src, local, n, A):
         data[k] = 1.0
         k += 1
         indptr[src.size + j + 1] = k
-    return indptr, indices[:k].copy(), data[:k].copy()
+    return True, indptr, indices[:k].copy(), data[:k].copy()
+
+
+@kernel
+def transpose_kernel(T_ptr, T_idx, n_cols):
+    """``SparseGraph.from_transitions``' reverse graph: ``(rev_ptr, rev_idx, entry_row)`` --
+    the CSR transpose of ``T``'s pattern (int32; per row ascending, as scipy's ``csr_tocsc``
+    builds it) and the row of every stored entry (int64)."""
+    n_rows = T_ptr.size - 1
+    nnz = T_ptr[n_rows]
+    entry_row = np.empty(nnz, np.int64)
+    rev_ptr = np.zeros(n_cols + 1, np.int32)
+    for p in range(nnz):
+        rev_ptr[T_idx[p] + 1] += 1
+    for c in range(n_cols):
+        rev_ptr[c + 1] += rev_ptr[c]
+    fill = rev_ptr[:n_cols].copy()
+    rev_idx = np.empty(nnz, np.int32)
+    for r in range(n_rows):
+        for p in range(T_ptr[r], T_ptr[r + 1]):
+            entry_row[p] = r
+            c = T_idx[p]
+            rev_idx[fill[c]] = r
+            fill[c] += 1
+    return rev_ptr, rev_idx, entry_row

@@ -165,6 +165,16 @@ class SparseGraph:
         if n_rows != n_states * n_actions:
             raise ValueError(f"Expected a matrix of shape (S*A, S) = ({n_states * n_actions}, "
                              f"{n_states}), got {T.shape}")
+        if (_compiled.available() and T.indptr.dtype == np.int32
+                and T.indices.dtype == np.int32 and max(T.nnz, n_rows) < np.iinfo(np.int32).max):
+            # (scipy's transpose keeps int32 indices here; its csr_tocsc is the bulk of the
+            # numpy path's time)
+            from ltlrl.product._graph_kernels import transpose_kernel
+            rev_ptr, rev_idx, entry_row = transpose_kernel(T.indptr, T.indices, n_states)
+            rev = sp.csr_matrix((np.ones(T.nnz, dtype=np.int8), rev_idx, rev_ptr),
+                                shape=(n_states, n_rows))
+            rev.has_sorted_indices = True
+            return cls(n_states, n_actions, T, entry_row, rev)
         entry_row = np.repeat(np.arange(n_rows, dtype=np.int64), np.diff(T.indptr))
         pattern = sp.csr_matrix((np.ones(T.nnz, dtype=np.int8), T.indices, T.indptr),
                                 shape=T.shape)
@@ -593,17 +603,16 @@ def quotient(T: sp.spmatrix, n_actions: int, keep: np.ndarray, goal: np.ndarray,
         en = np.asarray(enabled, dtype=bool)[states]
         first = en.argmax(axis=1)
         src = (states[:, None] * A + np.where(en, acts[None, :], first[:, None])).ravel()
-    if _compiled_csr(T) and T.has_canonical_format and _short_rows(T.indptr, src):
+    shape = ((n + 2) * A, n + 2)
+    # (int32: the index dtype scipy gives the numpy path's matrix when its entries fit)
+    if _compiled_csr(T) and max(shape[0], T.nnz + 2 * A) < np.iinfo(np.int32).max:
         from ltlrl.product._graph_kernels import quotient_kernel
-        indptr, indices, data = quotient_kernel(T.indptr, T.indices, T.data,
-                                                src.astype(np.int64), local, n, A)
-        shape = ((n + 2) * A, n + 2)
-        # the index dtype scipy gives the numpy path's matrix (entries before summing)
-        n_in = int(T.indptr[src + 1].sum() - T.indptr[src].sum()) + 2 * A
-        idx = np.int32 if max(shape[0], shape[1], n_in) <= np.iinfo(np.int32).max else np.int64
-        Q = sp.csr_matrix((data, indices.astype(idx), indptr.astype(idx)), shape=shape)
-        Q.has_canonical_format = True
-        return Q, states
+        ok, indptr, indices, data = quotient_kernel(T.indptr, T.indices, T.data,
+                                                    src.astype(np.int64), local, n, A)
+        if ok:
+            Q = sp.csr_matrix((data, indices, indptr), shape=shape)
+            Q.has_canonical_format = True
+            return Q, states
     pos, owner = gather_rows(T.indptr, src)
     rows = np.concatenate([owner, np.arange(n * A, (n + 2) * A)])
     cols = np.concatenate([local[T.indices[pos]], np.repeat([n, n + 1], A)])
@@ -611,13 +620,6 @@ def quotient(T: sp.spmatrix, n_actions: int, keep: np.ndarray, goal: np.ndarray,
     Q = sp.csr_matrix((vals, (rows, cols)), shape=((n + 2) * A, n + 2))
     Q.sum_duplicates()
     return Q, states
-
-
-def _short_rows(indptr: np.ndarray, rows: np.ndarray) -> bool:
-    """All ``rows`` hold at most 16 entries: scipy's ``sum_duplicates`` then sorts each row
-    stably (``std::sort`` is an insertion sort up to 16 elements), so duplicates are summed
-    in entry order -- the order :func:`quotient`'s kernel sums them in."""
-    return bool(rows.size == 0 or np.max(indptr[rows + 1] - indptr[rows]) <= 16)
 
 
 def transition_graph(mdp: MDPLike) -> sp.csr_matrix:

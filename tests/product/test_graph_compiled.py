@@ -205,3 +205,16 @@ def test_quotient_sums_merged_states_in_entry_order(monkeypatch):
     ref, got = both(monkeypatch, g.quotient, T, A, keep, goal)
     assert_same(ref, got)
     assert got[0].nnz > 0
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_from_transitions_same_on_both_paths(monkeypatch, case):
+    seed, S, A, k, wide = case
+    T = random_mdp(seed, S, A, k, wide)
+    T.data[::7] = 0.0                       # explicit zeros, dropped on both paths
+    for M in (T, sp.csr_matrix((T.data, T.indices.astype(np.int64),
+                                T.indptr.astype(np.int64)), shape=T.shape)):
+        ref, got = both(monkeypatch, g.SparseGraph.from_transitions, M, A)
+        assert (ref.n_states, ref.n_actions) == (got.n_states, got.n_actions)
+        assert_same((ref.T, ref.entry_row, ref.rev), (got.T, got.entry_row, got.rev))
+        assert got.rev.has_sorted_indices
