@@ -174,13 +174,16 @@ from ltlrl.product import graph as G
 from ltlrl.product import _graph_kernels as K
 rng = np.random.default_rng(0)
 S, A = 50, 2
-T = sp.random(S * A, S, density=0.1, random_state=0, format="csr") + sp.eye(S * A, S, format="csr")
+T = sp.random(S * A, S, density=0.1, random_state=0, format="csr")
+T = sp.csr_matrix(T + sp.csr_matrix((np.ones(S * A), (np.arange(S * A), np.arange(S * A) // A)),
+                                    shape=T.shape))
 T = sp.csr_matrix(T.multiply(1 / T.sum(axis=1)))
-g = G.SparseGraph.from_transitions(T, A)
 tgt = rng.random(S) < 0.2
 out = {}
 def first(name, f):
     t0 = time.perf_counter(); f(); out[name] = time.perf_counter() - t0
+first("from_transitions", lambda: G.SparseGraph.from_transitions(T, A))
+g = G.SparseGraph.from_transitions(T, A)
 first("gather_rows", lambda: G.gather_rows(T.indptr, np.arange(4)))
 first("rows_inside", lambda: g.rows_inside(tgt))
 first("attractor (bfs + witness)", lambda: G.attractor(g, tgt, greedy=True))

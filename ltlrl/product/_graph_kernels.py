@@ -289,7 +289,42 @@ def attractor_layers(rev_ptr, rev_idx, T_ptr, T_idx, T_data, A, target, allowed,
                 elif m > best_m[s]:
                     best_r[s] = r
                     best_m[s] = m
-            new[:nn] = np.sort(new[:nn])
+            # new[:nn] in ascending order (distinct values; no np.sort: it takes seconds to
+            # compile): insertion sort for short levels, heapsort otherwise
+            if nn <= 16:
+                for i in range(1, nn):
+                    x = new[i]
+                    j = i - 1
+                    while j >= 0 and new[j] > x:
+                        new[j + 1] = new[j]
+                        j -= 1
+                    new[j + 1] = x
+            else:
+                start = nn // 2 - 1
+                end = nn
+                while end > 1:
+                    if start >= 0:
+                        root = start
+                        start -= 1
+                    else:
+                        end -= 1
+                        x = new[0]
+                        new[0] = new[end]
+                        new[end] = x
+                        root = 0
+                    while True:
+                        child = 2 * root + 1
+                        if child >= end:
+                            break
+                        if child + 1 < end and new[child] < new[child + 1]:
+                            child += 1
+                        if new[root] < new[child]:
+                            x = new[root]
+                            new[root] = new[child]
+                            new[child] = x
+                            root = child
+                        else:
+                            break
             for i in range(nn):
                 s = new[i]
                 action[s] = best_r[s] % A
@@ -370,18 +405,12 @@ def closed_subset_kernel(T_ptr, T_idx, rev_ptr, rev_idx, A, states, keep, allowe
 
 @kernel
 def mec_graph_kernel(T_ptr, T_idx, A, rows_ok, S):
-    """CSR ``(indptr, indices)`` of the state graph of the choices ``rows_ok`` (per row sorted,
-    duplicates merged: the structure ``csr_matrix((ones, (src, dst)))`` builds)."""
-    counts = 0
-    for r in range(S * A):
-        if rows_ok[r]:
-            counts += T_ptr[r + 1] - T_ptr[r]
-    indices = np.empty(counts, np.int32)
-    indptr = np.zeros(S + 1, np.int32)
+    """CSR ``(indptr, indices)`` (int32) of the state graph of the choices ``rows_ok``, each
+    row ascending without duplicates (the structure ``csr_matrix((ones, (src, dst)))``
+    builds): the deduplicated edges transposed twice (counting sorts, no comparison sort)."""
     mark = np.full(S, -1, np.int64)
-    k = 0
+    cnt = np.zeros(S + 1, np.int64)
     for s in range(S):
-        start = k
         for a in range(A):
             r = s * A + a
             if not rows_ok[r]:
@@ -390,20 +419,37 @@ def mec_graph_kernel(T_ptr, T_idx, A, rows_ok, S):
                 t = T_idx[p]
                 if mark[t] != s:
                     mark[t] = s
-                    indices[k] = t
-                    k += 1
-        if k - start > 32:
-            indices[start:k] = np.sort(indices[start:k])
-        else:
-            for i in range(start + 1, k):   # insertion sort (short rows)
-                x = indices[i]
-                j = i - 1
-                while j >= start and indices[j] > x:
-                    indices[j + 1] = indices[j]
-                    j -= 1
-                indices[j + 1] = x
-        indptr[s + 1] = k
-    return indptr, indices[:k].copy()
+                    cnt[t + 1] += 1
+    for t in range(S):
+        cnt[t + 1] += cnt[t]
+    E = cnt[S]
+    rev = np.empty(E, np.int64)          # rev[cnt[t]:cnt[t+1]]: the sources of t, ascending
+    fill = cnt[:S].copy()
+    out_deg = np.zeros(S + 1, np.int64)
+    mark[:] = -1
+    for s in range(S):
+        for a in range(A):
+            r = s * A + a
+            if not rows_ok[r]:
+                continue
+            for p in range(T_ptr[r], T_ptr[r + 1]):
+                t = T_idx[p]
+                if mark[t] != s:
+                    mark[t] = s
+                    rev[fill[t]] = s
+                    fill[t] += 1
+                    out_deg[s + 1] += 1
+    indptr = np.zeros(S + 1, np.int32)
+    for s in range(S):
+        out_deg[s + 1] += out_deg[s]
+        indptr[s + 1] = out_deg[s + 1]
+    indices = np.empty(E, np.int32)
+    for t in range(S):                   # targets ascending: each row comes out sorted
+        for q in range(cnt[t], cnt[t + 1]):
+            s = rev[q]
+            indices[out_deg[s]] = t
+            out_deg[s] += 1
+    return indptr, indices
 
 
 @kernel

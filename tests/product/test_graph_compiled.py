@@ -218,3 +218,21 @@ def test_from_transitions_same_on_both_paths(monkeypatch, case):
         assert (ref.n_states, ref.n_actions) == (got.n_states, got.n_actions)
         assert_same((ref.T, ref.entry_row, ref.rev), (got.T, got.entry_row, got.rev))
         assert got.rev.has_sorted_indices
+
+
+@pytest.mark.parametrize("case", CASES[3:])
+def test_mec_state_graph_has_the_numpy_structure(case):
+    """The state graph handed to scipy's SCC search has the structure of the numpy path's
+    ``csr_matrix((ones, (src, dst)))``: the same rows, each ascending without duplicates (so
+    the same SCC labels)."""
+    from ltlrl.product._graph_kernels import mec_graph_kernel
+
+    seed, S, A, k, wide = case
+    T = random_mdp(seed, S, A, k, wide)
+    graph = g.SparseGraph.from_transitions(T, A)
+    rows_ok = np.random.default_rng(seed).random(S * A) < 0.7
+    ent = rows_ok[graph.entry_row]
+    ref = sp.csr_matrix((np.ones(int(ent.sum()), dtype=np.int8),
+                         (graph.entry_row[ent] // A, T.indices[ent])), shape=(S, S))
+    indptr, indices = mec_graph_kernel(T.indptr, T.indices, A, rows_ok, S)
+    assert np.array_equal(indptr, ref.indptr) and np.array_equal(indices, ref.indices)
