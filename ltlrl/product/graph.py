@@ -537,8 +537,8 @@ def _mecs_compiled(graph: SparseGraph, alive: np.ndarray, rows_ok: np.ndarray
     while True:
         alive, rows_ok = closed_subset(graph, alive, allowed=rows_ok, return_rows=True)
         indptr, indices = mec_graph_kernel(T.indptr, T.indices, A, rows_ok, S)
-        G = sp.csr_matrix((np.ones(indices.size, dtype=np.int8), indices, indptr),
-                          shape=(S, S))
+        # (float64 data: what scipy's csgraph converts to; the SCCs see only the structure)
+        G = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=(S, S))
         _, scc = connected_components(G, directed=True, connection="strong")
         rows_ok, new_alive, any_bad = mec_prune_kernel(T.indptr, T.indices, A, rows_ok, alive,
                                                        scc)
