@@ -26,10 +26,11 @@ and no Python loop runs per transition:
   (a multi-source BFS), used by the shaping heuristics.
 
 With numba (:func:`ltlrl._compiled.available`) :func:`attractor`, :func:`closed_subset`,
-:func:`maximal_end_components` (all but its SCC step), :func:`quotient`, :func:`gather_rows`
-and :meth:`SparseGraph.rows_inside` run as compiled loops
-(:mod:`ltlrl.product._graph_kernels`) that return exactly the arrays of the numpy code (the
-same witnesses and tie rules, the same sums in the same order); ``LTLRL_NO_NUMBA=1`` or no
+:func:`maximal_end_components` (all but its SCC step, still scipy's), :func:`quotient`,
+:func:`gather_rows`, :meth:`SparseGraph.from_transitions` (its transpose) and
+:meth:`SparseGraph.rows_inside` run as compiled loops (:mod:`ltlrl.product._graph_kernels`)
+that return exactly the arrays of the numpy code (the same witnesses and tie rules, the same
+sums in the same order; ``tests/product/test_graph_compiled.py``); ``LTLRL_NO_NUMBA=1`` or no
 numba: the numpy code.
 """
 
