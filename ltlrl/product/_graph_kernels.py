@@ -251,6 +251,10 @@ def attractor_layers(rev_ptr, rev_idx, T_ptr, T_idx, T_data, A, target, allowed,
     best_r = np.empty(S, np.int64)
     best_m = np.empty(S, np.float64)
     new = np.empty(S, np.int64)
+    # a choice with several successors in the frontier is a candidate several times: its
+    # mass (the same sum each time) is computed once per level
+    row_level = np.full(T_ptr.size - 1 if greedy else 0, -1, np.int64)
+    row_mass = np.empty(T_ptr.size - 1 if greedy else 0, np.float64)
     level = 0
     while nf > 0:
         level += 1
@@ -276,10 +280,15 @@ def attractor_layers(rev_ptr, rev_idx, T_ptr, T_idx, T_data, A, target, allowed,
             for k in range(nc):
                 r = cand_r[k]
                 s = cand_s[k]
-                m = 0.0
-                for p in range(T_ptr[r], T_ptr[r + 1]):
-                    if reach[T_idx[p]]:
-                        m += T_data[p]
+                if row_level[r] == level:
+                    m = row_mass[r]
+                else:
+                    m = 0.0
+                    for p in range(T_ptr[r], T_ptr[r + 1]):
+                        if reach[T_idx[p]]:
+                            m += T_data[p]
+                    row_level[r] = level
+                    row_mass[r] = m
                 if stamp[s] != level:
                     stamp[s] = level
                     best_r[s] = r
