@@ -20,7 +20,7 @@ import numpy as np
 from ltlrl._compiled import kernel
 
 __all__ = ["attractor_bfs", "attractor_witness", "attractor_layers", "closed_subset_kernel",
-           "rows_inside_kernel", "gather_rows_kernel", "positions_kernel", "mec_graph_kernel",
+           "rows_inside_kernel", "gather_rows_kernel", "mec_graph_kernel",
            "mec_prune_kernel", "quotient_kernel", "transpose_kernel"]
 
 
@@ -41,23 +41,6 @@ def gather_rows_kernel(indptr, rows):
             owner[k] = i
             k += 1
     return pos, owner
-
-
-@kernel
-def positions_kernel(indptr, rows):
-    """``gather_rows(indptr, rows)[0]``."""
-    total = 0
-    for i in range(rows.size):
-        r = rows[i]
-        total += indptr[r + 1] - indptr[r]
-    pos = np.empty(total, np.int64)
-    k = 0
-    for i in range(rows.size):
-        r = rows[i]
-        for p in range(indptr[r], indptr[r + 1]):
-            pos[k] = p
-            k += 1
-    return pos
 
 
 @kernel

@@ -115,7 +115,7 @@ def gather_rows(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.nd
     rows = np.asarray(rows, dtype=np.int64)
     if _compiled.available():
         from ltlrl.product._graph_kernels import gather_rows_kernel
-        return gather_rows_kernel(indptr, rows)
+        return gather_rows_kernel(np.asarray(indptr), rows)
     starts = indptr[rows].astype(np.int64)
     lens = indptr[rows + 1].astype(np.int64) - starts
     total = int(lens.sum())
