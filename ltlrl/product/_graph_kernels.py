@@ -2,7 +2,7 @@
 
 Each kernel returns exactly the arrays of the numpy code it stands for (the same reach masks,
 distances, witness choices and tie rules, the same floating-point sums in the same order);
-:mod:`ltlrl.product.graph` calls them when :func:`ltlrl._compiled.available` and keeps its
+:mod:`ltlrl.product.graph` calls them when :func:`ltlrl._compiled.use` (numba installed, a large enough matrix) and keeps its
 numpy paths otherwise. Inputs: CSR arrays (``indptr``, ``indices``, ``data``) of the
 transition matrix ``T`` ``(S*A, S)`` and of its reverse ``rev`` ``(S, S*A)``, bool masks, and
 flags (``use_allowed``, ...) for optional masks (an empty array when unused); ``T``'s data must

@@ -1,4 +1,4 @@
-"""Compiled kernels of the reachability solver (used when :func:`ltlrl._compiled.available`).
+"""Compiled kernels of the reachability solver (used when :func:`ltlrl._compiled.use`).
 
 Plain loops over the MDP's CSR arrays (``indptr``, ``indices``, ``data`` of the transition
 matrix ``(S*A, S)``, row ``s*A + a``: the rows of a state are contiguous).

@@ -26,7 +26,8 @@ breadth-first search by frontier, where each layer takes the CSR row slices of a
 states at once, so that only reachable pairs are touched. Either way states are numbered in
 breadth-first order from the initial state.
 
-With numba (:func:`ltlrl._compiled.available`) both searches run as compiled loops
+With numba (:func:`ltlrl._compiled.use`: installed, and at least ``MIN_ENTRIES`` stored
+entries) both searches run as compiled loops
 (:mod:`ltlrl.product._compose_kernels`) that touch only reachable pairs and write the CSR rows
 as they go; they give bit-identical products (same numbering, same arrays), 2-4x faster.
 """

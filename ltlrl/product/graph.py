@@ -25,7 +25,8 @@ and no Python loop runs per transition:
   the number of moves from every state to a target set on paths that avoid a blocked set
   (a multi-source BFS), used by the shaping heuristics.
 
-With numba (:func:`ltlrl._compiled.available`) :func:`attractor`, :func:`closed_subset`,
+With numba (:func:`ltlrl._compiled.use`: installed, and at least ``MIN_ENTRIES`` stored
+entries) :func:`attractor`, :func:`closed_subset`,
 :func:`maximal_end_components` (all but its SCC step, still scipy's), :func:`quotient`,
 :func:`gather_rows`, :meth:`SparseGraph.from_transitions` (its transpose) and
 :meth:`SparseGraph.rows_inside` run as compiled loops (:mod:`ltlrl.product._graph_kernels`)
@@ -72,7 +73,7 @@ _NONE = np.zeros(0, dtype=bool)
 def _compiled_csr(T: sp.csr_matrix) -> bool:
     """Use the compiled kernels on ``T``: numba available and float64 data (the kernels'
     sums are float64 sums)."""
-    return T.data.dtype == np.float64 and _compiled.available()
+    return T.data.dtype == np.float64 and _compiled.use(T.nnz)
 
 
 def mask_choices(T: sp.spmatrix, n_actions: int, enabled: np.ndarray | None
@@ -113,7 +114,7 @@ def gather_rows(indptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.nd
     into ``rows`` that entry ``pos[k]`` belongs to. Entries come row by row, in ``rows`` order.
     """
     rows = np.asarray(rows, dtype=np.int64)
-    if _compiled.available():
+    if _compiled.use(int(indptr[-1])):
         from ltlrl.product._graph_kernels import gather_rows_kernel
         return gather_rows_kernel(np.asarray(indptr), rows)
     starts = indptr[rows].astype(np.int64)
@@ -166,7 +167,7 @@ class SparseGraph:
         if n_rows != n_states * n_actions:
             raise ValueError(f"Expected a matrix of shape (S*A, S) = ({n_states * n_actions}, "
                              f"{n_states}), got {T.shape}")
-        if (_compiled.available() and T.indptr.dtype == np.int32
+        if (_compiled.use(T.nnz) and T.indptr.dtype == np.int32
                 and T.indices.dtype == np.int32 and max(T.nnz, n_rows) < np.iinfo(np.int32).max):
             # (scipy's transpose keeps int32 indices here; its csr_tocsc is the bulk of the
             # numpy path's time)
@@ -189,7 +190,7 @@ class SparseGraph:
 
     def rows_inside(self, inside: np.ndarray) -> np.ndarray:
         """Bool mask ``(S*A,)``: choices all of whose successors lie in ``inside``."""
-        if _compiled.available():
+        if _compiled.use(self.T.nnz):
             from ltlrl.product._graph_kernels import rows_inside_kernel
             return rows_inside_kernel(self.T.indptr, self.T.indices,
                                       np.asarray(inside, dtype=bool))
@@ -410,7 +411,7 @@ def closed_subset(graph: SparseGraph, states: np.ndarray, keep: np.ndarray | Non
     ``return_rows``: also return the surviving choices (bool ``(S*A,)``: allowed, of a state
     in ``W``, all successors in ``W``)."""
     S, A = graph.n_states, graph.n_actions
-    if _compiled.available():
+    if _compiled.use(graph.T.nnz):
         from ltlrl.product._graph_kernels import closed_subset_kernel
         W, rows = closed_subset_kernel(
             graph.T.indptr, graph.T.indices, graph.rev.indptr, graph.rev.indices, A,
@@ -499,7 +500,7 @@ def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
     rows_ok = np.repeat(alive, A)
     if allowed is not None:
         rows_ok &= np.asarray(allowed, dtype=bool)
-    if _compiled.available():
+    if _compiled.use(T.nnz):
         return _mecs_compiled(graph, alive, rows_ok)
     src_of_entry = graph.entry_row // A
     dst_of_entry = T.indices.astype(np.int64)

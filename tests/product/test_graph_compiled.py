@@ -52,6 +52,12 @@ CASES = [(seed, S, A, k, wide) for seed, (S, A, k, wide) in enumerate(
      (200, 2, 40, 3), (300, 5, 6, 2), (120, 1, 2, 0)])]
 
 
+@pytest.fixture(autouse=True)
+def _any_size(monkeypatch):
+    """The compiled path for matrices of any size (not only ``>= MIN_ENTRIES`` entries)."""
+    monkeypatch.setattr(_compiled, "MIN_ENTRIES", 0)
+
+
 def both(monkeypatch, fn, *args, **kwargs):
     """``fn(*args, **kwargs)`` on the numpy path and on the compiled path."""
     monkeypatch.setitem(_compiled._STATE, "ok", False)
