@@ -212,6 +212,11 @@ def _topological_batches(graph: SparseGraph, maybe_states: np.ndarray, local: np
     m = maybe_states.size
     if m <= min_batch:  # every level would be merged into one batch anyway
         return [maybe_states]
+    if use_compiled(T.nnz):
+        from ._reach_kernels import scc_levels
+
+        state_level = scc_levels(T.indptr, T.indices, A, maybe_states, local)
+        return _merge_levels(maybe_states, state_level, min_batch)
     rows = (maybe_states[:, None] * A + np.arange(A)[None, :]).ravel()
     pos, owner = gather_rows(T.indptr, rows)
     dst = local[T.indices[pos]]
@@ -239,9 +244,15 @@ def _topological_batches(graph: SparseGraph, maybe_states: np.ndarray, local: np
         p = np.unique(p)
         frontier = p[(outdeg[p] == 0) & (level[p] < 0)]
         lv += 1
-    state_level = level[scc]
+    return _merge_levels(maybe_states, level[scc], min_batch)
+
+
+def _merge_levels(maybe_states: np.ndarray, state_level: np.ndarray, min_batch: int
+                  ) -> list[np.ndarray]:
+    """The maybe states by increasing level, consecutive levels merged until a batch holds
+    ``min_batch`` states (states of one level in their order in ``maybe_states``)."""
     order = np.argsort(state_level, kind="stable")
-    sizes = np.bincount(state_level, minlength=lv)
+    sizes = np.bincount(state_level)
     batches = []
     start = acc = 0
     for size in sizes.tolist():

@@ -176,3 +176,39 @@ def test_small_problems_stay_on_numpy(monkeypatch):
     assert _compiled.use(1000) and not _compiled.use(999)
     monkeypatch.setitem(_compiled._STATE, "ok", False)
     assert not _compiled.use(10**9)
+
+
+def layered_graph(rng: np.random.Generator, S: int, A: int) -> SparseGraph:
+    """Many strongly connected components: each state moves to one of the next few states
+    and, rarely, back (cycles within short windows)."""
+    rows, cols, vals = [], [], []
+    for r in range(S * A):
+        s = r // A
+        c = np.unique(np.minimum(S - 1, s + rng.integers(0, 6, size=2)))
+        if rng.random() < 0.15:
+            c = np.unique(np.append(c, max(0, s - int(rng.integers(1, 4)))))
+        rows += [r] * c.size
+        cols += c.tolist()
+        vals += rng.dirichlet(np.ones(c.size)).tolist()
+    return SparseGraph.from_transitions(sp.csr_matrix((vals, (rows, cols)),
+                                                      shape=(S * A, S)), A)
+
+
+@requires_kernels
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("min_batch", [1, 40, 300])
+def test_topological_batches_same_as_scipy(seed, min_batch, monkeypatch):
+    """The compiled SCC levelling (iterative Tarjan) gives exactly the numpy path's batches."""
+    rng = np.random.default_rng(seed)
+    graph = layered_graph(rng, 900, 2) if seed % 2 else random_graph(rng, 900, 3)[0]
+    maybe = np.flatnonzero(rng.random(graph.n_states) < 0.8)
+    local = np.full(graph.n_states, -1, dtype=np.int64)
+    local[maybe] = np.arange(maybe.size)
+    compiled = R._topological_batches(graph, maybe, local, min_batch)
+    monkeypatch.setitem(_compiled._STATE, "ok", False)
+    plain = R._topological_batches(graph, maybe, local, min_batch)
+    assert len(compiled) == len(plain)
+    if seed % 2 and min_batch == 1:
+        assert len(plain) > 5  # the layered graphs have many levels
+    for a, b in zip(compiled, plain):
+        np.testing.assert_array_equal(a, b)
