@@ -200,3 +200,18 @@ def scc_levels(indptr: np.ndarray, indices: np.ndarray, n_actions: int, states: 
                 if low[v] < low[p]:
                     low[p] = low[v]
     return level
+
+
+@kernel
+def gauss_seidel_chain(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
+                       order: np.ndarray, rhs: np.ndarray, y: np.ndarray, sweeps: int) -> None:
+    """``sweeps`` Gauss-Seidel sweeps for ``(I - M) y = rhs`` in place on ``y`` ``(m,)``:
+    ``y[i] <- rhs[i] + sum_j M[i, j] y[j]`` for ``i`` in ``order``; ``indptr, indices, data``:
+    the CSR ``M`` ``(m, m)`` of a policy's moves inside a batch."""
+    for _ in range(sweeps):
+        for k in range(order.shape[0]):
+            i = order[k]
+            v = rhs[i]
+            for e in range(indptr[i], indptr[i + 1]):
+                v += data[e] * y[indices[e]]
+            y[i] = v

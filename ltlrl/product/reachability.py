@@ -101,6 +101,18 @@ GS_STOP_CHANGE = 1e-10
 #: ``GS_MAX_SWEEPS`` sweeps.
 GS_FULL_EVERY = 4
 GS_MAX_SWEEPS = 5000
+#: After the compiled warm-up the first evaluation is tried without a factorisation
+#: (:func:`_evaluate_iterative`): Gauss-Seidel sweeps on the policy's chain in rounds of
+#: ``ITER_SWEEPS``, at most ``ITER_MAX_SWEEPS`` in all, until the certified error is at most
+#: ``ITER_BOUND`` (about what the factorisation's round-off bound is on these batches:
+#: 1e-10 - 2e-9 at 100x100 - 200x200), giving up when a round shrinks it less than 4x; the
+#: expected times are bounded once their residual is below ``ITER_TIME_RESIDUAL``. If the
+#: policy then admits no improvement the batch is done, otherwise (or if the bound is not
+#: reached) it is factorised as before.
+ITER_SWEEPS = 16
+ITER_MAX_SWEEPS = 512
+ITER_BOUND = 1e-10
+ITER_TIME_RESIDUAL = 0.9
 #: ... switching an action only for a gain above this.
 GS_SWITCH_TOLERANCE = IMPROVEMENT_TOLERANCE
 #: ... or after this many sweeps in a row that switch nothing.
@@ -394,6 +406,61 @@ def _warm_up_compiled(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     return pol[batch].astype(policy.dtype)
 
 
+def _evaluate_iterative(B: _Batch, pol: np.ndarray, x: np.ndarray, local_order: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, float, float] | None:
+    """Evaluation of the local policy ``pol`` without a factorisation, from values ``x``
+    ``(m,)`` close to its own (the compiled warm-up's): ``(v, t, tau_max, bound)`` with
+    ``|v - v_pol| <= bound`` componentwise, ``t`` (a lower estimate of) the expected steps
+    in the batch and ``tau_max`` a certified upper bound of their maximum, or ``None`` if the sweeps below do not certify ``bound <= ITER_BOUND``
+    within ``ITER_MAX_SWEEPS`` (then the caller factorises).
+
+    With ``M`` the policy's moves inside the batch and ``c`` what it collects outside:
+    compiled Gauss-Seidel sweeps give ``t ~ (I - M)^{-1} 1`` from below, with residual
+    ``d = 1 + M t - t`` in ``[0, 1)``; ``tau = (t + 1) / (1 - max d)`` is checked to satisfy
+    ``1 + M tau <= tau`` (then ``(I - M)^{-1} 1 <= tau``: the expected time is bounded); then sweeps for the correction ``(I - M) e = r`` of the residual
+    ``r = c + M x - x``, and with ``r2`` the residual left, ``|v_pol - (x + e)| =
+    |(I - M)^{-1} r2| <= max(tau) * max|r2|``. Both checks are one product with ``M``."""
+    from ._reach_kernels import gauss_seidel_chain
+
+    rows = B._rows(pol)
+    M = B.Ti[rows]
+    c = B.c[rows]
+    m = B.m
+    ip, ix, dat = M.indptr, M.indices, M.data
+    ones = np.ones(m)
+    t = np.zeros(m)
+    done = 0
+    sweeps = ITER_SWEEPS
+    while True:
+        gauss_seidel_chain(ip, ix, dat, local_order, ones, t, sweeps)
+        done += sweeps
+        # t <= (I - M)^{-1} 1 with residual d = 1 + M t - t in [0, 1): tau = (t + 1) / (1 - max d)
+        # has 1 + M tau <= tau (checked, not assumed)
+        d_max = float(np.max(1.0 + M @ t - t))
+        if d_max < ITER_TIME_RESIDUAL:
+            tau = (t + 1.0) / (1.0 - d_max)
+            if np.all(1.0 + M @ tau <= tau):
+                break
+        if done >= ITER_MAX_SWEEPS:
+            return None
+        sweeps = done  # double
+    tau_max = float(tau.max()) * (1 + 1e-9)
+    r = c + M @ x - x
+    e = np.zeros(m)
+    last = np.inf
+    while True:
+        gauss_seidel_chain(ip, ix, dat, local_order, r, e, ITER_SWEEPS)
+        done += ITER_SWEEPS
+        r2 = r + M @ e - e
+        bound = tau_max * float(np.max(np.abs(r2)))
+        if bound <= ITER_BOUND:
+            break
+        if done >= ITER_MAX_SWEEPS or bound > 0.25 * last:
+            return None  # (slower than 4x per round: the factorisation is cheaper)
+        last = bound
+    return np.clip(x + e, 0.0, 1.0), t, tau_max, bound
+
+
 def _warm_up(B: _Batch, pol: np.ndarray) -> np.ndarray:
     """Cheap rounds before the first factorisation (monotone modified policy iteration).
 
@@ -479,6 +546,18 @@ def _solve_batch(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
             pol = _warm_up_compiled(graph, batch, policy, values, local_order)
         else:
             pol = _warm_up(B, pol)
+    if local_order is not None:
+        # values of the warm-up (still in ``values``): evaluate without a factorisation and
+        # stop here if the policy admits no improvement
+        it = _evaluate_iterative(B, pol, values[batch].copy(), local_order)
+        if it is not None:
+            x, t, tau_max, bound = it
+            q = B.q(x)
+            if _switch(q, pol, B.q_time(t), IMPROVEMENT_TOLERANCE) is pol:
+                left = max(0.0, float(np.max(q.max(axis=1) - q[idx, pol])))
+                values[batch] = x
+                policy[batch] = pol
+                return 1, 0, bound + tau_max * left * (1 + 1e-6)
     steps = factorisations = 0
     sweeps = 0 if small else None
     force_plain = was_plain = False

@@ -225,6 +225,10 @@ def storm_pmax(model: Any, formula: Any, *, precision: float = 1e-12,
     stormpy = _stormpy()
     if not hasattr(model, "transition_matrix"):
         model = to_stormpy(model)
+    if engine == "exact" and "Exact" not in type(model).__name__:
+        # (Storm's exact engine on a floating-point model crashes the process)
+        raise ValueError(f"engine='exact' needs a model with rational numbers "
+                         f"(stormpy.build_model[stormpy.Rational]), got {type(model).__name__}")
     text = formula if isinstance(formula, str) and formula.startswith("Pmax") else (
         f"Pmax=? [ {storm_formula(formula)} ]")
     prop = stormpy.parse_properties(text)[0]

@@ -212,3 +212,67 @@ def test_topological_batches_same_as_scipy(seed, min_batch, monkeypatch):
         assert len(plain) > 5  # the layered graphs have many levels
     for a, b in zip(compiled, plain):
         np.testing.assert_array_equal(a, b)
+
+
+STORM_TASKS = [
+    # (ltlrl spec, semantics, Storm formula): as in benchmarks/bench_planning_families.py
+    ("F a & G !o", "finite", "!o U (a & !o)"),
+    ("(F(a & F c) | F(b & F c)) & G !o", "finite",
+     "(!o U (a & !o & (!o U (c & !o)))) | (!o U (b & !o & (!o U (c & !o))))"),
+    ("!o U (b & X !o)", "infinite", "!o U (b & X !o)"),
+    ("G F a & G F b", "infinite", "G F a & G F b"),
+]
+
+
+@requires_kernels
+@pytest.mark.requires_storm
+@pytest.mark.parametrize("family,seed", [("open", 3), ("rooms", 4), ("maze", 5)])
+@pytest.mark.parametrize("task", STORM_TASKS, ids=lambda t: t[0])
+def test_compiled_pipeline_against_storm(family, seed, task):
+    """The whole compiled pipeline (product, graph searches, warm-up, evaluation without a
+    factorisation, batches) on generated maps it was not tuned on, against Storm (its
+    topological solver at absolute precision 1e-12, as in the benchmarks; its sound engine
+    does not finish on these slippery grids): the initial state's Pmax to 1e-9."""
+    from ltlrl.product import max_satisfaction
+    from ltlrl.product.storm import storm_pmax, to_stormpy
+
+    spec, semantics, formula = task
+    options = {"maze": {"regions": 3, "obstacles": 0.05}, "open": {"density": 0.1}}
+    mdp = generate_map(family, 40, seed=seed, **options.get(family, {})).to_mdp()
+    sat = max_satisfaction(mdp, spec, semantics=semantics)
+    ref = float(storm_pmax(to_stormpy(mdp), formula))
+    assert abs(sat.probability - ref) <= 1e-9
+    assert sat.error_bound < 1e-8
+
+
+@requires_kernels
+def test_evaluation_without_factorisation_used_and_falls_back(monkeypatch):
+    """On an easy batch the first evaluation needs no factorisation; when its bound cannot be
+    reached (an impossible ``ITER_BOUND``) the solver factorises and gives the same values."""
+    graph, target = grid_graph("rooms", 30, 1)
+    calls = []
+    real = R._evaluate_iterative
+
+    def spy(*args):
+        out = real(*args)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(R, "_evaluate_iterative", spy)
+    easy = R.max_reachability(graph, target)
+    assert calls and all(calls) and easy.factorisations == 0
+    calls.clear()
+    monkeypatch.setattr(R, "ITER_BOUND", 0.0)
+    hard = R.max_reachability(graph, target)
+    assert calls and not any(calls) and hard.factorisations >= 1
+    tol = easy.error_bound + hard.error_bound + 1e-12
+    np.testing.assert_allclose(easy.values, hard.values, rtol=0, atol=tol)
+
+
+@pytest.mark.requires_storm
+def test_storm_exact_engine_refuses_a_float_model():
+    from ltlrl.product.storm import storm_pmax, to_stormpy
+
+    mdp = generate_map("open", 5, seed=0).to_mdp()
+    with pytest.raises(ValueError, match="rational"):
+        storm_pmax(to_stormpy(mdp), "F a", engine="exact")
