@@ -225,7 +225,7 @@ def storm_pmax(model: Any, formula: Any, *, precision: float = 1e-12,
     stormpy = _stormpy()
     if not hasattr(model, "transition_matrix"):
         model = to_stormpy(model)
-    if engine == "exact" and "Exact" not in type(model).__name__:
+    if engine == "exact" and not any(k in type(model).__name__ for k in ("Exact", "Rational")):
         # (Storm's exact engine on a floating-point model crashes the process)
         raise ValueError(f"engine='exact' needs a model with rational numbers "
                          f"(stormpy.build_model[stormpy.Rational]), got {type(model).__name__}")
