@@ -110,7 +110,7 @@ GS_MAX_SWEEPS = 5000
 #: policy then admits no improvement the batch is done, otherwise (or if the bound is not
 #: reached) it is factorised as before.
 ITER_SWEEPS = 16
-ITER_MAX_SWEEPS = 512
+ITER_MAX_SWEEPS = 192
 ITER_BOUND = 1e-10
 ITER_TIME_RESIDUAL = 0.9
 #: ... switching an action only for a gain above this.
