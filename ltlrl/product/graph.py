@@ -521,11 +521,17 @@ def maximal_end_components(graph: SparseGraph, states: np.ndarray | None = None,
             break
         alive = new_alive
         rows_ok &= np.repeat(alive, A)
-    mec = np.full(S, -1, dtype=np.int64)
+    return _mec_labels(alive, scc), rows_ok
+
+
+def _mec_labels(alive: np.ndarray, scc: np.ndarray) -> np.ndarray:
+    """MEC index ``0..k-1`` of each state (``(S,)``; ``-1`` where not ``alive``): the SCC
+    labels of the surviving states, renumbered in increasing order."""
+    mec = np.full(alive.size, -1, dtype=np.int64)
     if alive.any():
         _, relabel = np.unique(scc[alive], return_inverse=True)
         mec[alive] = relabel
-    return mec, rows_ok
+    return mec
 
 
 def _mecs_compiled(graph: SparseGraph, alive: np.ndarray, rows_ok: np.ndarray
@@ -548,11 +554,7 @@ def _mecs_compiled(graph: SparseGraph, alive: np.ndarray, rows_ok: np.ndarray
             break
         alive = new_alive
         rows_ok &= np.repeat(alive, A)
-    mec = np.full(S, -1, dtype=np.int64)
-    if alive.any():
-        _, relabel = np.unique(scc[alive], return_inverse=True)
-        mec[alive] = relabel
-    return mec, rows_ok
+    return _mec_labels(alive, scc), rows_ok
 
 
 def make_absorbing(T: sp.spmatrix, n_actions: int, states: np.ndarray) -> sp.csr_matrix:
