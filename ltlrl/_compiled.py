@@ -10,12 +10,12 @@ policy or build the same arrays, the exact solves decide). Nothing here is impor
 - :func:`use` -- whether a problem of a given size should take the compiled path: numba
   installed and at least :data:`MIN_ENTRIES` stored entries. Numba costs about 1.3 s once per
   process (``import numba`` ~0.5 s, then ~0.75 s of start-up at the first call of any cached
-  kernel, measured on this project's machine) and ~10 s once per install (compiling into the
+  kernel, measured on this project's machine) and ~12 s once per install (compiling into the
   cache), so small problems -- the PRISM examples, most tests, ``ltlrl plan`` on a small map
   -- stay on the numpy paths and never import it;
 - :func:`kernel` -- a decorator: the function is compiled (``numba.njit(cache=True)``: compiled
   once per machine, loaded from ``__pycache__`` afterwards) on its first call. Callers check
-  :func:`available` first; a kernel called without numba raises ``RuntimeError``.
+  :func:`use` first; a kernel called without numba raises ``RuntimeError``.
 """
 
 from __future__ import annotations

@@ -20,7 +20,9 @@ pairs:
 
 ``product_full`` and ``assemble`` sort by insertion (short lists: at most :data:`SHORT`
 entries per MDP state); ``product_full_long`` and ``assemble_long`` are the same with
-``np.argsort``, for dense MDPs.
+``np.argsort``, for dense MDPs. They are kept as separate kernels, not one with a flag, so
+that the common case never compiles numba's sort (``np.sort`` in a graph kernel cost ~6 s of
+cold compile, ``ltlrl/product/_graph_kernels.py``); most MDPs never need the long ones.
 
 Arguments: numpy arrays and ints. ``dv`` is the C-contiguous ``(Q, S)`` int64 table
 ``delta * V + viol`` (the ``c`` part of the key of the pair entered from ``q`` at ``s'``);

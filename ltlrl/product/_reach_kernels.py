@@ -123,7 +123,6 @@ def scc_levels(indptr: np.ndarray, indices: np.ndarray, n_actions: int, states: 
     on_stack = np.zeros(m, np.bool_)
     comp = np.full(m, -1, np.int64)
     comp_level = np.zeros(m, np.int64)
-    level = np.zeros(m, np.int64)
     stack = np.empty(m, np.int64)
     call_v = np.empty(m, np.int64)
     call_e = np.empty(m, np.int64)
@@ -133,20 +132,23 @@ def scc_levels(indptr: np.ndarray, indices: np.ndarray, n_actions: int, states: 
     for root in range(m):
         if index[root] >= 0:
             continue
-        depth = 0
-        call_v[0] = root
-        call_e[0] = indptr[states[root] * n_actions]
-        index[root] = n_index
-        low[root] = n_index
-        n_index += 1
-        stack[sp_] = root
-        sp_ += 1
-        on_stack[root] = True
-        while depth >= 0:
+        depth = -1
+        nxt = root  # the state to enter next (a new frame), -1: none
+        while True:
+            if nxt >= 0:
+                depth += 1
+                call_v[depth] = nxt
+                call_e[depth] = indptr[states[nxt] * n_actions]
+                index[nxt] = n_index
+                low[nxt] = n_index
+                n_index += 1
+                stack[sp_] = nxt
+                sp_ += 1
+                on_stack[nxt] = True
+                nxt = -1
             v = call_v[depth]
             end = indptr[states[v] * n_actions + n_actions]
             e = call_e[depth]
-            descended = False
             while e < end:
                 w = local[indices[e]]
                 e += 1
@@ -154,52 +156,41 @@ def scc_levels(indptr: np.ndarray, indices: np.ndarray, n_actions: int, states: 
                     continue
                 if index[w] < 0:
                     call_e[depth] = e
-                    depth += 1
-                    call_v[depth] = w
-                    call_e[depth] = indptr[states[w] * n_actions]
-                    index[w] = n_index
-                    low[w] = n_index
-                    n_index += 1
-                    stack[sp_] = w
-                    sp_ += 1
-                    on_stack[w] = True
-                    descended = True
+                    nxt = w
                     break
                 if on_stack[w] and index[w] < low[v]:
                     low[v] = index[w]
-            if descended:
+            if nxt >= 0:
                 continue
             if low[v] == index[v]:
                 # emit the component of v: its level from the components it leads to
-                lv = 0
                 top = sp_
                 while True:
                     top -= 1
                     u = stack[top]
                     comp[u] = n_comp
+                    on_stack[u] = False
                     if u == v:
                         break
+                lv = 0
                 for k in range(top, sp_):
                     u = stack[k]
                     for f in range(indptr[states[u] * n_actions],
                                    indptr[states[u] * n_actions + n_actions]):
                         w = local[indices[f]]
-                        if w >= 0 and comp[w] >= 0 and comp[w] != n_comp:
-                            if comp_level[comp[w]] + 1 > lv:
-                                lv = comp_level[comp[w]] + 1
+                        if (w >= 0 and comp[w] >= 0 and comp[w] != n_comp
+                                and comp_level[comp[w]] + 1 > lv):
+                            lv = comp_level[comp[w]] + 1
                 comp_level[n_comp] = lv
-                for k in range(top, sp_):
-                    u = stack[k]
-                    on_stack[u] = False
-                    level[u] = lv
                 sp_ = top
                 n_comp += 1
             depth -= 1
-            if depth >= 0:
-                p = call_v[depth]
-                if low[v] < low[p]:
-                    low[p] = low[v]
-    return level
+            if depth < 0:
+                break
+            p = call_v[depth]
+            if low[v] < low[p]:
+                low[p] = low[v]
+    return comp_level[comp]
 
 
 @kernel

@@ -113,10 +113,6 @@ ITER_SWEEPS = 16
 ITER_MAX_SWEEPS = 192
 ITER_BOUND = 1e-10
 ITER_TIME_RESIDUAL = 0.9
-#: ... switching an action only for a gain above this.
-GS_SWITCH_TOLERANCE = IMPROVEMENT_TOLERANCE
-#: ... or after this many sweeps in a row that switch nothing.
-GS_STABLE_SWEEPS = 10
 #: A policy whose expected number of steps in a batch exceeds this is treated as numerically
 #: improper (its linear system as singular): a sweep-chosen policy like that is replaced by
 #: the plain policy-iteration step.
@@ -390,9 +386,9 @@ def _warm_up_compiled(graph: SparseGraph, batch: np.ndarray, policy: np.ndarray,
     """:func:`_warm_up` by compiled Gauss-Seidel sweeps on the MDP's own rows
     (:func:`~ltlrl.product._reach_kernels.gauss_seidel_mpi`; the same invariant: the policy
     stays proper, ``x <= T_sigma x``): the states ``batch[local_order]`` are visited nearest
-    to the target first, so one sweep carries the values across the batch; stops when a sweep
-    switches nothing and changes no value by more than ``GS_STOP_CHANGE``, or after
-    ``MPI_TOTAL_SWEEPS / A`` sweeps (about the work of ``MPI_TOTAL_SWEEPS`` policy sweeps).
+    to the target first, so one sweep carries the values across the batch; every
+    ``GS_FULL_EVERY``-th sweep is a full one; stops when a full sweep switches nothing and
+    changes no value by more than ``GS_STOP_CHANGE``, or after ``GS_MAX_SWEEPS`` sweeps.
     Returns the batch's new actions ``(m,)``."""
     from ._reach_kernels import gauss_seidel_mpi
 
@@ -411,15 +407,17 @@ def _evaluate_iterative(B: _Batch, pol: np.ndarray, x: np.ndarray, local_order: 
     """Evaluation of the local policy ``pol`` without a factorisation, from values ``x``
     ``(m,)`` close to its own (the compiled warm-up's): ``(v, t, tau_max, bound)`` with
     ``|v - v_pol| <= bound`` componentwise, ``t`` (a lower estimate of) the expected steps
-    in the batch and ``tau_max`` a certified upper bound of their maximum, or ``None`` if the sweeps below do not certify ``bound <= ITER_BOUND``
-    within ``ITER_MAX_SWEEPS`` (then the caller factorises).
+    in the batch and ``tau_max`` a certified upper bound of their maximum, or ``None`` if
+    the sweeps below do not certify ``bound <= ITER_BOUND`` within ``ITER_MAX_SWEEPS`` (then
+    the caller factorises).
 
     With ``M`` the policy's moves inside the batch and ``c`` what it collects outside:
     compiled Gauss-Seidel sweeps give ``t ~ (I - M)^{-1} 1`` from below, with residual
     ``d = 1 + M t - t`` in ``[0, 1)``; ``tau = (t + 1) / (1 - max d)`` is checked to satisfy
-    ``1 + M tau <= tau`` (then ``(I - M)^{-1} 1 <= tau``: the expected time is bounded); then sweeps for the correction ``(I - M) e = r`` of the residual
-    ``r = c + M x - x``, and with ``r2`` the residual left, ``|v_pol - (x + e)| =
-    |(I - M)^{-1} r2| <= max(tau) * max|r2|``. Both checks are one product with ``M``."""
+    ``1 + M tau <= tau`` (then ``(I - M)^{-1} 1 <= tau``: the expected time is bounded);
+    then sweeps for the correction ``(I - M) e = r`` of the residual ``r = c + M x - x``,
+    and with ``r2`` the residual left, ``|v_pol - (x + e)| = |(I - M)^{-1} r2| <=
+    max(tau) * max|r2|``. Both checks are one product with ``M``."""
     from ._reach_kernels import gauss_seidel_chain
 
     rows = B._rows(pol)
@@ -434,8 +432,8 @@ def _evaluate_iterative(B: _Batch, pol: np.ndarray, x: np.ndarray, local_order: 
     while True:
         gauss_seidel_chain(ip, ix, dat, local_order, ones, t, sweeps)
         done += sweeps
-        # t <= (I - M)^{-1} 1 with residual d = 1 + M t - t in [0, 1): tau = (t + 1) / (1 - max d)
-        # has 1 + M tau <= tau (checked, not assumed)
+        # t <= (I - M)^{-1} 1 with residual d = 1 + M t - t in [0, 1):
+        # tau = (t + 1) / (1 - max d) has 1 + M tau <= tau (checked, not assumed)
         d_max = float(np.max(1.0 + M @ t - t))
         if d_max < ITER_TIME_RESIDUAL:
             tau = (t + 1.0) / (1.0 - d_max)
